@@ -1,0 +1,5 @@
+"""``python -m uavplan``: the command line."""
+
+from uavplan.cli import run
+
+run()

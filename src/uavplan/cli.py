@@ -1,0 +1,232 @@
+"""The ``uavplan`` command: a thin layer over the library.
+
+``main(argv) -> int`` is the testable entry point; bad input prints one line naming the
+field and the problem to standard error and returns 2, with no traceback.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from importlib import resources
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from uavplan.problem import Problem, ProblemError, load_problem
+
+try:  # typer >= 0.16 carries its own copy of click
+    from typer._click import exceptions as click_exc
+except ImportError:  # pragma: no cover - older typer uses click itself
+    from click import exceptions as click_exc  # type: ignore[no-redef]
+from uavplan.schedule import Plan, evaluate
+from uavplan.solvers import METHODS, solve
+
+DEFAULT_EXAMPLE = "campus_deliveries.json"
+
+app = typer.Typer(
+    add_completion=False,
+    no_args_is_help=True,
+    help="Payload-mass-aware trajectory planning for multi-user delivery drones.",
+    pretty_exceptions_enable=False,
+)
+
+
+class UserError(Exception):
+    """Bad input from the command line: printed as one line, exit status 2."""
+
+
+def example_path(name: str = DEFAULT_EXAMPLE) -> Path:
+    """Path of a shipped example problem."""
+    return Path(str(resources.files("uavplan") / "examples" / name))
+
+
+def _load(path: Path | None) -> Problem:
+    return load_problem(path if path is not None else example_path())
+
+
+def _fmt_time(s: float) -> str:
+    if not math.isfinite(s):
+        return "-"
+    m, sec = divmod(s, 60.0)
+    return f"{int(m)}:{sec:04.1f}"
+
+
+def render_plan(plan: Plan, console: Console) -> None:
+    """Print a plan as tables: legs, totals, per-application counts."""
+    p = plan.problem
+    title = f"{p.name}: {plan.method}" + (" (proven optimal)" if plan.optimal else "")
+    legs = Table(title=title, title_justify="left")
+    for col in (
+        "from",
+        "to",
+        "speed m/s",
+        "dist m",
+        "arrive",
+        "deadline",
+        "status",
+        "mass kg",
+        "energy Wh",
+    ):
+        legs.add_column(col, justify="left" if col in ("from", "to", "status") else "right")
+    stop_by_id = {s.id: s for s in plan.stops}
+    for leg in plan.legs:
+        stop = stop_by_id.get(leg.to_id)
+        status = "" if stop is None else ("[green]met[/]" if stop.met else "[red]missed[/]")
+        legs.add_row(
+            leg.from_id,
+            leg.to_id,
+            f"{leg.speed_ms:.1f}",
+            f"{leg.distance_m:.0f}",
+            _fmt_time(leg.arrive_s),
+            "" if stop is None else _fmt_time(stop.deadline_s),
+            status,
+            f"{leg.mass_kg:.3f}",
+            f"{leg.energy_wh + leg.hover_energy_wh:.3f}",
+        )
+    console.print(legs)
+    d = p.drone
+    console.print(
+        f"met {plan.met}/{p.n}, missed {plan.missed}"
+        + (f" (skipped: {', '.join(plan.skipped)})" if plan.skipped else "")
+        + f"; energy {plan.energy_wh:.2f} of {plan.energy_budget_wh:.2f} Wh budget"
+        f" ({d.battery_wh * d.initial_charge:.2f} Wh charge - {d.reserve_wh:.2f} Wh reserve),"
+        f" {plan.remaining_wh:.2f} Wh left on landing; flight {_fmt_time(plan.duration_s)}"
+        f"; planned in {plan.stats.get('wall_ms', float('nan')):.1f} ms"
+    )
+    apps = Table(title="per application", title_justify="left")
+    apps.add_column("app")
+    apps.add_column("met", justify="right")
+    apps.add_column("missed", justify="right")
+    for name, c in plan.apps.items():
+        apps.add_row(name, str(c["met"]), str(c["missed"]))
+    console.print(apps)
+
+
+@app.command("plan")
+def plan_cmd(
+    problem: Annotated[
+        Path | None,
+        typer.Argument(
+            help="Problem JSON file; default: the shipped campus example.", show_default=False
+        ),
+    ] = None,
+    method: Annotated[str, typer.Option(help=f"One of {', '.join(METHODS)}.")] = "auto",
+    time_limit: Annotated[
+        float, typer.Option("--time-limit", help="Seconds the solver may use.")
+    ] = 1.0,
+    seed: Annotated[int, typer.Option(help="Random seed (annealing).")] = 0,
+    iterations: Annotated[int, typer.Option(help="Annealing iterations.")] = 5000,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the plan as JSON.")] = False,
+    output: Annotated[
+        Path | None, typer.Option("-o", "--output", help="Also write the plan JSON here.")
+    ] = None,
+) -> None:
+    """Plan the visiting order and per-leg speeds of a problem."""
+    if method not in METHODS:
+        raise UserError(f"--method: unknown {method!r} (known: {', '.join(METHODS)})")
+    if not time_limit > 0 or not math.isfinite(time_limit):
+        raise UserError(f"--time-limit: must be a positive number of seconds, got {time_limit}")
+    if iterations < 0:
+        raise UserError(f"--iterations: must be >= 0, got {iterations}")
+    prob = _load(problem)
+    options: dict[str, Any] = {}
+    if method in ("anneal", "auto"):
+        options["iterations"] = iterations
+    try:
+        plan = solve(prob, method, time_limit_s=time_limit, seed=seed, **options)
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
+    doc = plan.to_dict()
+    if output is not None:
+        _write_json(output, doc)
+    if as_json:
+        typer.echo(json.dumps(doc, indent=2))
+    else:
+        render_plan(plan, _console())
+
+
+@app.command("evaluate")
+def evaluate_cmd(
+    problem: Annotated[Path, typer.Argument(help="Problem JSON file.")],
+    order: Annotated[str, typer.Option(help="Waypoint ids in flight order, comma-separated.")],
+    speeds: Annotated[
+        str, typer.Option(help="Speed per leg (m/s), comma-separated; one value for all.")
+    ],
+    as_json: Annotated[bool, typer.Option("--json", help="Print the plan as JSON.")] = False,
+) -> None:
+    """Judge a given order and speeds with the schedule evaluator."""
+    prob = load_problem(problem)
+    ids = [s.strip() for s in order.split(",") if s.strip()]
+    try:
+        vals = [float(s) for s in speeds.split(",") if s.strip()]
+    except ValueError:
+        raise UserError(f"--speeds: not a list of numbers: {speeds!r}") from None
+    if len(vals) == 1:
+        vals = vals * (len(ids) + 1)
+    try:
+        plan = evaluate(prob, ids, vals)
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
+    if as_json:
+        typer.echo(json.dumps(plan.to_dict(), indent=2))
+    else:
+        render_plan(plan, _console())
+        for v in plan.violations:
+            typer.echo(f"infeasible: {v}")
+
+
+@app.command("profiles")
+def profiles_cmd() -> None:
+    """List the shipped drone profiles."""
+    from uavplan.power import load_profile, shipped_profiles
+
+    for name in shipped_profiles():
+        prof = load_profile(name)
+        typer.echo(
+            f"{name}: {prof.empty_mass_kg:g} kg empty, MTOM {prof.max_takeoff_mass_kg:g} kg,"
+            f" {prof.battery_wh:.1f} Wh, {prof.v_min_ms:g}-{prof.v_max_ms:g} m/s"
+        )
+
+
+def _console() -> Console:
+    """A console as wide as the terminal, or 160 columns when output is not a terminal."""
+    return Console(width=None if sys.stdout.isatty() else 160)
+
+
+def _write_json(path: Path, doc: dict[str, Any]) -> None:
+    """Write JSON atomically: a temporary file next to the target, then a rename."""
+    tmp = path.with_name(path.name + ".tmp")
+    try:
+        tmp.write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
+        tmp.replace(path)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise UserError(f"--output: cannot write {path} ({exc.strerror})") from None
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the command line; returns the exit status (0 ok, 2 bad input)."""
+    args = sys.argv[1:] if argv is None else argv
+    try:
+        app(args=args, prog_name="uavplan", standalone_mode=False)
+    except (ProblemError, UserError) as exc:
+        typer.echo(f"error: {exc}", err=True)
+        return 2
+    except click_exc.NoArgsIsHelpError:
+        return 2  # the help has been printed
+    except click_exc.UsageError as exc:
+        typer.echo(f"error: {exc.format_message()}", err=True)
+        return 2
+    except typer.Exit as exc:
+        return int(exc.exit_code)
+    return 0
+
+
+def run() -> None:
+    """Console-script entry point."""
+    sys.exit(main())

@@ -1,0 +1,183 @@
+"""The PowerModel protocol and the compiled-kernel models that implement it."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from uavplan.power import physics, table, thrust_current
+from uavplan.power.kernel import PHYSICS, TABLE, THRUST_CURRENT, max_speed_many, power_many
+
+FloatOrArray = float | NDArray[np.float64]
+
+
+@runtime_checkable
+class PowerModel(Protocol):
+    """Propulsion power of a multirotor as a function of carried mass and speed.
+
+    All methods take the *total* mass (vehicle plus parcels, kg) and are vectorized over
+    numpy arrays (broadcast together).
+    """
+
+    def power_w(self, mass_kg: ArrayLike, speed_ms: ArrayLike) -> FloatOrArray:
+        """Electrical power (W) in steady level flight at ``speed_ms`` (m/s)."""
+        ...
+
+    def hover_power_w(self, mass_kg: ArrayLike) -> FloatOrArray:
+        """Electrical power (W) to hover."""
+        ...
+
+    def max_speed_ms(self, mass_kg: ArrayLike) -> FloatOrArray:
+        """Fastest level flight (m/s) the thrust limit allows; 0 where it cannot fly."""
+        ...
+
+
+def _out(x: NDArray[np.float64], shape: tuple[int, ...]) -> FloatOrArray:
+    return float(x[0]) if shape == () else x.reshape(shape)
+
+
+@dataclass(frozen=True)
+class KernelPowerModel:
+    """A power model evaluated by a compiled formula: family code plus parameter vector.
+
+    Attributes
+    ----------
+    kind: family code of :mod:`uavplan.power.kernel` (physics, thrust-current, table).
+    params: packed parameter vector of that family (read-only).
+    name: a label for reports.
+    meta: the parameters as given (with units and sources) for reports and exports.
+    """
+
+    kind: int
+    params: NDArray[np.float64]
+    name: str = "model"
+    meta: Mapping[str, Any] = field(default_factory=dict, compare=False)
+
+    def power_w(self, mass_kg: ArrayLike, speed_ms: ArrayLike) -> FloatOrArray:
+        """Electrical power (W) at total mass (kg) and speed (m/s); broadcasts arrays."""
+        m, v = np.broadcast_arrays(
+            np.asarray(mass_kg, np.float64), np.asarray(speed_ms, np.float64)
+        )
+        out = power_many(
+            self.kind, self.params, np.ascontiguousarray(m).ravel(), np.ascontiguousarray(v).ravel()
+        )
+        return _out(out, m.shape)
+
+    def hover_power_w(self, mass_kg: ArrayLike) -> FloatOrArray:
+        """Hover power (W) at total mass (kg)."""
+        return self.power_w(mass_kg, 0.0)
+
+    def max_speed_ms(self, mass_kg: ArrayLike) -> FloatOrArray:
+        """Fastest level speed (m/s) the thrust limit allows at total mass (kg)."""
+        m = np.asarray(mass_kg, np.float64)
+        out = max_speed_many(self.kind, self.params, np.ascontiguousarray(m).ravel())
+        return _out(out, m.shape)
+
+    def energy_per_m_j(self, mass_kg: ArrayLike, speed_ms: ArrayLike) -> FloatOrArray:
+        """Energy per metre flown (J/m) = power / speed."""
+        return np.asarray(self.power_w(mass_kg, speed_ms)) / np.asarray(speed_ms, np.float64)
+
+    def best_range_speed_ms(
+        self, mass_kg: float, v_lo: float = 0.5, v_hi: float | None = None
+    ) -> float:
+        """Speed (m/s) of least energy per metre at a mass, on a 0.01 m/s grid within limits."""
+        top = float(self.max_speed_ms(mass_kg)) if v_hi is None else v_hi
+        if top <= v_lo:
+            return top
+        grid = np.arange(v_lo, top + 1e-9, 0.01)
+        epm = np.asarray(self.energy_per_m_j(np.full_like(grid, mass_kg), grid))
+        return float(grid[int(np.argmin(epm))])
+
+    def best_endurance_speed_ms(self, mass_kg: float, v_hi: float | None = None) -> float:
+        """Speed (m/s) of least power at a mass (longest time aloft), on a 0.01 m/s grid."""
+        top = float(self.max_speed_ms(mass_kg)) if v_hi is None else v_hi
+        grid = np.arange(0.0, top + 1e-9, 0.01)
+        pw = np.asarray(self.power_w(np.full_like(grid, mass_kg), grid))
+        return float(grid[int(np.argmin(pw))])
+
+
+def _value(x: Any, where: str) -> float:
+    """A parameter given as a number or as ``{"value": ..., "unit": ..., "source": ...}``."""
+    if isinstance(x, Mapping):
+        if "value" not in x:
+            raise ValueError(f"{where}: needs a 'value'")
+        x = x["value"]
+    if isinstance(x, bool) or not isinstance(x, int | float):
+        raise ValueError(f"{where}: must be a number, got {x!r}")
+    v = float(x)
+    if not np.isfinite(v):
+        raise ValueError(f"{where}: must be finite, got {x!r}")
+    return v
+
+
+def physics_model(params: Mapping[str, Any], name: str = "physics") -> KernelPowerModel:
+    """Build the momentum-theory model from named parameters (see :mod:`.physics`)."""
+    values = {k: _value(v, f"power_model.params.{k}") for k, v in params.items()}
+    return KernelPowerModel(PHYSICS, physics.pack(values), name=name, meta=dict(params))
+
+
+def thrust_current_model(spec: Mapping[str, Any], name: str = "thrust-current") -> KernelPowerModel:
+    """Build the paper's thrust-fraction x current-curve model from a profile section.
+
+    ``spec`` holds ``thrust_fraction`` (``intercept``, ``mass_coef``, ``speed_coef``,
+    ``mass_speed_coef``, ``speed_knots`` and ``mass_knots`` as ``[knot, slope]`` pairs),
+    ``current_curve`` (``thrust_fraction`` and ``current_a`` lists), ``max_thrust_fraction``,
+    ``voltage_v``, ``current_scale`` and ``v_cap_ms``.
+    """
+    try:
+        tf = spec["thrust_fraction"]
+        curve = spec["current_curve"]
+        vec = thrust_current.pack(
+            intercept=_value(tf["intercept"], "thrust_fraction.intercept"),
+            mass_coef=_value(tf.get("mass_coef", 0.0), "thrust_fraction.mass_coef"),
+            speed_coef=_value(tf.get("speed_coef", 0.0), "thrust_fraction.speed_coef"),
+            mass_speed_coef=_value(
+                tf.get("mass_speed_coef", 0.0), "thrust_fraction.mass_speed_coef"
+            ),
+            speed_knots=[(float(k), float(c)) for k, c in tf.get("speed_knots", [])],
+            mass_knots=[(float(k), float(c)) for k, c in tf.get("mass_knots", [])],
+            curve_fraction=curve["thrust_fraction"],
+            curve_current_a=curve["current_a"],
+            max_thrust_fraction=_value(spec.get("max_thrust_fraction", 1.0), "max_thrust_fraction"),
+            voltage_v=_value(spec["voltage_v"], "voltage_v"),
+            current_scale=_value(spec.get("current_scale", 1.0), "current_scale"),
+            v_cap_ms=_value(spec.get("v_cap_ms", 20.0), "v_cap_ms"),
+        )
+    except KeyError as exc:
+        raise ValueError(f"power_model: missing field {exc.args[0]!r}") from None
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"power_model: {exc}") from None
+    return KernelPowerModel(THRUST_CURRENT, vec, name=name, meta=dict(spec))
+
+
+def tabulate(
+    model: PowerModel,
+    mass_grid_kg: ArrayLike,
+    speed_grid_ms: ArrayLike,
+    name: str = "table",
+) -> KernelPowerModel:
+    """Sample any :class:`PowerModel` on a (mass, speed) grid into a table model.
+
+    The returned model interpolates bilinearly; it is what solvers and the evaluator then
+    use, so pick grids fine enough for the accuracy you need.
+    """
+    m = np.asarray(mass_grid_kg, np.float64)
+    v = np.asarray(speed_grid_ms, np.float64)
+    mm, vv = np.meshgrid(m, v, indexing="ij")
+    pw = np.asarray(model.power_w(mm, vv), np.float64)
+    vmax = np.asarray(model.max_speed_ms(m), np.float64)
+    return KernelPowerModel(TABLE, table.pack(m, v, pw, vmax), name=name)
+
+
+def from_spec(spec: Mapping[str, Any], name: str) -> KernelPowerModel:
+    """Build a model from a profile's ``power_model`` section (``type`` picks the family)."""
+    kind = spec.get("type")
+    if kind == "physics":
+        return physics_model(spec.get("params", {}), name=name)
+    if kind == "thrust_current":
+        return thrust_current_model(spec, name=name)
+    raise ValueError(f"power_model.type: unknown {kind!r} (known: physics, thrust_current)")

@@ -1,0 +1,147 @@
+"""Drone profiles: vehicle data (masses, battery, speed range) plus a power model, as JSON.
+
+A profile is a JSON file. Every number may be given plainly or as
+``{"value": ..., "unit": ..., "source": ...}`` so that each parameter carries its unit and
+where it comes from. Shipped profiles live in ``uavplan/power/profiles/`` and load by name;
+any other profile loads from a path.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from uavplan.power.models import KernelPowerModel, _value, from_spec
+
+
+class ProfileError(ValueError):
+    """A drone profile that cannot be found or read; the message names the field."""
+
+
+@dataclass(frozen=True)
+class DroneProfile:
+    """A vehicle as shipped: masses (kg), battery (Wh), speed range (m/s), power model."""
+
+    name: str
+    description: str
+    empty_mass_kg: float
+    max_takeoff_mass_kg: float
+    battery_wh: float
+    reserve_fraction: float
+    v_min_ms: float
+    v_max_ms: float
+    speed_step_ms: float
+    power: KernelPowerModel
+    battery_nominal_voltage_v: float | None = None
+    raw: Mapping[str, Any] = field(default_factory=dict, compare=False, repr=False)
+
+
+def shipped_profiles() -> list[str]:
+    """Names of the profiles shipped with the package, sorted."""
+    folder = resources.files("uavplan.power") / "profiles"
+    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".json"))
+
+
+def _read(name_or_path: str) -> tuple[dict[str, Any], str]:
+    folder = resources.files("uavplan.power") / "profiles"
+    candidate = folder / f"{name_or_path}.json"
+    if candidate.is_file():
+        text = candidate.read_text(encoding="utf-8")
+        where = f"profile {name_or_path!r}"
+    else:
+        path = Path(name_or_path)
+        if not (name_or_path.endswith(".json") and path.is_file()):
+            known = ", ".join(shipped_profiles())
+            raise ProfileError(
+                f"drone.profile: unknown profile {name_or_path!r} (shipped: {known})"
+            )
+        text = path.read_text(encoding="utf-8")
+        where = str(path)
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ProfileError(f"{where}: not valid JSON ({exc.msg}, line {exc.lineno})") from None
+    if not isinstance(data, dict):
+        raise ProfileError(f"{where}: must be a JSON object")
+    return data, where
+
+
+_FIELDS = {
+    "name",
+    "description",
+    "empty_mass_kg",
+    "max_takeoff_mass_kg",
+    "battery_capacity_mah",
+    "battery_nominal_voltage_v",
+    "battery_wh",
+    "reserve_fraction",
+    "v_min_ms",
+    "v_max_ms",
+    "speed_step_ms",
+    "power_model",
+    "sources",
+    "calibration",
+}
+
+
+def load_profile(name_or_path: str) -> DroneProfile:
+    """Load a shipped profile by name (e.g. ``"quad-1kg"``) or a profile JSON by path."""
+    data, where = _read(name_or_path)
+    unknown = sorted(set(data) - _FIELDS)
+    if unknown:
+        raise ProfileError(f"{where}: unknown field {unknown[0]!r}")
+
+    def num(key: str, default: float | None = None) -> float:
+        if key not in data:
+            if default is None:
+                raise ProfileError(f"{where}: missing field {key!r}")
+            return default
+        try:
+            return _value(data[key], key)
+        except ValueError as exc:
+            raise ProfileError(f"{where}: {exc}") from None
+
+    voltage: float | None = None
+    if "battery_wh" in data:
+        battery_wh = num("battery_wh")
+    else:
+        voltage = num("battery_nominal_voltage_v")
+        battery_wh = num("battery_capacity_mah") * voltage / 1000.0
+    try:
+        power = from_spec(data.get("power_model") or {}, name=str(data.get("name", name_or_path)))
+    except ValueError as exc:
+        raise ProfileError(f"{where}: {exc}") from None
+    return DroneProfile(
+        name=str(data.get("name", name_or_path)),
+        description=str(data.get("description", "")),
+        empty_mass_kg=num("empty_mass_kg"),
+        max_takeoff_mass_kg=num("max_takeoff_mass_kg"),
+        battery_wh=battery_wh,
+        reserve_fraction=num("reserve_fraction", 0.2),
+        v_min_ms=num("v_min_ms"),
+        v_max_ms=num("v_max_ms"),
+        speed_step_ms=num("speed_step_ms", 0.5),
+        power=power,
+        battery_nominal_voltage_v=voltage,
+        raw=data,
+    )
+
+
+def profile_sources(profile: DroneProfile) -> dict[str, str]:
+    """Each parameter's source as written in the profile (dotted names), for reports."""
+    out: dict[str, str] = {}
+
+    def walk(prefix: str, node: Any) -> None:
+        if isinstance(node, Mapping):
+            if "source" in node and "value" in node:
+                out[prefix] = str(node["source"])
+                return
+            for k, v in node.items():
+                walk(f"{prefix}.{k}" if prefix else str(k), v)
+
+    walk("", profile.raw)
+    return out

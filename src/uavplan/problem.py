@@ -1,0 +1,505 @@
+"""The planning problem: depot, waypoints and drone, immutable and validated, in SI units.
+
+A :class:`Problem` is built once from validated data and never changes; variants come from
+:meth:`Problem.replace`. Positions are held in a local East-North frame (metres) about the
+depot; problems given in WGS84 keep the depot's latitude and longitude to map back.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from uavplan import geo
+from uavplan.power.models import KernelPowerModel
+from uavplan.power.profiles import ProfileError, load_profile
+
+
+class ProblemError(ValueError):
+    """Invalid problem data. The message is one line that names the field and the problem."""
+
+
+@dataclass(frozen=True)
+class Waypoint:
+    """A place a user application asked the drone to visit.
+
+    Attributes
+    ----------
+    id: unique name.
+    x_m, y_m: position east and north of the depot, metres.
+    payload_kg: parcel mass dropped here (kg); negative: a parcel of that mass picked up.
+    deadline_s: latest arrival, seconds after departure from the depot.
+    app: the user application that asked for the visit.
+    service_s: hover time at the waypoint, seconds (costs hover energy).
+    lat, lon: WGS84 position (degrees) when the problem was given in WGS84.
+    """
+
+    id: str
+    x_m: float
+    y_m: float
+    payload_kg: float
+    deadline_s: float
+    app: str
+    service_s: float = 0.0
+    lat: float | None = None
+    lon: float | None = None
+
+
+@dataclass(frozen=True)
+class Depot:
+    """Where the drone departs and returns: local origin (x_m = y_m = 0 unless given)."""
+
+    x_m: float = 0.0
+    y_m: float = 0.0
+    lat: float | None = None
+    lon: float | None = None
+
+
+@dataclass(frozen=True)
+class Drone:
+    """The resolved vehicle: a profile with a problem's overrides applied.
+
+    Attributes
+    ----------
+    profile: name of the profile it came from.
+    empty_mass_kg: mass without parcels (kg).
+    max_takeoff_mass_kg: most total mass it may carry aloft (kg).
+    battery_wh: battery capacity (Wh).
+    initial_charge: state of charge at departure (fraction of capacity, 0..1).
+    reserve_wh: energy that must remain on landing (the paper's e_min), Wh.
+    v_min_ms, v_max_ms, speed_step_ms: cruise speed range and its quantization (m/s).
+    power: the power model.
+    """
+
+    profile: str
+    empty_mass_kg: float
+    max_takeoff_mass_kg: float
+    battery_wh: float
+    initial_charge: float
+    reserve_wh: float
+    v_min_ms: float
+    v_max_ms: float
+    speed_step_ms: float
+    power: KernelPowerModel = field(repr=False)
+
+    @property
+    def energy_budget_wh(self) -> float:
+        """Energy the plan may use (Wh): charge at departure minus the reserve."""
+        return self.battery_wh * self.initial_charge - self.reserve_wh
+
+    @property
+    def speed_levels_ms(self) -> NDArray[np.float64]:
+        """The quantized cruise speeds (m/s): v_min to v_max by the step, v_max included."""
+        n = math.floor((self.v_max_ms - self.v_min_ms) / self.speed_step_ms + 1e-9)
+        levels = self.v_min_ms + self.speed_step_ms * np.arange(n + 1)
+        if self.v_max_ms - levels[-1] > 1e-9:
+            levels = np.append(levels, self.v_max_ms)
+        out: NDArray[np.float64] = np.round(levels, 9).astype(np.float64)
+        out.setflags(write=False)
+        return out
+
+
+@dataclass(frozen=True)
+class Problem:
+    """A depot, the waypoints to visit, and the drone. Immutable; validated when built.
+
+    ``frame`` is ``"wgs84"`` when positions were given as latitude/longitude, ``"local"``
+    for x_m/y_m. ``distances_m`` is the (n+1) x (n+1) matrix of straight-line distances,
+    index 0 the depot and i the i-th waypoint (read-only).
+    """
+
+    name: str
+    depot: Depot
+    waypoints: tuple[Waypoint, ...]
+    drone: Drone
+    frame: str = "local"
+    distances_m: NDArray[np.float64] = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        validate(self)
+        xy = np.array(
+            [[self.depot.x_m, self.depot.y_m]] + [[w.x_m, w.y_m] for w in self.waypoints],
+            dtype=np.float64,
+        )
+        object.__setattr__(self, "distances_m", geo.distance_matrix_m(xy))
+
+    @property
+    def n(self) -> int:
+        """Number of waypoints."""
+        return len(self.waypoints)
+
+    @property
+    def takeoff_mass_kg(self) -> float:
+        """Mass at departure (kg): empty mass plus every parcel to drop (paper's q_0)."""
+        return self.drone.empty_mass_kg + sum(max(w.payload_kg, 0.0) for w in self.waypoints)
+
+    @property
+    def apps(self) -> tuple[str, ...]:
+        """The user applications, in order of first appearance."""
+        return tuple(dict.fromkeys(w.app for w in self.waypoints))
+
+    def replace(self, **changes: Any) -> Problem:
+        """A copy with fields changed (validated again)."""
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The problem as the JSON document :func:`load_problem` reads."""
+        d = self.drone
+        drone: dict[str, Any] = {
+            "profile": d.profile,
+            "empty_mass_kg": d.empty_mass_kg,
+            "max_takeoff_mass_kg": d.max_takeoff_mass_kg,
+            "battery_wh": d.battery_wh,
+            "initial_charge": d.initial_charge,
+            "reserve_wh": d.reserve_wh,
+            "v_min_ms": d.v_min_ms,
+            "v_max_ms": d.v_max_ms,
+            "speed_step_ms": d.speed_step_ms,
+        }
+        wgs = self.frame == "wgs84"
+        depot = (
+            {"lat": self.depot.lat, "lon": self.depot.lon}
+            if wgs
+            else {"x_m": self.depot.x_m, "y_m": self.depot.y_m}
+        )
+        wps = []
+        for w in self.waypoints:
+            pos = {"lat": w.lat, "lon": w.lon} if wgs else {"x_m": w.x_m, "y_m": w.y_m}
+            item: dict[str, Any] = {
+                "id": w.id,
+                **pos,
+                "payload_kg": w.payload_kg,
+                "deadline_s": w.deadline_s,
+                "app": w.app,
+            }
+            if w.service_s:
+                item["service_s"] = w.service_s
+            wps.append(item)
+        return {"name": self.name, "depot": depot, "waypoints": wps, "drone": drone}
+
+
+# ---------------------------------------------------------------------------------------
+# Validation of a built problem (anything that reaches a solver has passed this).
+
+
+def validate(problem: Problem) -> None:
+    """Raise :class:`ProblemError` if the problem cannot be planned as given."""
+    d = problem.drone
+    if not problem.waypoints:
+        raise ProblemError("waypoints: the list is empty; give at least one waypoint")
+    seen: set[str] = set()
+    for i, w in enumerate(problem.waypoints):
+        where = f"waypoints[{i}]"
+        if not w.id:
+            raise ProblemError(f"{where}.id: must be a non-empty string")
+        if w.id in seen:
+            raise ProblemError(f"{where}.id: duplicate id {w.id!r}")
+        if w.id == "depot":
+            raise ProblemError(f"{where}.id: 'depot' is reserved for the depot")
+        seen.add(w.id)
+        for name in ("x_m", "y_m", "payload_kg", "deadline_s", "service_s"):
+            _finite(getattr(w, name), f"{where}.{name}")
+        if w.deadline_s < 0:
+            raise ProblemError(f"{where}.deadline_s: must be >= 0 seconds, got {w.deadline_s:g}")
+        if w.service_s < 0:
+            raise ProblemError(f"{where}.service_s: must be >= 0 seconds, got {w.service_s:g}")
+        if not w.app:
+            raise ProblemError(f"{where}.app: must be a non-empty string")
+    for name in (
+        "empty_mass_kg",
+        "max_takeoff_mass_kg",
+        "battery_wh",
+        "initial_charge",
+        "reserve_wh",
+        "v_min_ms",
+        "v_max_ms",
+        "speed_step_ms",
+    ):
+        _finite(getattr(d, name), f"drone.{name}")
+    if d.empty_mass_kg <= 0:
+        raise ProblemError(f"drone.empty_mass_kg: must be > 0 kg, got {d.empty_mass_kg:g}")
+    if d.battery_wh <= 0:
+        raise ProblemError(f"drone.battery_wh: must be > 0 Wh, got {d.battery_wh:g}")
+    if not 0 < d.initial_charge <= 1:
+        raise ProblemError(f"drone.initial_charge: must be in (0, 1], got {d.initial_charge:g}")
+    if d.reserve_wh < 0:
+        raise ProblemError(f"drone.reserve_wh: must be >= 0 Wh, got {d.reserve_wh:g}")
+    if d.energy_budget_wh <= 0:
+        raise ProblemError(
+            "drone.initial_charge: the charge at departure"
+            f" ({d.battery_wh * d.initial_charge:.2f} Wh)"
+            f" does not exceed the reserve ({d.reserve_wh:.2f} Wh); the drone cannot fly"
+        )
+    if d.v_min_ms <= 0:
+        raise ProblemError(f"drone.v_min_ms: must be > 0 m/s, got {d.v_min_ms:g}")
+    if d.v_min_ms > d.v_max_ms:
+        raise ProblemError(
+            f"drone.v_min_ms: {d.v_min_ms:g} m/s exceeds v_max_ms {d.v_max_ms:g} m/s"
+        )
+    if d.speed_step_ms <= 0:
+        raise ProblemError(f"drone.speed_step_ms: must be > 0 m/s, got {d.speed_step_ms:g}")
+    vehicle_max = float(d.power.max_speed_ms(d.empty_mass_kg))
+    if d.v_max_ms > vehicle_max + 1e-9:
+        raise ProblemError(
+            f"drone.v_max_ms: {d.v_max_ms:g} m/s is above what profile {d.profile!r} allows"
+            f" ({vehicle_max:.2f} m/s, its thrust-limited maximum)"
+        )
+    if d.speed_levels_ms.size > 64:
+        raise ProblemError("drone.speed_step_ms: more than 64 speed levels; use a coarser step")
+    if d.max_takeoff_mass_kg < d.empty_mass_kg:
+        raise ProblemError("drone.max_takeoff_mass_kg: is below the empty mass")
+    takeoff = problem.takeoff_mass_kg
+    if takeoff > d.max_takeoff_mass_kg + 1e-12:
+        raise ProblemError(
+            f"waypoints.payload_kg: take-off mass {takeoff:.3f} kg (empty {d.empty_mass_kg:g} kg +"
+            f" parcels) exceeds the maximum take-off mass {d.max_takeoff_mass_kg:g} kg"
+        )
+    # The lightest the drone can be is with every parcel dropped and no pickup made.
+    lightest = takeoff - sum(max(w.payload_kg, 0.0) for w in problem.waypoints)
+    if lightest <= 0:
+        raise ProblemError(f"waypoints.payload_kg: carried mass would drop to {lightest:g} kg")
+    if float(d.power.max_speed_ms(takeoff)) < d.v_min_ms:
+        raise ProblemError(
+            f"waypoints.payload_kg: at take-off mass {takeoff:.3f} kg the thrust limit allows"
+            f" {float(d.power.max_speed_ms(takeoff)):.2f} m/s, below v_min_ms {d.v_min_ms:g}"
+        )
+
+
+def _finite(x: float, where: str) -> None:
+    if not math.isfinite(x):
+        raise ProblemError(f"{where}: must be a finite number, got {x!r}")
+
+
+# ---------------------------------------------------------------------------------------
+# Reading problem JSON.
+
+_TOP = {"name", "depot", "waypoints", "drone", "description"}
+_WP = {"id", "lat", "lon", "x_m", "y_m", "payload_kg", "deadline_s", "app", "service_s"}
+_DRONE = {
+    "profile",
+    "empty_mass_kg",
+    "max_takeoff_mass_kg",
+    "battery_wh",
+    "battery_mah",
+    "nominal_voltage_v",
+    "initial_charge",
+    "reserve_wh",
+    "reserve_fraction",
+    "v_min_ms",
+    "v_max_ms",
+    "speed_step_ms",
+    "v_min",
+    "v_max",
+    "speed_step",
+}
+_ALIASES = {"v_min": "v_min_ms", "v_max": "v_max_ms", "speed_step": "speed_step_ms"}
+
+
+def _number(obj: Mapping[str, Any], key: str, where: str, default: float | None = None) -> float:
+    if key not in obj:
+        if default is None:
+            raise ProblemError(f"{where}.{key}: missing")
+        return default
+    x = obj[key]
+    if isinstance(x, bool) or not isinstance(x, int | float):
+        raise ProblemError(f"{where}.{key}: must be a number, got {x!r}")
+    v = float(x)
+    if not math.isfinite(v):
+        raise ProblemError(f"{where}.{key}: must be a finite number, got {x!r}")
+    return v
+
+
+def _string(obj: Mapping[str, Any], key: str, where: str) -> str:
+    if key not in obj:
+        raise ProblemError(f"{where}.{key}: missing")
+    x = obj[key]
+    if not isinstance(x, str) or not x:
+        raise ProblemError(f"{where}.{key}: must be a non-empty string, got {x!r}")
+    return x
+
+
+def _object(x: Any, where: str, allowed: set[str]) -> Mapping[str, Any]:
+    if not isinstance(x, Mapping):
+        raise ProblemError(f"{where}: must be a JSON object")
+    unknown = sorted(set(x) - allowed)
+    if unknown:
+        raise ProblemError(f"{where}.{unknown[0]}: unknown field")
+    return x
+
+
+def _position(obj: Mapping[str, Any], where: str) -> tuple[str, float, float]:
+    has_geo = "lat" in obj or "lon" in obj
+    has_local = "x_m" in obj or "y_m" in obj
+    if has_geo and has_local:
+        raise ProblemError(f"{where}: give lat/lon or x_m/y_m, not both")
+    if has_geo:
+        lat = _number(obj, "lat", where)
+        lon = _number(obj, "lon", where)
+        if not -90 <= lat <= 90:
+            raise ProblemError(f"{where}.lat: must be within [-90, 90] degrees, got {lat:g}")
+        if not -180 <= lon <= 180:
+            raise ProblemError(f"{where}.lon: must be within [-180, 180] degrees, got {lon:g}")
+        return "wgs84", lat, lon
+    if has_local:
+        return "local", _number(obj, "x_m", where), _number(obj, "y_m", where)
+    raise ProblemError(f"{where}: missing position (lat/lon or x_m/y_m)")
+
+
+def resolve_drone(spec: Any) -> Drone:
+    """A drone from a profile name or from ``{"profile": ..., overrides...}``."""
+    if isinstance(spec, str):
+        spec = {"profile": spec}
+    obj = dict(_object(spec, "drone", _DRONE))
+    for alias, canonical in _ALIASES.items():
+        if alias in obj:
+            if canonical in obj:
+                raise ProblemError(f"drone.{alias}: give {alias} or {canonical}, not both")
+            obj[canonical] = obj.pop(alias)
+    name = _string(obj, "profile", "drone")
+    try:
+        prof = load_profile(name)
+    except ProfileError as exc:
+        raise ProblemError(str(exc)) from None
+    if "battery_wh" in obj and "battery_mah" in obj:
+        raise ProblemError("drone.battery_mah: give battery_wh or battery_mah, not both")
+    if "battery_mah" in obj:
+        volts_default = prof.battery_nominal_voltage_v
+        if "nominal_voltage_v" not in obj and volts_default is None:
+            raise ProblemError("drone.nominal_voltage_v: missing (needed with battery_mah)")
+        volts = _number(obj, "nominal_voltage_v", "drone", volts_default)
+        battery_wh = _number(obj, "battery_mah", "drone") * volts / 1000.0
+    elif "nominal_voltage_v" in obj:
+        raise ProblemError("drone.nominal_voltage_v: only meaningful with battery_mah")
+    else:
+        battery_wh = _number(obj, "battery_wh", "drone", prof.battery_wh)
+    if "reserve_wh" in obj and "reserve_fraction" in obj:
+        raise ProblemError("drone.reserve_wh: give reserve_wh or reserve_fraction, not both")
+    if "reserve_wh" in obj:
+        reserve_wh = _number(obj, "reserve_wh", "drone")
+    else:
+        frac = _number(obj, "reserve_fraction", "drone", prof.reserve_fraction)
+        if not 0 <= frac < 1:
+            raise ProblemError(f"drone.reserve_fraction: must be in [0, 1), got {frac:g}")
+        reserve_wh = frac * battery_wh
+    return Drone(
+        profile=prof.name,
+        empty_mass_kg=_number(obj, "empty_mass_kg", "drone", prof.empty_mass_kg),
+        max_takeoff_mass_kg=_number(obj, "max_takeoff_mass_kg", "drone", prof.max_takeoff_mass_kg),
+        battery_wh=battery_wh,
+        initial_charge=_number(obj, "initial_charge", "drone", 1.0),
+        reserve_wh=reserve_wh,
+        v_min_ms=_number(obj, "v_min_ms", "drone", prof.v_min_ms),
+        v_max_ms=_number(obj, "v_max_ms", "drone", prof.v_max_ms),
+        speed_step_ms=_number(obj, "speed_step_ms", "drone", prof.speed_step_ms),
+        power=prof.power,
+    )
+
+
+def problem_from_dict(data: Any, default_name: str = "problem") -> Problem:
+    """Build and validate a :class:`Problem` from a parsed problem JSON document."""
+    top = _object(data, "problem", _TOP)
+    if "depot" not in top:
+        raise ProblemError("depot: missing")
+    if "waypoints" not in top:
+        raise ProblemError("waypoints: missing")
+    if "drone" not in top:
+        raise ProblemError('drone: missing (a profile name such as "quad-1kg", or an object)')
+    name = top.get("name", default_name)
+    if not isinstance(name, str):
+        raise ProblemError(f"name: must be a string, got {name!r}")
+    depot_obj = _object(top["depot"], "depot", {"lat", "lon", "x_m", "y_m"})
+    frame, a, b = _position(depot_obj, "depot")
+    raw_wps = top["waypoints"]
+    if not isinstance(raw_wps, list):
+        raise ProblemError("waypoints: must be a list")
+    if not raw_wps:
+        raise ProblemError("waypoints: the list is empty; give at least one waypoint")
+    if frame == "wgs84":
+        depot = Depot(0.0, 0.0, lat=a, lon=b)
+    else:
+        depot = Depot(a, b)
+    wps: list[Waypoint] = []
+    for i, raw in enumerate(raw_wps):
+        where = f"waypoints[{i}]"
+        obj = _object(raw, where, _WP)
+        wframe, p, q = _position(obj, where)
+        if wframe != frame:
+            raise ProblemError(
+                f"{where}: position in {wframe} but the depot is in {frame}; use one frame"
+            )
+        wid = obj.get("id")
+        if not isinstance(wid, str) or not wid:
+            raise ProblemError(f"{where}.id: must be a non-empty string, got {wid!r}")
+        if frame == "wgs84":
+            x, y = geo.to_local(p, q, a, b)
+            lat, lon = p, q
+        else:
+            x, y, lat, lon = p - a, q - b, None, None
+        wps.append(
+            Waypoint(
+                id=wid,
+                x_m=x,
+                y_m=y,
+                payload_kg=_number(obj, "payload_kg", where),
+                deadline_s=_number(obj, "deadline_s", where),
+                app=_string(obj, "app", where),
+                service_s=_number(obj, "service_s", where, 0.0),
+                lat=lat,
+                lon=lon,
+            )
+        )
+    if frame == "local":
+        depot = Depot(0.0, 0.0)
+    return Problem(
+        name=name, depot=depot, waypoints=tuple(wps), drone=resolve_drone(top["drone"]), frame=frame
+    )
+
+
+def load_problem(path: str | Path) -> Problem:
+    """Read and validate a problem JSON file. Raises :class:`ProblemError` with one line."""
+    p = Path(path)
+    if not p.exists():
+        raise ProblemError(f"{p}: file does not exist")
+    if not p.is_file():
+        raise ProblemError(f"{p}: not a file")
+    try:
+        text = p.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ProblemError(f"{p}: cannot be read ({exc})") from None
+    try:
+        data = json.loads(text, parse_constant=_reject_constant)
+    except json.JSONDecodeError as exc:
+        raise ProblemError(
+            f"{p}: not valid JSON ({exc.msg} at line {exc.lineno}, column {exc.colno})"
+        ) from None
+    except ValueError as exc:
+        raise ProblemError(f"{p}: {exc}") from None
+    return problem_from_dict(data, default_name=p.stem)
+
+
+def _reject_constant(name: str) -> float:
+    raise ValueError(f"{name} is not a finite number (NaN and Infinity are not allowed)")
+
+
+def waypoints_from_rows(rows: Sequence[Mapping[str, Any]]) -> tuple[Waypoint, ...]:
+    """Waypoints from local-frame mappings (``x_m``, ``y_m`` relative to the depot)."""
+    return tuple(
+        Waypoint(
+            id=str(r["id"]),
+            x_m=float(r["x_m"]),
+            y_m=float(r["y_m"]),
+            payload_kg=float(r["payload_kg"]),
+            deadline_s=float(r["deadline_s"]),
+            app=str(r["app"]),
+            service_s=float(r.get("service_s", 0.0)),
+        )
+        for r in rows
+    )

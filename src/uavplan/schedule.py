@@ -1,0 +1,317 @@
+"""The schedule evaluator: the one place that turns (order, speeds) into a judged plan.
+
+Semantics (every solver, report and export reads the :class:`Plan` this module builds):
+
+- The drone departs the depot at t = 0 carrying every parcel it is to drop
+  (``q_0 = W_d + sum of positive payloads``, as in the paper). Visiting a waypoint drops
+  its parcel (positive ``payload_kg``) or picks one up (negative). A skipped delivery's parcel
+  stays on board and comes back; a skipped pickup is never picked up.
+- The mass on a leg is the empty mass plus parcels not yet dropped plus parcels already
+  picked up: it depends only on the set of waypoints visited so far.
+- Leg i -> j at speed v (m/s) over distance l (m) takes ``l / v`` seconds and
+  ``P(mass, v) * l / v`` joules. At a waypoint with ``service_s`` the drone hovers that long
+  at the mass it arrived with (``hover_power_w(mass) * service_s`` joules), then departs.
+- A waypoint is met when the arrival time is at or before its deadline; a skipped waypoint is
+  missed.
+- A leg's speed must lie in [v_min, v_max] and not above the thrust-limited
+  ``max_speed_ms`` at the leg's mass, and the leg's mass must not exceed the maximum take-off
+  mass. Feasible = every leg's speed allowed and total energy <= the energy budget
+  (charge at departure minus the reserve).
+- Objective, in order: fewest missed deadlines, then fewest skipped waypoints, then least
+  energy (:attr:`Plan.objective`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from uavplan.power.kernel import max_speed_at, power_at
+from uavplan.problem import Problem
+
+ENERGY_TOL_WH = 1e-9
+"""Tolerance (Wh) on the energy budget, for floating-point sums."""
+SPEED_TOL_MS = 1e-9
+"""Tolerance (m/s) on speed limits."""
+
+
+@dataclass(frozen=True)
+class Leg:
+    """One flight between two stops ("depot" for the depot). Units: m, m/s, s, kg, Wh."""
+
+    from_id: str
+    to_id: str
+    distance_m: float
+    speed_ms: float
+    depart_s: float
+    arrive_s: float
+    mass_kg: float
+    power_w: float
+    energy_wh: float
+    hover_energy_wh: float
+    """Hover energy (Wh) spent at the destination for its service time."""
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON form: ``from``, ``to``, ``distance_m``, ``speed_ms``, ... (SI units)."""
+        return {
+            "from": self.from_id,
+            "to": self.to_id,
+            "distance_m": self.distance_m,
+            "speed_ms": self.speed_ms,
+            "depart_s": self.depart_s,
+            "arrive_s": self.arrive_s,
+            "mass_kg": self.mass_kg,
+            "power_w": self.power_w,
+            "energy_wh": self.energy_wh,
+            "hover_energy_wh": self.hover_energy_wh,
+        }
+
+
+@dataclass(frozen=True)
+class Stop:
+    """A visited waypoint: arrival (s) against its deadline (s), and the mass change (kg)."""
+
+    id: str
+    app: str
+    arrive_s: float
+    deadline_s: float
+    met: bool
+    payload_kg: float
+    service_s: float
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON form."""
+        return {
+            "id": self.id,
+            "app": self.app,
+            "arrive_s": self.arrive_s,
+            "deadline_s": self.deadline_s,
+            "met": self.met,
+            "payload_kg": self.payload_kg,
+            "service_s": self.service_s,
+        }
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A judged plan: legs, stops and figures as computed by :func:`evaluate`.
+
+    ``order`` lists the visited waypoint ids in flight order; ``speeds_ms`` has one speed per
+    leg, the return leg last. ``optimal`` is True only when a solver proved it.
+    """
+
+    problem: Problem = field(repr=False)
+    order: tuple[str, ...]
+    speeds_ms: tuple[float, ...]
+    legs: tuple[Leg, ...]
+    stops: tuple[Stop, ...]
+    skipped: tuple[str, ...]
+    met: int
+    missed: int
+    energy_wh: float
+    duration_s: float
+    feasible: bool
+    violations: tuple[str, ...]
+    apps: dict[str, dict[str, int]]
+    method: str = "evaluate"
+    optimal: bool = False
+    stats: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def energy_budget_wh(self) -> float:
+        """The budget (Wh) the plan had: charge at departure minus the reserve."""
+        return self.problem.drone.energy_budget_wh
+
+    @property
+    def remaining_wh(self) -> float:
+        """Battery energy (Wh) left on landing: capacity x initial charge - energy used."""
+        d = self.problem.drone
+        return d.battery_wh * d.initial_charge - self.energy_wh
+
+    @property
+    def objective(self) -> tuple[int, int, float]:
+        """Lexicographic key, smaller is better: (missed, skipped, energy_wh)."""
+        return (self.missed, len(self.skipped), self.energy_wh)
+
+    def with_meta(self, method: str, optimal: bool, stats: dict[str, Any]) -> Plan:
+        """The same plan labelled with the method that found it."""
+        return Plan(
+            problem=self.problem,
+            order=self.order,
+            speeds_ms=self.speeds_ms,
+            legs=self.legs,
+            stops=self.stops,
+            skipped=self.skipped,
+            met=self.met,
+            missed=self.missed,
+            energy_wh=self.energy_wh,
+            duration_s=self.duration_s,
+            feasible=self.feasible,
+            violations=self.violations,
+            apps=self.apps,
+            method=method,
+            optimal=optimal,
+            stats=stats,
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        """The plan as the JSON document ``uavplan plan --json`` prints (schema in README)."""
+        d = self.problem.drone
+        return {
+            "problem": self.problem.name,
+            "method": self.method,
+            "optimal": self.optimal,
+            "feasible": self.feasible,
+            "met": self.met,
+            "missed": self.missed,
+            "skipped": list(self.skipped),
+            "order": list(self.order),
+            "energy_wh": self.energy_wh,
+            "energy_budget_wh": self.energy_budget_wh,
+            "remaining_wh": self.remaining_wh,
+            "duration_s": self.duration_s,
+            "violations": list(self.violations),
+            "legs": [leg.to_dict() for leg in self.legs],
+            "stops": [s.to_dict() for s in self.stops],
+            "apps": self.apps,
+            "stats": self.stats,
+            "drone": {
+                "profile": d.profile,
+                "empty_mass_kg": d.empty_mass_kg,
+                "max_takeoff_mass_kg": d.max_takeoff_mass_kg,
+                "takeoff_mass_kg": self.problem.takeoff_mass_kg,
+                "battery_wh": d.battery_wh,
+                "initial_charge": d.initial_charge,
+                "reserve_wh": d.reserve_wh,
+                "energy_budget_wh": d.energy_budget_wh,
+                "speeds_ms": [float(v) for v in d.speed_levels_ms],
+            },
+        }
+
+
+def evaluate(
+    problem: Problem,
+    order: Sequence[int] | Sequence[str],
+    speeds_ms: Sequence[float],
+    *,
+    method: str = "evaluate",
+    optimal: bool = False,
+    stats: dict[str, Any] | None = None,
+) -> Plan:
+    """Judge visiting ``order`` at ``speeds_ms``: times, masses, energies, misses.
+
+    Parameters
+    ----------
+    problem: the problem.
+    order: visited waypoints in flight order, as 0-based indices into ``problem.waypoints``
+        or as ids. Waypoints not listed are skipped.
+    speeds_ms: one speed (m/s) per leg, ``len(order) + 1`` of them (the return leg last).
+
+    Raises ``ValueError`` for an order that repeats or names unknown waypoints, or a wrong
+    number of speeds; an order that breaks energy or speed limits is judged infeasible, with
+    the reasons in :attr:`Plan.violations`.
+    """
+    wps = problem.waypoints
+    index = {w.id: i for i, w in enumerate(wps)}
+    idx: list[int] = []
+    for o in order:
+        if isinstance(o, str):
+            if o not in index:
+                raise ValueError(f"order: unknown waypoint id {o!r}")
+            idx.append(index[o])
+        else:
+            i = int(o)
+            if not 0 <= i < len(wps):
+                raise ValueError(f"order: waypoint index {i} out of range")
+            idx.append(i)
+    if len(set(idx)) != len(idx):
+        raise ValueError("order: a waypoint appears twice")
+    if len(speeds_ms) != len(idx) + 1:
+        raise ValueError(
+            f"speeds_ms: need {len(idx) + 1} speeds (one per leg), got {len(speeds_ms)}"
+        )
+
+    d = problem.drone
+    kind, params = d.power.kind, d.power.params
+    dist = problem.distances_m
+    mass = problem.takeoff_mass_kg
+    t = 0.0
+    energy = 0.0
+    legs: list[Leg] = []
+    stops: list[Stop] = []
+    violations: list[str] = []
+    prev = 0  # matrix index: 0 depot, i + 1 waypoint i
+    prev_id = "depot"
+    nodes = [*idx, -1]
+    for pos, i in enumerate(nodes):
+        node = i + 1 if i >= 0 else 0
+        to_id = wps[i].id if i >= 0 else "depot"
+        v = float(speeds_ms[pos])
+        length = float(dist[prev, node])
+        vmax = float(max_speed_at(kind, params, mass))
+        if not np.isfinite(v) or v <= 0:
+            violations.append(f"leg {prev_id}->{to_id}: speed {v!r} m/s is not positive")
+            v = max(d.v_min_ms, 1e-3) if not np.isfinite(v) or v <= 0 else v
+        if v < d.v_min_ms - SPEED_TOL_MS or v > d.v_max_ms + SPEED_TOL_MS:
+            violations.append(
+                f"leg {prev_id}->{to_id}: speed {v:g} m/s outside [{d.v_min_ms:g}, {d.v_max_ms:g}]"
+            )
+        if v > vmax + SPEED_TOL_MS:
+            violations.append(
+                f"leg {prev_id}->{to_id}: speed {v:g} m/s above the thrust limit {vmax:.2f} m/s"
+                f" at {mass:.3f} kg"
+            )
+        if mass > d.max_takeoff_mass_kg + 1e-12:
+            violations.append(
+                f"leg {prev_id}->{to_id}: mass {mass:.3f} kg above the maximum take-off mass"
+            )
+        pw = float(power_at(kind, params, mass, v))
+        e_leg = pw * length / v / 3600.0
+        depart = t
+        t = t + length / v
+        energy = energy + e_leg
+        e_hover = 0.0
+        if i >= 0:
+            w = wps[i]
+            met = t <= w.deadline_s
+            stops.append(Stop(w.id, w.app, t, w.deadline_s, met, w.payload_kg, w.service_s))
+            if w.service_s > 0:
+                e_hover = float(power_at(kind, params, mass, 0.0)) * w.service_s / 3600.0
+                energy = energy + e_hover
+        legs.append(Leg(prev_id, to_id, length, v, depart, t, mass, pw, e_leg, e_hover))
+        if i >= 0:
+            t = t + wps[i].service_s
+            mass = mass - wps[i].payload_kg
+        prev, prev_id = node, to_id
+
+    budget = d.energy_budget_wh
+    if energy > budget + ENERGY_TOL_WH:
+        violations.append(f"energy {energy:.4f} Wh exceeds the budget {budget:.4f} Wh")
+    visited = set(idx)
+    skipped = tuple(w.id for i, w in enumerate(wps) if i not in visited)
+    met_count = sum(1 for s in stops if s.met)
+    apps: dict[str, dict[str, int]] = {a: {"met": 0, "missed": 0} for a in problem.apps}
+    met_ids = {s.id for s in stops if s.met}
+    for w in wps:
+        apps[w.app]["met" if w.id in met_ids else "missed"] += 1
+    return Plan(
+        problem=problem,
+        order=tuple(wps[i].id for i in idx),
+        speeds_ms=tuple(float(v) for v in speeds_ms),
+        legs=tuple(legs),
+        stops=tuple(stops),
+        skipped=skipped,
+        met=met_count,
+        missed=len(wps) - met_count,
+        energy_wh=energy,
+        duration_s=t,
+        feasible=not violations,
+        violations=tuple(violations),
+        apps=apps,
+        method=method,
+        optimal=optimal,
+        stats=dict(stats or {}),
+    )

@@ -1,0 +1,83 @@
+"""Simulated annealing seeded with the greedy plan (the paper's method, extended).
+
+State: a visiting order, which waypoints are skipped, and a speed level per leg. Moves: swap
+two stops, move one stop, reverse a segment (2-opt), skip a stop, bring a skipped one back,
+change one leg's level. The cost guides the search (misses, a little per skip, lateness,
+energy, a large penalty over budget); the best plan is kept by the true objective among
+feasible ones. Geometric cooling from ``t_start`` to ``t_end`` over ``iterations``; the
+random stream is a Park-Miller generator seeded by ``seed``, so the same seed gives the same
+plan. The best order then gets its exact best speeds (:mod:`.speeds`).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from uavplan.problem import Problem
+from uavplan.schedule import Plan
+from uavplan.solvers import greedy
+from uavplan.solvers._kernels import anneal_kernel
+from uavplan.solvers.base import arrays, plan_from_levels
+from uavplan.solvers.speeds import best_speeds
+
+name = "anneal"
+
+
+def supports(problem: Problem) -> bool:
+    """Annealing handles any size."""
+    return True
+
+
+def solve(
+    problem: Problem,
+    *,
+    time_limit_s: float = 1.0,
+    seed: int = 0,
+    iterations: int = 5000,
+    t_start: float = 1.0,
+    t_end: float = 1e-3,
+    seed_plan: Plan | None = None,
+) -> Plan:
+    """Anneal from the greedy plan (or ``seed_plan``); see the module docstring."""
+    if iterations < 0:
+        raise ValueError("iterations: must be >= 0")
+    if not 0 < t_end <= t_start:
+        raise ValueError("t_start, t_end: need 0 < t_end <= t_start")
+    t0 = time.perf_counter()
+    start = seed_plan if seed_plan is not None else greedy.solve(problem)
+    a = arrays(problem)
+    ids = {w.id: i for i, w in enumerate(problem.waypoints)}
+    visited = [ids[o] for o in start.order]
+    rest = [i for i in range(problem.n) if i not in set(visited)]
+    perm0 = np.array(visited + rest, dtype=np.int64)
+    lvl0 = np.zeros(problem.n + 1, dtype=np.int64)
+    for pos, v in enumerate(start.speeds_ms):
+        lvl0[pos] = int(np.argmin(np.abs(a.levels - v)))
+    remaining = max(time_limit_s - (time.perf_counter() - t0), 1e-3)
+    perm, nv, lvl, m, s, e, iters, accepted = anneal_kernel(
+        *a.args(), a.budget, perm0, len(visited), lvl0, iterations, t_start, t_end, seed, remaining
+    )
+    stats: dict[str, object] = {"iterations": int(iters), "accepted": int(accepted), "seed": seed}
+    if np.isfinite(e):
+        plan = plan_from_levels(
+            problem,
+            a,
+            perm,
+            nv,
+            lvl,
+            method=name,
+            optimal=False,
+            stats=stats,
+            claimed=(int(m), int(s), float(e)),
+        )
+        polished = best_speeds(problem, [int(i) for i in perm[:nv]])
+        if polished is not None and polished.objective < plan.objective:
+            plan = polished
+        if start.objective < plan.objective:
+            plan = start
+    else:
+        plan = start
+    stats["wall_ms"] = (time.perf_counter() - t0) * 1e3
+    return plan.with_meta(name, False, stats)

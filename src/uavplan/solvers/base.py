@@ -1,0 +1,124 @@
+"""What every solver shares: the problem as kernel arrays, the result check, the registry shape."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from uavplan.problem import Problem
+from uavplan.schedule import Plan, evaluate
+
+
+class SolverError(RuntimeError):
+    """A solver produced a result the evaluator does not confirm (a bug, never expected)."""
+
+
+@dataclass(frozen=True)
+class Arrays:
+    """The problem flattened for the kernels. Node 0 is the depot, node i + 1 waypoint i.
+
+    Units: dist m, pay kg, dl s, sv s, levels m/s, masses kg, budget Wh.
+    """
+
+    kind: int
+    p: NDArray[np.float64]
+    dist: NDArray[np.float64]
+    pay: NDArray[np.float64]
+    dl: NDArray[np.float64]
+    sv: NDArray[np.float64]
+    levels: NDArray[np.float64]
+    mtom: float
+    m0: float
+    budget: float
+
+    def args(
+        self,
+    ) -> tuple[
+        int,
+        NDArray[np.float64],
+        NDArray[np.float64],
+        NDArray[np.float64],
+        NDArray[np.float64],
+        NDArray[np.float64],
+        NDArray[np.float64],
+        float,
+        float,
+    ]:
+        """The leading arguments every kernel takes, in order (without the budget)."""
+        return (
+            self.kind,
+            self.p,
+            self.dist,
+            self.pay,
+            self.dl,
+            self.sv,
+            self.levels,
+            self.mtom,
+            self.m0,
+        )
+
+
+def arrays(problem: Problem) -> Arrays:
+    """Flatten a problem into :class:`Arrays`."""
+    wps = problem.waypoints
+    d = problem.drone
+    zero = np.zeros(1)
+    return Arrays(
+        kind=int(d.power.kind),
+        p=np.ascontiguousarray(d.power.params, dtype=np.float64),
+        dist=np.ascontiguousarray(problem.distances_m, dtype=np.float64),
+        pay=np.concatenate([zero, [w.payload_kg for w in wps]]).astype(np.float64),
+        dl=np.concatenate([zero, [w.deadline_s for w in wps]]).astype(np.float64),
+        sv=np.concatenate([zero, [w.service_s for w in wps]]).astype(np.float64),
+        levels=np.ascontiguousarray(d.speed_levels_ms, dtype=np.float64),
+        mtom=float(d.max_takeoff_mass_kg),
+        m0=float(problem.takeoff_mass_kg),
+        budget=float(d.energy_budget_wh),
+    )
+
+
+def plan_from_levels(
+    problem: Problem,
+    a: Arrays,
+    order: NDArray[np.int64],
+    nv: int,
+    lvl: NDArray[np.int64],
+    *,
+    method: str,
+    optimal: bool,
+    stats: dict[str, Any],
+    claimed: tuple[int, int, float] | None,
+) -> Plan:
+    """Evaluate a kernel's result and check the kernel's own figures against the evaluator."""
+    visit = [int(i) for i in order[:nv]]
+    speeds = [float(a.levels[int(k)]) for k in lvl[: nv + 1]]
+    plan = evaluate(problem, visit, speeds, method=method, optimal=optimal, stats=stats)
+    if not plan.feasible:
+        raise SolverError(f"{method}: returned an infeasible plan ({'; '.join(plan.violations)})")
+    if claimed is not None:
+        m, s, e = claimed
+        if (m, s) != (plan.missed, len(plan.skipped)) or abs(e - plan.energy_wh) > 1e-9 * max(
+            1.0, e
+        ):
+            raise SolverError(
+                f"{method}: kernel figures (missed {m}, skipped {s}, {e:.12f} Wh) differ from the"
+                f" evaluator's ({plan.missed}, {len(plan.skipped)}, {plan.energy_wh:.12f} Wh)"
+            )
+    return plan
+
+
+class Solver(Protocol):
+    """A solver: ``solve(problem, time_limit_s=..., seed=...) -> Plan``."""
+
+    name: str
+
+    def supports(self, problem: Problem) -> bool:
+        """Whether the solver can handle the problem within reason (size limits)."""
+        ...
+
+    def __call__(self, problem: Problem, *, time_limit_s: float, seed: int, **options: Any) -> Plan:
+        """Solve and return an evaluated, feasible plan."""
+        ...

@@ -1,0 +1,46 @@
+"""Brute force: every visiting sequence, each with its best per-leg speeds. For n <= 9.
+
+Enumerates every permutation of every subset of waypoints depth-first, carrying the Pareto
+labels (misses, time, energy) of each prefix so that each sequence is judged with its best
+speed levels; only sequences that exceed the energy budget are cut. The reference the
+exact solver is tested against.
+"""
+
+from __future__ import annotations
+
+import time
+
+from uavplan.problem import Problem
+from uavplan.schedule import Plan
+from uavplan.solvers._kernels import brute_kernel
+from uavplan.solvers.base import arrays, plan_from_levels
+
+name = "brute"
+MAX_N = 9
+
+
+def supports(problem: Problem) -> bool:
+    """Brute force only for n <= 9 (about e * 9! = 1e6 sequences)."""
+    return problem.n <= MAX_N
+
+
+def solve(problem: Problem, *, time_limit_s: float = 60.0, seed: int = 0) -> Plan:
+    """Optimum by enumeration; ``optimal`` is False if the time limit cut it short."""
+    if not supports(problem):
+        raise ValueError(f"brute: supports n <= {MAX_N} waypoints, got {problem.n}")
+    a = arrays(problem)
+    t0 = time.perf_counter()
+    done, order, nv, lvl, m, s, e, closed = brute_kernel(*a.args(), a.budget, time_limit_s)
+    wall = (time.perf_counter() - t0) * 1e3
+    stats = {"wall_ms": wall, "sequences": int(closed), "completed": bool(done)}
+    return plan_from_levels(
+        problem,
+        a,
+        order,
+        nv,
+        lvl,
+        method=name,
+        optimal=bool(done),
+        stats=stats,
+        claimed=(int(m), int(s), float(e)),
+    )

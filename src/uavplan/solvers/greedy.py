@@ -1,0 +1,47 @@
+"""Greedy: the paper's nearest-waypoint heuristic, once per quantized speed level.
+
+For each speed level L the drone flies to the nearest unvisited waypoint at L (or at the
+fastest level its current mass allows, if slower), skipping a waypoint when going there would
+leave too little energy to get home, and flies home at the level of least energy. The best
+of these plans (fewest misses, then skips, then energy) is kept. O(K n^2) for K levels.
+"""
+
+from __future__ import annotations
+
+import time
+
+from uavplan.problem import Problem
+from uavplan.schedule import Plan
+from uavplan.solvers._kernels import greedy_kernel
+from uavplan.solvers.base import arrays, plan_from_levels
+
+name = "greedy"
+
+
+def supports(problem: Problem) -> bool:
+    """Greedy handles any size."""
+    return True
+
+
+def solve(problem: Problem, *, time_limit_s: float = 1.0, seed: int = 0) -> Plan:
+    """Best nearest-first plan over all speed levels (``time_limit_s``, ``seed`` unused)."""
+    a = arrays(problem)
+    t0 = time.perf_counter()
+    order, nv, lvl, m, s, e, base = greedy_kernel(*a.args(), a.budget)
+    wall = (time.perf_counter() - t0) * 1e3
+    stats = {
+        "wall_ms": wall,
+        "speed_level_ms": float(a.levels[base]),
+        "levels_tried": int(a.levels.size),
+    }
+    return plan_from_levels(
+        problem,
+        a,
+        order,
+        nv,
+        lvl,
+        method=name,
+        optimal=False,
+        stats=stats,
+        claimed=(int(m), int(s), float(e)),
+    )

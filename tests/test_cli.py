@@ -1,0 +1,136 @@
+"""The command line: the README's commands, JSON output, and clear errors for bad input."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from tests.conftest import EXAMPLES
+from uavplan.cli import main
+
+
+def test_plan_default_example_prints_legs_totals_and_apps(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    assert main(["plan"]) == 0
+    out = capsys.readouterr().out
+    assert "campus-deliveries" in out and "proven optimal" in out
+    for word in ("from", "speed m/s", "dist m", "arrive", "deadline", "mass kg", "energy Wh"):
+        assert word in out
+    assert "met 6/8" in out and "skipped: castle-hill" in out
+    assert "per application" in out and "pharmacy" in out
+
+
+def test_plan_json(capsys: pytest.CaptureFixture[str]) -> None:
+    assert (
+        main(["plan", str(EXAMPLES / "five_stops_local.json"), "--json", "--method", "exact"]) == 0
+    )
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["method"] == "exact" and doc["optimal"] is True and doc["feasible"] is True
+    assert doc["met"] + doc["missed"] == 5
+    assert doc["legs"][0]["from"] == "depot"
+    assert sum(leg["energy_wh"] + leg["hover_energy_wh"] for leg in doc["legs"]) == pytest.approx(
+        doc["energy_wh"]
+    )
+    assert doc["stats"]["wall_ms"] > 0
+
+
+def test_output_file_and_methods(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "plan.json"
+    for method in ("greedy", "anneal", "brute", "exact", "auto"):
+        assert (
+            main(
+                [
+                    "plan",
+                    str(EXAMPLES / "five_stops_local.json"),
+                    "--method",
+                    method,
+                    "-o",
+                    str(out),
+                    "--seed",
+                    "2",
+                    "--time-limit",
+                    "5",
+                ]
+            )
+            == 0
+        )
+        assert json.loads(out.read_text())["method"].endswith(method) or method == "auto"
+    capsys.readouterr()
+
+
+def test_evaluate_command(capsys: pytest.CaptureFixture[str]) -> None:
+    f = str(EXAMPLES / "five_stops_local.json")
+    assert main(["evaluate", f, "--order", "C,A,B,E,D", "--speeds", "10", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["order"] == ["C", "A", "B", "E", "D"] and doc["feasible"]
+    assert main(["evaluate", f, "--order", "A,Q", "--speeds", "8"]) == 2
+    assert "unknown waypoint id 'Q'" in capsys.readouterr().err
+
+
+BAD_DOCS = {
+    "malformed": ("{", "not valid JSON"),
+    "unknown-field": (
+        '{"depot": {"x_m": 0, "y_m": 0}, "waypoints": [], "drone": "quad-1kg", "x": 1}',
+        "problem.x: unknown field",
+    ),
+    "empty": (
+        '{"depot": {"x_m": 0, "y_m": 0}, "waypoints": [], "drone": "quad-1kg"}',
+        "waypoints: the list is empty",
+    ),
+    "nan": ('{"depot": {"x_m": NaN, "y_m": 0}, "waypoints": [], "drone": "quad-1kg"}', "NaN"),
+    "profile": (
+        '{"depot": {"x_m": 0, "y_m": 0}, "waypoints": [{"id": "a", "x_m": 1, "y_m": 1,'
+        ' "payload_kg": 0,'
+        ' "deadline_s": 1, "app": "x"}], "drone": "hexa-9"}',
+        "unknown profile 'hexa-9'",
+    ),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD_DOCS))
+def test_bad_input_exit_2_one_line(
+    case: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    text, message = BAD_DOCS[case]
+    f = tmp_path / "p.json"
+    f.write_text(text)
+    out = tmp_path / "out.json"
+    assert main(["plan", str(f), "-o", str(out)]) == 2
+    captured = capsys.readouterr()
+    err = captured.err.strip()
+    assert message in err and err.startswith("error: ")
+    assert len(err.splitlines()) == 1 and "Traceback" not in captured.err
+    assert not out.exists()  # nothing half-written
+
+
+def test_bad_options_exit_2(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["plan", "--method", "fastest"]) == 2
+    assert "--method: unknown 'fastest'" in capsys.readouterr().err
+    assert main(["plan", "--time-limit", "0"]) == 2
+    assert main(["plan", "missing.json"]) == 2
+    assert "missing.json: file does not exist" in capsys.readouterr().err
+
+
+def test_console_script_runs_as_a_process() -> None:
+    res = subprocess.run(
+        [sys.executable, "-m", "uavplan", "plan", "--json", "--time-limit", "5"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    assert res.returncode == 0, res.stderr
+    assert json.loads(res.stdout)["problem"] == "campus-deliveries"
+    bad = subprocess.run(
+        [sys.executable, "-m", "uavplan", "plan", "nowhere.json"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "Traceback" not in bad.stderr
