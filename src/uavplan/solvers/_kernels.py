@@ -476,6 +476,15 @@ def _randint(state: NDArray[np.int64], n: int) -> int:
 
 
 @jit
+def _cost(miss: int, late: float, e: float, ok: bool, n: int, nv: int, budget: float) -> float:
+    """The annealer's guiding cost (see :func:`anneal_kernel`)."""
+    c = miss + 0.5 * (n - nv) + 0.3 * late + 1.0 * e / budget
+    if not ok or e > budget + E_TOL:
+        c += 10.0 + 10.0 * max(e - budget, 0.0) / budget
+    return c
+
+
+@jit
 def anneal_kernel(
     kind: int,
     p: NDArray[np.float64],
@@ -497,9 +506,10 @@ def anneal_kernel(
     time_limit: float,
 ) -> tuple[NDArray[np.int64], int, NDArray[np.int64], int, int, float, int, int]:
     """Anneal from (perm0[:nv0], lvl0). Cost = misses + 0.5 skipped + 0.3 lateness
-    + 1e-3 energy / budget, plus 10 + 10 x excess / budget when over budget; lateness sums
+    + energy / budget, plus 10 + 10 x excess / budget when over budget; lateness sums
     min(1, delay / mean deadline) over late stops, so a late visit costs less than a skip.
-    Moves: swap, insert, 2-opt reversal, skip, unskip, speed level change.
+    Moves: swap, insert, 2-opt reversal, skip, unskip (at the best of up to 6 places),
+    exchange of a visited and a skipped waypoint, speed level change.
 
     Returns (best perm, best visited count, best levels, misses, skipped, energy Wh,
     iterations run, moves accepted). The best is kept by the true objective among feasible
@@ -519,15 +529,15 @@ def anneal_kernel(
     used = np.zeros(n + 1, dtype=np.int64)
     cperm = perm.copy()
     clvl = lvl.copy()
+    tperm = perm.copy()
+    tlvl = lvl.copy()
 
     miss, late, e, ok = tour_eval(
         kind, p, dist, pay, dl, sv, levels, mtom, m0, perm, nv, lvl, used, mean_dl
     )
     lvl[: nv + 1] = used[: nv + 1]
 
-    cost = miss + 0.5 * (n - nv) + 0.3 * late + 1e-3 * e / budget
-    if not ok or e > budget + E_TOL:
-        cost += 10.0 + 10.0 * max(e - budget, 0.0) / budget
+    cost = _cost(miss, late, e, ok, n, nv, budget)
     best_perm = perm.copy()
     best_lvl = lvl.copy()
     best_nv = nv
@@ -549,7 +559,7 @@ def anneal_kernel(
         cperm[:] = perm
         clvl[:] = lvl
         cnv = nv
-        move = _randint(state, 6)
+        move = _randint(state, 7)
         if move == 0 and cnv >= 2:  # swap
             a = _randint(state, cnv)
             b = _randint(state, cnv)
@@ -583,18 +593,42 @@ def anneal_kernel(
             for q in range(a, cnv):
                 clvl[q] = clvl[q + 1]
             cnv -= 1
-        elif move == 4 and cnv < n:  # unskip: insert a skipped waypoint
+        elif move == 4 and cnv < n:  # unskip: insert a skipped waypoint at its best of <= 6 places
             a = cnv + _randint(state, n - cnv)
-            b = _randint(state, cnv + 1)
             x = cperm[a]
             cperm[a] = cperm[cnv]
-            for q in range(cnv, b, -1):
-                cperm[q] = cperm[q - 1]
-            cperm[b] = x
-            for q in range(cnv + 1, b, -1):
-                clvl[q] = clvl[q - 1]
-            clvl[b] = nlev - 1
+            cperm[cnv] = x
+            clvl[cnv + 1] = clvl[cnv]
+            clvl[cnv] = nlev - 1
             cnv += 1
+            ntry = cnv if cnv <= 6 else 6
+            best_b = cnv - 1
+            best_c = INF
+            for tr in range(ntry):
+                b = tr if cnv <= 6 else _randint(state, cnv)
+                tperm[:] = cperm
+                tlvl[:] = clvl
+                for q in range(cnv - 1, b, -1):
+                    tperm[q] = tperm[q - 1]
+                    tlvl[q] = tlvl[q - 1]
+                tperm[b] = x
+                tlvl[b] = nlev - 1
+                tm, tl, te, tok = tour_eval(
+                    kind, p, dist, pay, dl, sv, levels, mtom, m0, tperm, cnv, tlvl, used, mean_dl
+                )
+                tc = _cost(tm, tl, te, tok, n, cnv, budget)
+                if tc < best_c:
+                    best_c = tc
+                    best_b = b
+            for q in range(cnv - 1, best_b, -1):
+                cperm[q] = cperm[q - 1]
+                clvl[q] = clvl[q - 1]
+            cperm[best_b] = x
+            clvl[best_b] = nlev - 1
+        elif move == 5 and 0 < cnv < n:  # exchange a visited and a skipped waypoint
+            a = _randint(state, cnv)
+            b = cnv + _randint(state, n - cnv)
+            cperm[a], cperm[b] = cperm[b], cperm[a]
         else:  # speed level of one leg
             a = _randint(state, cnv + 1)
             if _rand(state) < 0.5:
@@ -607,10 +641,8 @@ def anneal_kernel(
             kind, p, dist, pay, dl, sv, levels, mtom, m0, cperm, cnv, clvl, used, mean_dl
         )
         clvl[: cnv + 1] = used[: cnv + 1]
-        ccost = cm + 0.5 * (n - cnv) + 0.3 * cl + 1e-3 * ce / budget
+        ccost = _cost(cm, cl, ce, cok, n, cnv, budget)
         feas = cok and ce <= budget + E_TOL
-        if not feas:
-            ccost += 10.0 + 10.0 * max(ce - budget, 0.0) / budget
         delta = ccost - cost
         if delta <= 0 or _rand(state) < np.exp(-delta / temp):
             perm[:] = cperm
