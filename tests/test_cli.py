@@ -134,3 +134,18 @@ def test_console_script_runs_as_a_process() -> None:
         check=False,
     )
     assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "Traceback" not in bad.stderr
+
+
+def test_nothing_reachable_says_so(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    doc = {
+        "depot": {"x_m": 0, "y_m": 0},
+        "waypoints": [
+            {"id": "far", "x_m": 20000, "y_m": 0, "payload_kg": 0.1, "deadline_s": 9000, "app": "a"}
+        ],
+        "drone": "quad-1kg",
+    }
+    f = tmp_path / "far.json"
+    f.write_text(json.dumps(doc))
+    assert main(["plan", str(f)]) == 0
+    out = capsys.readouterr().out
+    assert "nothing planned" in out and "met 0/1" in out

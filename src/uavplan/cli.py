@@ -17,6 +17,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
+from uavplan.formats import FormatError
 from uavplan.problem import Problem, ProblemError, load_problem
 
 try:  # typer >= 0.16 carries its own copy of click
@@ -89,6 +90,11 @@ def render_plan(plan: Plan, console: Console) -> None:
             f"{leg.energy_wh + leg.hover_energy_wh:.3f}",
         )
     console.print(legs)
+    if not plan.order:
+        console.print(
+            "[bold red]nothing planned:[/] no waypoint can be visited with a safe return within"
+            " the energy budget; every waypoint is missed"
+        )
     d = p.drone
     console.print(
         f"met {plan.met}/{p.n}, missed {plan.missed}"
@@ -125,6 +131,13 @@ def plan_cmd(
     output: Annotated[
         Path | None, typer.Option("-o", "--output", help="Also write the plan JSON here.")
     ] = None,
+    html: Annotated[
+        Path | None,
+        typer.Option("--html", help="Also write a self-contained HTML page of the plan here."),
+    ] = None,
+    png: Annotated[
+        Path | None, typer.Option("--png", help="Also draw the plan into a PNG file here.")
+    ] = None,
 ) -> None:
     """Plan the visiting order and per-leg speeds of a problem."""
     if method not in METHODS:
@@ -144,6 +157,8 @@ def plan_cmd(
     doc = plan.to_dict()
     if output is not None:
         _write_json(output, doc)
+    if html is not None or png is not None:
+        _write_pictures(plan, html, png)
     if as_json:
         typer.echo(json.dumps(doc, indent=2))
     else:
@@ -214,7 +229,7 @@ def main(argv: list[str] | None = None) -> int:
     args = sys.argv[1:] if argv is None else argv
     try:
         app(args=args, prog_name="uavplan", standalone_mode=False)
-    except (ProblemError, UserError) as exc:
+    except (ProblemError, UserError, FormatError) as exc:
         typer.echo(f"error: {exc}", err=True)
         return 2
     except click_exc.NoArgsIsHelpError:
