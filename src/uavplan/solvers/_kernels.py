@@ -98,45 +98,6 @@ def power_row(
 
 
 @jit
-def pareto_keep(
-    cm: NDArray[np.int64], ct: NDArray[np.float64], ce: NDArray[np.float64], nc: int, n_miss: int
-) -> NDArray[np.int64]:
-    """Indices of the non-dominated labels among the first ``nc`` (misses, time, energy)."""
-    order = np.argsort(ct[:nc], kind="mergesort")
-    # Within runs of equal time, order by (energy, misses) so that dominators come first.
-    i = 0
-    while i < nc:
-        j = i + 1
-        while j < nc and ct[order[j]] == ct[order[i]]:
-            j += 1
-        for a in range(i + 1, j):
-            x = order[a]
-            b = a - 1
-            while b >= i and (
-                ce[order[b]] > ce[x] or (ce[order[b]] == ce[x] and cm[order[b]] > cm[x])
-            ):
-                order[b + 1] = order[b]
-                b -= 1
-            order[b + 1] = x
-        i = j
-    best_e = np.full(n_miss + 2, INF)
-    keep = np.empty(nc, dtype=np.int64)
-    nk = 0
-    for a in range(nc):
-        x = order[a]
-        m = cm[x]
-        lim = INF
-        for q in range(min(m, n_miss + 1) + 1):
-            lim = min(lim, best_e[q])
-        if lim <= ce[x]:
-            continue
-        keep[nk] = x
-        nk += 1
-        best_e[m] = min(best_e[m], ce[x])
-    return keep[:nk]
-
-
-@jit
 def better(m1: int, s1: int, e1: float, m2: int, s2: int, e2: float) -> bool:
     """Whether objective (m1, s1, e1) is strictly better than (m2, s2, e2)."""
     if m1 != m2:
@@ -312,6 +273,175 @@ def greedy_kernel(
 
 
 # ---------------------------------------------------------------------------------------
+# Labels. A label is a row of a float64 array: (misses, time s, energy Wh, parent row,
+# speed level of the leg into it, waypoint index). Integers are stored exactly as floats.
+
+M, T, E, PAR, LVL, NODE = 0, 1, 2, 3, 4, 5
+NCOL = 6
+
+
+@jit
+def new_pool(cap: int) -> NDArray[np.float64]:
+    """A label array with room for ``cap`` rows; row 0 is the start at the depot."""
+    pool = np.zeros((max(cap, 1), NCOL))
+    pool[0, PAR] = -1.0
+    pool[0, NODE] = -1.0
+    return pool
+
+
+@jit
+def grow(pool: NDArray[np.float64], used: int, need: int) -> NDArray[np.float64]:
+    """``pool`` with room for ``need`` more rows after ``used`` (doubled when full)."""
+    cap = pool.shape[0]
+    if used + need <= cap:
+        return pool
+    while used + need > cap:
+        cap *= 2
+    out = np.empty((cap, NCOL))
+    out[:used] = pool[:used]
+    return out
+
+
+@jit
+def extend(
+    pool: NDArray[np.float64],
+    a0: int,
+    a1: int,
+    row: NDArray[np.float64],
+    levels: NDArray[np.float64],
+    length: float,
+    deadline: float,
+    service: float,
+    hover_w: float,
+    lb_home_wh: float,
+    budget: float,
+    cand: NDArray[np.float64],
+    nc: int,
+) -> int:
+    """Append to ``cand`` (from row ``nc``) every label ``pool[a0:a1]`` extended by one leg of
+    ``length`` m at each level with finite power ``row[k]`` (W), arriving against
+    ``deadline`` (s), hovering ``service`` s at ``hover_w`` W. Candidates whose energy plus
+    ``lb_home_wh`` exceeds the budget are dropped. ``cand`` must have room. Returns the new
+    candidate count."""
+    for a in range(a0, a1):
+        for k in range(levels.size):
+            pw = row[k]
+            if pw == INF:
+                continue
+            v = levels[k]
+            t2 = pool[a, T] + length / v
+            e2 = pool[a, E] + pw * length / v / 3600.0
+            m2 = pool[a, M]
+            if t2 > deadline:
+                m2 += 1.0
+            if service > 0:
+                e2 = e2 + hover_w * service / 3600.0
+            t2 = t2 + service
+            if e2 + lb_home_wh > budget + E_TOL:
+                continue
+            cand[nc, M] = m2
+            cand[nc, T] = t2
+            cand[nc, E] = e2
+            cand[nc, PAR] = a
+            cand[nc, LVL] = k
+            nc += 1
+    return nc
+
+
+@jit
+def pareto_keep(cand: NDArray[np.float64], nc: int, n_miss: int) -> NDArray[np.int64]:
+    """Rows of the non-dominated labels among ``cand[:nc]`` by (misses, time, energy)."""
+    order = np.argsort(cand[:nc, T], kind="mergesort")
+    # Within runs of equal time, order by (energy, misses) so that dominators come first.
+    i = 0
+    while i < nc:
+        j = i + 1
+        while j < nc and cand[order[j], T] == cand[order[i], T]:
+            j += 1
+        for a in range(i + 1, j):
+            x = order[a]
+            b = a - 1
+            while b >= i and (
+                cand[order[b], E] > cand[x, E]
+                or (cand[order[b], E] == cand[x, E] and cand[order[b], M] > cand[x, M])
+            ):
+                order[b + 1] = order[b]
+                b -= 1
+            order[b + 1] = x
+        i = j
+    best_e = np.full(n_miss + 2, INF)
+    keep = np.empty(nc, dtype=np.int64)
+    nk = 0
+    for a in range(nc):
+        x = order[a]
+        m = int(cand[x, M])
+        lim = INF
+        for q in range(min(m, n_miss + 1) + 1):
+            lim = min(lim, best_e[q])
+        if lim <= cand[x, E]:
+            continue
+        keep[nk] = x
+        nk += 1
+        best_e[m] = min(best_e[m], cand[x, E])
+    return keep[:nk]
+
+
+@jit
+def store(
+    pool: NDArray[np.float64],
+    used: int,
+    cand: NDArray[np.float64],
+    keep: NDArray[np.int64],
+    node: int,
+) -> tuple[NDArray[np.float64], int]:
+    """Append the candidate rows ``keep`` to the pool as labels at waypoint ``node``."""
+    pool = grow(pool, used, keep.size)
+    for x in keep:
+        for c in range(NODE):
+            pool[used, c] = cand[x, c]
+        pool[used, NODE] = node
+        used += 1
+    return pool, used
+
+
+@jit
+def trace_back(
+    pool: NDArray[np.float64], a: int, order: NDArray[np.int64], lvl: NDArray[np.int64]
+) -> int:
+    """Fill ``order`` and ``lvl`` with the waypoints and leg levels that led to label ``a``;
+    returns how many waypoints."""
+    nv = 0
+    x = a
+    while x > 0:
+        nv += 1
+        x = int(pool[x, PAR])
+    x = a
+    for d in range(nv - 1, -1, -1):
+        order[d] = int(pool[x, NODE])
+        lvl[d] = int(pool[x, LVL])
+        x = int(pool[x, PAR])
+    return nv
+
+
+@jit
+def home_bound_wh(
+    kind: int,
+    p: NDArray[np.float64],
+    mass_kg: float,
+    levels: NDArray[np.float64],
+    mtom: float,
+    length: float,
+    row: NDArray[np.float64],
+) -> tuple[float, int]:
+    """Least energy (Wh) to fly ``length`` m at ``mass_kg`` over the allowed levels, and
+    that level (inf and -1 if none is allowed)."""
+    kr = power_row(kind, p, mass_kg, levels, mtom, row, False)
+    if kr < 0:
+        return INF, -1
+    return row[kr] * length / levels[kr] / 3600.0, kr
+
+
+# ---------------------------------------------------------------------------------------
 # Best speed levels for a fixed order: a label-setting DP along the chain.
 
 
@@ -333,127 +463,75 @@ def speeds_kernel(
     """Levels for the legs of ``order[:nv]`` that minimize (misses, energy) within budget.
 
     Labels (misses, time, energy) after each stop are kept Pareto-optimal; speeds slower
-    than a level that is faster and no more costly per metre are never tried. Returns
-    (found, misses among visited, energy Wh, levels per leg, labels created).
+    than a level that is faster and no more costly per metre are never tried. A label is
+    dropped when even flying straight home from it at the least energy per metre of the
+    lightest mass still to come breaks the budget. Returns (found, misses among visited,
+    energy Wh, levels per leg, labels created).
     """
     n = dist.shape[0] - 1
     nlev = levels.size
     row = np.empty(nlev)
-    # Lightest mass reachable from each position on: for the energy bound home.
-    # Labels of all steps live in one pool; step s occupies [off[s], off[s + 1]).
-    cap = 64
-    lm = np.zeros(cap, dtype=np.int64)
-    lt = np.zeros(cap)
-    le = np.zeros(cap)
-    lpar = np.full(cap, -1, dtype=np.int64)
-    llv = np.zeros(cap, dtype=np.int64)
-    off = np.zeros(nv + 2, dtype=np.int64)
-    used = 1  # label 0: at the depot, t = 0, e = 0
+    scratch = np.empty(nlev)
+    pool = new_pool(64)
+    cand = np.empty((4 * nlev, NCOL))
+    off = np.zeros(nv + 2, dtype=np.int64)  # step s holds labels [off[s], off[s + 1])
     off[1] = 1
-    mass = m0
-    # Lower bound on the energy to get home from each stop: direct, at the least energy per
-    # metre over the lightest mass the rest of the flight can reach.
+    used = 1
     created = 1
+    mass = m0
     prev = 0
+    out = np.zeros(nv + 1, dtype=np.int64)
     for s in range(nv):
         node = order[s] + 1
         power_row(kind, p, mass, levels, mtom, row, True)
         ph = power_at(kind, p, mass, 0.0)
-        length = dist[prev, node]
         m_next = mass - pay[node]
-        kr = power_row(kind, p, m_next, levels, mtom, np.empty(nlev), False)
-        lb_home = INF
-        if kr >= 0:
-            lb_home = power_at(kind, p, m_next, levels[kr]) * dist[node, 0] / levels[kr] / 3600.0
-            # the rest of the flight may drop more parcels: bound with the empty-most mass
-            m_lb = m_next
-            for q in range(s + 1, nv):
-                if pay[order[q] + 1] > 0:
-                    m_lb = m_lb - pay[order[q] + 1]
-            kb = power_row(kind, p, m_lb, levels, mtom, np.empty(nlev), False)
-            if kb >= 0:
-                lb_home = power_at(kind, p, m_lb, levels[kb]) * dist[node, 0] / levels[kb] / 3600.0
-        a0 = off[s]
-        a1 = off[s + 1]
-        ncand = (a1 - a0) * nlev
-        cm = np.empty(ncand, dtype=np.int64)
-        ct = np.empty(ncand)
-        ce = np.empty(ncand)
-        cp = np.empty(ncand, dtype=np.int64)
-        ck = np.empty(ncand, dtype=np.int64)
-        nc = 0
-        for a in range(a0, a1):
-            for k in range(nlev):
-                pw = row[k]
-                if pw == INF:
-                    continue
-                v = levels[k]
-                t2 = lt[a] + length / v
-                e2 = le[a] + pw * length / v / 3600.0
-                m2 = lm[a]
-                if t2 > dl[node]:
-                    m2 += 1
-                if sv[node] > 0:
-                    e2 = e2 + ph * sv[node] / 3600.0
-                t2 = t2 + sv[node]
-                if e2 + lb_home > budget + E_TOL:
-                    continue
-                cm[nc] = m2
-                ct[nc] = t2
-                ce[nc] = e2
-                cp[nc] = a
-                ck[nc] = k
-                nc += 1
-        keep = pareto_keep(cm, ct, ce, nc, n)
+        m_lb = m_next  # the rest of the flight may drop more parcels: the lightest mass ahead
+        for q in range(s + 1, nv):
+            if pay[order[q] + 1] > 0:
+                m_lb = m_lb - pay[order[q] + 1]
+        lb_home, kb = home_bound_wh(kind, p, m_lb, levels, mtom, dist[node, 0], scratch)
+        if kb < 0:
+            lb_home, kb = home_bound_wh(kind, p, m_next, levels, mtom, dist[node, 0], scratch)
+        cand = grow(cand, 0, (off[s + 1] - off[s]) * nlev)
+        nc = extend(
+            pool,
+            off[s],
+            off[s + 1],
+            row,
+            levels,
+            dist[prev, node],
+            dl[node],
+            sv[node],
+            ph,
+            lb_home,
+            budget,
+            cand,
+            0,
+        )
         created += nc
-        if used + keep.size > cap:
-            while used + keep.size > cap:
-                cap *= 2
-            lm2 = np.zeros(cap, dtype=np.int64)
-            lt2 = np.zeros(cap)
-            le2 = np.zeros(cap)
-            lp2 = np.full(cap, -1, dtype=np.int64)
-            lk2 = np.zeros(cap, dtype=np.int64)
-            lm2[:used] = lm[:used]
-            lt2[:used] = lt[:used]
-            le2[:used] = le[:used]
-            lp2[:used] = lpar[:used]
-            lk2[:used] = llv[:used]
-            lm, lt, le, lpar, llv = lm2, lt2, le2, lp2, lk2
-        for x in keep:
-            lm[used] = cm[x]
-            lt[used] = ct[x]
-            le[used] = ce[x]
-            lpar[used] = cp[x]
-            llv[used] = ck[x]
-            used += 1
+        keep = pareto_keep(cand, nc, n)
+        if keep.size == 0:
+            return False, 0, INF, out, created
+        pool, used = store(pool, used, cand, keep, order[s])
         off[s + 2] = used
         mass = m_next
         prev = node
-        if keep.size == 0:
-            return False, 0, INF, np.zeros(nv + 1, dtype=np.int64), created
-    kr = power_row(kind, p, mass, levels, mtom, row, False)
-    out = np.zeros(nv + 1, dtype=np.int64)
-    if kr < 0:
-        return False, 0, INF, out, created
-    back = dist[prev, 0]
-    e_home = row[kr] * back / levels[kr] / 3600.0
+    e_home, kr = home_bound_wh(kind, p, mass, levels, mtom, dist[prev, 0], row)
     best = -1
     bm = n + 1
     be = INF
     for a in range(off[nv], off[nv + 1]):
-        e_tot = le[a] + e_home
-        if e_tot <= budget + E_TOL and (lm[a] < bm or (lm[a] == bm and e_tot < be)):
+        e_tot = pool[a, E] + e_home
+        m = int(pool[a, M])
+        if e_tot <= budget + E_TOL and (m < bm or (m == bm and e_tot < be)):
             best = a
-            bm = lm[a]
+            bm = m
             be = e_tot
     if best < 0:
         return False, 0, INF, out, created
+    trace_back(pool, best, np.empty(nv, dtype=np.int64), out)
     out[nv] = kr
-    a = best
-    for s in range(nv - 1, -1, -1):
-        out[s] = llv[a]
-        a = lpar[a]
     return True, bm, be, out, created
 
 
@@ -681,7 +759,8 @@ def brute_kernel(
 ) -> tuple[bool, NDArray[np.int64], int, NDArray[np.int64], int, int, float, int]:
     """Depth-first enumeration of every visiting sequence (every permutation of every
     subset), carrying the Pareto labels of each prefix so that each sequence gets its best
-    per-leg speeds; each prefix is closed by flying home at least energy.
+    per-leg speeds; each prefix is closed by flying home at least energy. Only labels over
+    the energy budget are cut.
 
     Returns (completed, order, visited count, levels per leg, misses, skipped, energy Wh,
     sequences closed).
@@ -689,17 +768,12 @@ def brute_kernel(
     n = dist.shape[0] - 1
     nlev = levels.size
     row = np.empty(nlev)
-    cap = 1024
-    lm = np.zeros(cap, dtype=np.int64)
-    lt = np.zeros(cap)
-    le = np.zeros(cap)
-    lpar = np.full(cap, -1, dtype=np.int64)
-    llv = np.zeros(cap, dtype=np.int64)
-    off = np.zeros(n + 2, dtype=np.int64)
-    off[0] = 0
-    off[1] = 1  # the depot label
+    pool = new_pool(1024)
+    cand = np.empty((1024 * nlev, NCOL))
+    off = np.zeros(n + 2, dtype=np.int64)  # depth d holds labels [off[d], off[d + 1])
+    off[1] = 1
     path = np.zeros(n + 1, dtype=np.int64)  # path[d]: node at depth d (path[0] = depot)
-    nxt = np.zeros(n + 2, dtype=np.int64)  # next candidate node to try at each depth
+    nxt = np.zeros(n + 2, dtype=np.int64)  # next node to try at each depth
     massd = np.zeros(n + 2)
     inpath = np.zeros(n + 1, dtype=np.bool_)
     massd[0] = m0
@@ -716,11 +790,6 @@ def brute_kernel(
     nxt[0] = 1
     t0 = now()
     completed = True
-    cm = np.empty(cap * nlev, dtype=np.int64)
-    ct = np.empty(cap * nlev)
-    ce = np.empty(cap * nlev)
-    cp = np.empty(cap * nlev, dtype=np.int64)
-    ck = np.empty(cap * nlev, dtype=np.int64)
     while depth >= 0:
         if (closed & 1023) == 0 and time_limit > 0 and now() - t0 > time_limit:
             completed = False
@@ -734,97 +803,37 @@ def brute_kernel(
                 inpath[path[depth + 1]] = False
             continue
         nxt[depth] = j + 1
-        # extend the labels of depth `depth` by the leg path[depth] -> j
         mass = massd[depth]
-        prev = path[depth]
         power_row(kind, p, mass, levels, mtom, row, True)
         ph = power_at(kind, p, mass, 0.0)
-        length = dist[prev, j]
-        m_next = mass - pay[j]
         a0 = off[depth]
         a1 = off[depth + 1]
-        need = (a1 - a0) * nlev
-        if need > cm.size:
-            cm = np.empty(need, dtype=np.int64)
-            ct = np.empty(need)
-            ce = np.empty(need)
-            cp = np.empty(need, dtype=np.int64)
-            ck = np.empty(need, dtype=np.int64)
-        nc = 0
-        for a in range(a0, a1):
-            for k in range(nlev):
-                pw = row[k]
-                if pw == INF:
-                    continue
-                v = levels[k]
-                t2 = lt[a] + length / v
-                e2 = le[a] + pw * length / v / 3600.0
-                m2 = lm[a]
-                if t2 > dl[j]:
-                    m2 += 1
-                if sv[j] > 0:
-                    e2 = e2 + ph * sv[j] / 3600.0
-                t2 = t2 + sv[j]
-                if e2 > budget + E_TOL:
-                    continue
-                cm[nc] = m2
-                ct[nc] = t2
-                ce[nc] = e2
-                cp[nc] = a
-                ck[nc] = k
-                nc += 1
+        cand = grow(cand, 0, (a1 - a0) * nlev)
+        nc = extend(
+            pool, a0, a1, row, levels, dist[path[depth], j], dl[j], sv[j], ph, 0.0, budget, cand, 0
+        )
         if nc == 0:
             continue
-        keep = pareto_keep(cm, ct, ce, nc, n)
-        used = a1
-        if used + keep.size > cap:
-            while used + keep.size > cap:
-                cap *= 2
-            lm2 = np.zeros(cap, dtype=np.int64)
-            lt2 = np.zeros(cap)
-            le2 = np.zeros(cap)
-            lp2 = np.full(cap, -1, dtype=np.int64)
-            lk2 = np.zeros(cap, dtype=np.int64)
-            lm2[:used] = lm[:used]
-            lt2[:used] = lt[:used]
-            le2[:used] = le[:used]
-            lp2[:used] = lpar[:used]
-            lk2[:used] = llv[:used]
-            lm, lt, le, lpar, llv = lm2, lt2, le2, lp2, lk2
-        for x in keep:
-            lm[used] = cm[x]
-            lt[used] = ct[x]
-            le[used] = ce[x]
-            lpar[used] = cp[x]
-            llv[used] = ck[x]
-            used += 1
+        keep = pareto_keep(cand, nc, n)
+        pool, used = store(pool, a1, cand, keep, j - 1)
         depth += 1
         path[depth] = j
         inpath[j] = True
-        massd[depth] = m_next
+        massd[depth] = mass - pay[j]
         off[depth + 1] = used
         nxt[depth] = 1
-        # close this sequence: fly home at least energy
-        kr = power_row(kind, p, m_next, levels, mtom, row, False)
         closed += 1
-        if kr >= 0:
-            e_home = row[kr] * dist[j, 0] / levels[kr] / 3600.0
-            skipped = n - depth
-            for a in range(off[depth], used):
-                e_tot = le[a] + e_home
-                if e_tot <= budget + E_TOL and better(
-                    lm[a] + skipped, skipped, e_tot, best_m, best_s, best_e
-                ):
-                    best_m = lm[a] + skipped
-                    best_s = skipped
-                    best_e = e_tot
-                    best_nv = depth
-                    best_lvl[depth] = kr
-                    x = a
-                    for d in range(depth, 0, -1):
-                        best_order[d - 1] = path[d] - 1
-                        best_lvl[d - 1] = llv[x]
-                        x = lpar[x]
+        e_home, kr = home_bound_wh(kind, p, massd[depth], levels, mtom, dist[j, 0], row)
+        skipped = n - depth
+        for a in range(a1, used):
+            e_tot = pool[a, E] + e_home
+            m = int(pool[a, M]) + skipped
+            if e_tot <= budget + E_TOL and better(m, skipped, e_tot, best_m, best_s, best_e):
+                best_m = m
+                best_s = skipped
+                best_e = e_tot
+                best_nv = trace_back(pool, a, best_order, best_lvl)
+                best_lvl[depth] = kr
     return completed, best_order, best_nv, best_lvl, best_m, best_s, best_e, closed
 
 
@@ -863,82 +872,58 @@ def exact_kernel(
     ns = 1 << n
     nlev = levels.size
     vtop = levels[nlev - 1]
-    mass = np.empty(ns)
+    mass = np.empty(ns)  # carried mass after visiting set S (kg)
+    drem = np.empty(ns)  # parcels still to deliver after visiting S (kg)
     mass[0] = m0
-    deliv_total = 0.0
+    drem[0] = 0.0
     for j in range(1, n + 1):
         if pay[j] > 0:
-            deliv_total += pay[j]
-    drem = np.empty(ns)  # parcels still to deliver after visiting S (kg)
-    drem[0] = deliv_total
-    bitidx = np.empty(ns, dtype=np.int64)
+            drem[0] += pay[j]
+    have_pickups = False
+    for j in range(1, n + 1):
+        if pay[j] < 0:
+            have_pickups = True
     for s in range(1, ns):
         low = s & (-s)
         b = 0
         while (1 << b) != low:
             b += 1
-        bitidx[s] = b
         mass[s] = mass[s ^ low] - pay[b + 1]
         drem[s] = drem[s ^ low] - (pay[b + 1] if pay[b + 1] > 0 else 0.0)
-    # power tables per visited set: flight levels (dominated ones removed), hover, return
+    # per visited set: power at each useful level, hover power, the least-energy way home,
+    # and the least energy per metre at the lightest mass any completion can reach (J/m)
     pw = np.empty((ns, nlev))
     hov = np.empty(ns)
     ret_p = np.empty(ns)
     ret_v = np.empty(ns)
-    lb_epm = np.empty(ns)  # least energy per metre (J/m) over the lightest reachable mass
+    lb_epm = np.empty(ns)
     row = np.empty(nlev)
-    have_pickups = False
-    for j in range(1, n + 1):
-        if pay[j] < 0:
-            have_pickups = True
-    lb_empty = INF
     for s in range(ns):
         kr = power_row(kind, p, mass[s], levels, mtom, row, True)
-        for k in range(nlev):
-            pw[s, k] = row[k]
+        pw[s, :] = row
         hov[s] = power_at(kind, p, mass[s], 0.0)
-        if kr >= 0:
-            ret_p[s] = row[kr]
-            ret_v[s] = levels[kr]
-        else:
-            ret_p[s] = INF
-            ret_v[s] = 1.0
-        m_lb = mass[s] - drem[s]
+        ret_p[s] = row[kr] if kr >= 0 else INF
+        ret_v[s] = levels[kr] if kr >= 0 else 1.0
         if have_pickups or s == 0:
-            kb = power_row(kind, p, m_lb, levels, mtom, row, False)
-            val = row[kb] / levels[kb] if kb >= 0 else 0.0
-            if s == 0:
-                lb_empty = val
-            lb_epm[s] = val
+            kb = power_row(kind, p, mass[s] - drem[s], levels, mtom, row, False)
+            lb_epm[s] = row[kb] / levels[kb] if kb >= 0 else 0.0
         else:
-            lb_epm[s] = lb_empty
-    # label pool
-    cap = 1 << 12
-    lm = np.zeros(cap, dtype=np.int64)
-    lt = np.zeros(cap)
-    le = np.zeros(cap)
-    lpar = np.full(cap, -1, dtype=np.int64)
-    llv = np.zeros(cap, dtype=np.int64)
-    lnode = np.zeros(cap, dtype=np.int64)
+            lb_epm[s] = lb_epm[0]
+    pool = new_pool(1 << 12)
+    used = 1
+    cand = np.empty((4 * nlev, NCOL))
     start = np.zeros(ns * n, dtype=np.int64)
     cnt = np.zeros(ns * n, dtype=np.int64)
-    used = 0
     created = 0
     best_m = ub_m
     best_s = ub_s
     best_e = ub_e
-    best_label = -2  # -2: the incumbent stands; >= 0: a label of the pool; -1: fly nowhere
+    best_label = -2  # -2: the incumbent stands; -1: fly nowhere; > 0: a label of the pool
     if better(n, n, 0.0, best_m, best_s, best_e):
         best_m = n
         best_s = n
         best_e = 0.0
         best_label = -1
-    ccap = 4 * nlev
-    cm = np.empty(ccap, dtype=np.int64)
-    ct = np.empty(ccap)
-    ce = np.empty(ccap)
-    cp = np.empty(ccap, dtype=np.int64)
-    ck = np.empty(ccap, dtype=np.int64)
     status = 0
     t0 = now()
     for s in range(1, ns):
@@ -956,142 +941,95 @@ def exact_kernel(
                 continue
             sp = s ^ (1 << j)
             node = j + 1
-            # how many candidates at most
+            lbhome = dist[node, 0] * lb_epm[s] / 3600.0
+            nc = 0
             if sp == 0:
-                npred = 1
+                cand = grow(cand, 0, nlev)
+                nc = extend(
+                    pool,
+                    0,
+                    1,
+                    pw[0],
+                    levels,
+                    dist[0, node],
+                    dl[node],
+                    sv[node],
+                    hov[0],
+                    lbhome,
+                    budget,
+                    cand,
+                    0,
+                )
             else:
                 npred = 0
                 for i in range(n):
                     if (sp >> i) & 1:
                         npred += cnt[sp * n + i]
-            if npred == 0:
-                continue
-            if npred * nlev > ccap:
-                ccap = 2 * npred * nlev
-                cm = np.empty(ccap, dtype=np.int64)
-                ct = np.empty(ccap)
-                ce = np.empty(ccap)
-                cp = np.empty(ccap, dtype=np.int64)
-                ck = np.empty(ccap, dtype=np.int64)
-            lbhome = dist[node, 0] * lb_epm[s] / 3600.0
-            nc = 0
-            for i in range(-1, n):
-                if i < 0:
-                    if sp != 0:
-                        continue
-                    a0 = -1
-                    a1 = 0
-                    src = 0
-                else:
-                    if not (sp >> i) & 1:
-                        continue
-                    a0 = start[sp * n + i]
-                    a1 = a0 + cnt[sp * n + i]
-                    src = i + 1
-                length = dist[src, node]
-                for a in range(a0, a1):
-                    if a < 0:
-                        bm = 0
-                        bt = 0.0
-                        be = 0.0
-                    else:
-                        bm = lm[a]
-                        bt = lt[a]
-                        be = le[a]
-                    for k in range(nlev):
-                        pk = pw[sp, k]
-                        if pk == INF:
-                            continue
-                        v = levels[k]
-                        t2 = bt + length / v
-                        e2 = be + pk * length / v / 3600.0
-                        m2 = bm
-                        if t2 > dl[node]:
-                            m2 += 1
-                        if sv[node] > 0:
-                            e2 = e2 + hov[sp] * sv[node] / 3600.0
-                        t2 = t2 + sv[node]
-                        if e2 + lbhome > budget + E_TOL:
-                            continue
-                        # misses that no completion can avoid
-                        mlb = m2
-                        for q in range(n):
-                            if not (s >> q) & 1 and t2 + dist[node, q + 1] / vtop > dl[q + 1]:
-                                mlb += 1
-                        if mlb > best_m:
-                            continue
-                        if mlb == best_m and best_s == 0 and e2 + lbhome >= best_e - 1e-12:
-                            continue
-                        cm[nc] = m2
-                        ct[nc] = t2
-                        ce[nc] = e2
-                        cp[nc] = a
-                        ck[nc] = k
-                        nc += 1
+                cand = grow(cand, 0, npred * nlev)
+                for i in range(n):
+                    if (sp >> i) & 1 and cnt[sp * n + i] > 0:
+                        a0 = start[sp * n + i]
+                        nc = extend(
+                            pool,
+                            a0,
+                            a0 + cnt[sp * n + i],
+                            pw[sp],
+                            levels,
+                            dist[i + 1, node],
+                            dl[node],
+                            sv[node],
+                            hov[sp],
+                            lbhome,
+                            budget,
+                            cand,
+                            nc,
+                        )
             created += nc
-            if nc == 0:
+            # misses no completion can avoid: unvisited waypoints out of reach in time
+            w = 0
+            for c in range(nc):
+                t2 = cand[c, T]
+                mlb = int(cand[c, M])
+                for q in range(n):
+                    if not (s >> q) & 1 and t2 + dist[node, q + 1] / vtop > dl[q + 1]:
+                        mlb += 1
+                if mlb > best_m:
+                    continue
+                if mlb == best_m and best_s == 0 and cand[c, E] + lbhome >= best_e - 1e-12:
+                    continue
+                if w != c:
+                    cand[w, :] = cand[c, :]
+                w += 1
+            if w == 0:
                 continue
-            keep = pareto_keep(cm, ct, ce, nc, n)
-            nk = keep.size
-            if used + nk > cap:
-                newcap = cap
-                while used + nk > newcap:
-                    newcap *= 2
-                if newcap > max_labels:
-                    status = 3
-                    break
-                lm2 = np.zeros(newcap, dtype=np.int64)
-                lt2 = np.zeros(newcap)
-                le2 = np.zeros(newcap)
-                lp2 = np.full(newcap, -1, dtype=np.int64)
-                lk2 = np.zeros(newcap, dtype=np.int64)
-                ln2 = np.zeros(newcap, dtype=np.int64)
-                lm2[:used] = lm[:used]
-                lt2[:used] = lt[:used]
-                le2[:used] = le[:used]
-                lp2[:used] = lpar[:used]
-                lk2[:used] = llv[:used]
-                ln2[:used] = lnode[:used]
-                lm, lt, le, lpar, llv, lnode = lm2, lt2, le2, lp2, lk2, ln2
-                cap = newcap
-            start[s * n + j] = used
-            cnt[s * n + j] = nk
+            keep = pareto_keep(cand, w, n)
+            if used + keep.size > max_labels:
+                status = 3
+                break
+            first = used
+            pool, used = store(pool, used, cand, keep, j)
+            start[s * n + j] = first
+            cnt[s * n + j] = keep.size
             e_home = ret_p[s] * dist[node, 0] / ret_v[s] / 3600.0
-            for x in keep:
-                lm[used] = cm[x]
-                lt[used] = ct[x]
-                le[used] = ce[x]
-                lpar[used] = cp[x]
-                llv[used] = ck[x]
-                lnode[used] = j
-                e_tot = ce[x] + e_home
-                if e_tot <= budget + E_TOL and better(
-                    cm[x] + skipped, skipped, e_tot, best_m, best_s, best_e
-                ):
-                    best_m = cm[x] + skipped
+            for a in range(first, used):
+                e_tot = pool[a, E] + e_home
+                m = int(pool[a, M]) + skipped
+                if e_tot <= budget + E_TOL and better(m, skipped, e_tot, best_m, best_s, best_e):
+                    best_m = m
                     best_s = skipped
                     best_e = e_tot
-                    best_label = used
-                used += 1
+                    best_label = a
         if status == 3:
             break
     order = np.zeros(n, dtype=np.int64)
     lvls = np.zeros(n + 1, dtype=np.int64)
     nv = 0
-    if best_label >= 0:
-        a = best_label
-        while a >= 0:
-            nv += 1
-            a = lpar[a]
-        a = best_label
+    if best_label > 0:
+        nv = trace_back(pool, best_label, order, lvls)
         sfin = 0
-        for d in range(nv - 1, -1, -1):
-            order[d] = lnode[a]
-            lvls[d] = llv[a]
-            sfin |= 1 << lnode[a]
-            a = lpar[a]
-        kr = power_row(kind, p, mass[sfin], levels, mtom, row, False)
-        lvls[nv] = kr
+        for d in range(nv):
+            sfin |= 1 << order[d]
+        lvls[nv] = power_row(kind, p, mass[sfin], levels, mtom, row, False)
     elif best_label == -1:
         kr = power_row(kind, p, m0, levels, mtom, row, False)
         lvls[0] = kr if kr >= 0 else 0
