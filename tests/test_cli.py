@@ -21,7 +21,7 @@ def test_plan_default_example_prints_legs_totals_and_apps(
     assert "campus-deliveries" in out and "proven optimal" in out
     for word in ("from", "speed m/s", "dist m", "arrive", "deadline", "mass kg", "energy Wh"):
         assert word in out
-    assert "met 6/8" in out and "skipped: castle-hill" in out
+    assert "met 6/8" in out and "missed 2" in out
     assert "per application" in out and "pharmacy" in out
 
 

@@ -17,7 +17,10 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
+from uavplan.bench.cli import bench_app
 from uavplan.formats import FormatError
+from uavplan.power.cli import power_app
+from uavplan.power.profiles import ProfileError
 from uavplan.problem import Problem, ProblemError, load_problem
 
 try:  # typer >= 0.16 carries its own copy of click
@@ -35,6 +38,8 @@ app = typer.Typer(
     help="Payload-mass-aware trajectory planning for multi-user delivery drones.",
     pretty_exceptions_enable=False,
 )
+app.add_typer(bench_app, name="bench")
+app.add_typer(power_app, name="power")
 
 
 class UserError(Exception):
@@ -155,10 +160,10 @@ def plan_cmd(
     except ValueError as exc:
         raise UserError(str(exc)) from None
     doc = plan.to_dict()
-    if output is not None:
-        _write_json(output, doc)
     if html is not None or png is not None:
         _write_pictures(plan, html, png)
+    if output is not None:
+        _write_json(output, doc)
     if as_json:
         typer.echo(json.dumps(doc, indent=2))
     else:
@@ -208,6 +213,128 @@ def profiles_cmd() -> None:
         )
 
 
+def _write_pictures(plan: Plan, html: Path | None, png: Path | None) -> None:
+    """The ``--html`` page and ``--png`` picture of a plan (each written atomically)."""
+    from uavplan.formats import require
+    from uavplan.formats.export import export
+    from uavplan.formats.mission import MissionOptions
+
+    if html is not None:  # both libraries first: a missing one stops before any write
+        require("plotly", "html")
+    if png is not None:
+        require("matplotlib", "plot")
+    if html is not None:
+        export(plan, "html", MissionOptions(), html)
+    if png is not None:
+        export(plan, "png", MissionOptions(), png)
+
+
+@app.command("export")
+def export_cmd(
+    plan_file: Annotated[
+        Path, typer.Argument(help="Plan JSON (from uavplan plan -o), or a problem JSON to plan.")
+    ],
+    problem: Annotated[
+        Path | None,
+        typer.Option(
+            "--problem", help="The problem the plan JSON was made for (needed for a plan JSON)."
+        ),
+    ] = None,
+    fmt: Annotated[
+        str, typer.Option("--format", "-f", help="qgc, wpl, mavlink, geojson, html or png.")
+    ] = "qgc",
+    output: Annotated[
+        Path | None, typer.Option("-o", "--output", help="File to write; default: stdout.")
+    ] = None,
+    altitude: Annotated[
+        float, typer.Option("--altitude", help="Cruise altitude above home (m).")
+    ] = 30.0,
+    min_hold: Annotated[
+        float, typer.Option("--min-hold", help="Least hover at each stop (s).")
+    ] = 2.0,
+    release: Annotated[
+        str, typer.Option("--release", help="Payload release: gripper, winch, servo or none.")
+    ] = "gripper",
+    firmware: Annotated[str, typer.Option("--firmware", help="px4 or ardupilot.")] = "px4",
+    vehicle: Annotated[
+        str, typer.Option("--vehicle", help="MAV_TYPE name, e.g. quadrotor, hexarotor.")
+    ] = "quadrotor",
+    origin: Annotated[
+        str | None,
+        typer.Option("--origin", help="LAT,LON of the depot, for a local-frame (x_m/y_m) problem."),
+    ] = None,
+    home_alt: Annotated[
+        float, typer.Option("--home-alt", help="Home altitude above mean sea level (m).")
+    ] = 0.0,
+    tiles: Annotated[
+        bool, typer.Option("--tiles/--no-tiles", help="HTML: map tiles under a WGS84 route.")
+    ] = True,
+) -> None:
+    """Write a plan as a mission file (QGroundControl .plan, WPL, MAVLink items), GeoJSON,
+    an HTML page or a PNG."""
+    from uavplan.formats.export import export
+    from uavplan.formats.mission import MissionOptions, parse_origin
+    from uavplan.formats.planfile import load_plan_json, plan_doc_kind
+
+    options = MissionOptions(
+        altitude_m=altitude,
+        min_hold_s=min_hold,
+        release=release,
+        firmware=firmware,
+        vehicle=vehicle,
+        origin=parse_origin(origin),
+        home_alt_m=home_alt,
+    )
+    if plan_doc_kind(plan_file) == "problem":
+        if problem is not None:
+            raise UserError(f"--problem: {plan_file} is itself a problem; give one or the other")
+        plan = solve(load_problem(plan_file), "auto", time_limit_s=1.0, seed=0)
+    else:
+        if problem is None:
+            raise UserError(
+                f"--problem: needed to export the plan {plan_file} (the problem it was made for)"
+            )
+        plan = load_plan_json(plan_file, load_problem(problem))
+    text = export(plan, fmt, options, output, show_tiles=tiles)
+    if text is not None:
+        typer.echo(text, nl=False)
+
+
+@app.command("import-plan")
+def import_plan_cmd(
+    mission: Annotated[Path, typer.Argument(help="QGroundControl .plan file.")],
+    requests: Annotated[
+        Path,
+        typer.Option(
+            "--requests", help="CSV or JSON: seq or id, payload_kg, deadline_s, app, service_s."
+        ),
+    ],
+    output: Annotated[
+        Path | None, typer.Option("-o", "--output", help="Problem JSON to write; default: stdout.")
+    ] = None,
+    drone: Annotated[str, typer.Option("--drone", help="Drone profile name.")] = "quad-1kg",
+    name: Annotated[
+        str | None, typer.Option("--name", help="Problem name; default: the plan's file name.")
+    ] = None,
+) -> None:
+    """Make a problem from a QGroundControl plan (home and NAV_WAYPOINTs) and a requests table."""
+    from uavplan.formats.qgc import load_plan_file, read_sidecar, to_problem_dict
+    from uavplan.problem import problem_from_dict
+
+    contents = load_plan_file(mission)
+    rows = read_sidecar(requests)
+    doc = to_problem_dict(
+        contents, rows, name=name or mission.stem, drone=drone, sidecar=str(requests)
+    )
+    problem_from_dict(doc)  # validate before writing anything
+    for line in contents.ignored:
+        typer.echo(f"ignored {line}", err=True)
+    if output is not None:
+        _write_json(output, doc)
+    else:
+        typer.echo(json.dumps(doc, indent=2))
+
+
 def _console() -> Console:
     """A console as wide as the terminal, or 160 columns when output is not a terminal."""
     return Console(width=None if sys.stdout.isatty() else 160)
@@ -229,7 +356,7 @@ def main(argv: list[str] | None = None) -> int:
     args = sys.argv[1:] if argv is None else argv
     try:
         app(args=args, prog_name="uavplan", standalone_mode=False)
-    except (ProblemError, UserError, FormatError) as exc:
+    except (ProblemError, UserError, FormatError, ProfileError) as exc:
         typer.echo(f"error: {exc}", err=True)
         return 2
     except click_exc.NoArgsIsHelpError:

@@ -11,13 +11,19 @@ import numpy as np
 from numpy.typing import NDArray
 
 from uavplan._jit import jit
+from uavplan.power.dorling import dorling_max_speed, dorling_power
+from uavplan.power.liu import liu_max_speed, liu_power
 from uavplan.power.physics import physics_max_speed, physics_power
+from uavplan.power.poly import poly_max_speed, poly_power
 from uavplan.power.table import table_max_speed, table_power
 from uavplan.power.thrust_current import tc_max_speed, tc_power
 
 PHYSICS = 0
 THRUST_CURRENT = 1
 TABLE = 2
+LIU = 3
+DORLING = 4
+POLY = 5
 
 
 @jit
@@ -27,6 +33,12 @@ def power_at(kind: int, p: NDArray[np.float64], mass_kg: float, speed_ms: float)
         return physics_power(p, mass_kg, speed_ms)
     if kind == THRUST_CURRENT:
         return tc_power(p, mass_kg, speed_ms)
+    if kind == LIU:
+        return liu_power(p, mass_kg, speed_ms)
+    if kind == DORLING:
+        return dorling_power(p, mass_kg, speed_ms)
+    if kind == POLY:
+        return poly_power(p, mass_kg, speed_ms)
     return table_power(p, mass_kg, speed_ms)
 
 
@@ -37,6 +49,12 @@ def max_speed_at(kind: int, p: NDArray[np.float64], mass_kg: float) -> float:
         return physics_max_speed(p, mass_kg)
     if kind == THRUST_CURRENT:
         return tc_max_speed(p, mass_kg)
+    if kind == LIU:
+        return liu_max_speed(p, mass_kg)
+    if kind == DORLING:
+        return dorling_max_speed(p, mass_kg)
+    if kind == POLY:
+        return poly_max_speed(p, mass_kg)
     return table_max_speed(p, mass_kg)
 
 

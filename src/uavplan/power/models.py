@@ -9,8 +9,17 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from uavplan.power import physics, table, thrust_current
-from uavplan.power.kernel import PHYSICS, TABLE, THRUST_CURRENT, max_speed_many, power_many
+from uavplan.power import dorling, liu, physics, poly, table, thrust_current
+from uavplan.power.kernel import (
+    DORLING,
+    LIU,
+    PHYSICS,
+    POLY,
+    TABLE,
+    THRUST_CURRENT,
+    max_speed_many,
+    power_many,
+)
 
 FloatOrArray = float | NDArray[np.float64]
 
@@ -173,6 +182,72 @@ def tabulate(
     return KernelPowerModel(TABLE, table.pack(m, v, pw, vmax), name=name)
 
 
+def liu_model(params: Mapping[str, Any], name: str = "liu-2017") -> KernelPowerModel:
+    """Build Liu et al. (2017)'s model from named parameters (see :mod:`.liu`)."""
+    values = {k: _value(v, f"power_model.params.{k}") for k, v in params.items()}
+    return KernelPowerModel(LIU, liu.pack(values), name=name, meta=dict(params))
+
+
+def dorling_model(
+    params: Mapping[str, Any], *, linear: bool = False, name: str = "dorling-2017"
+) -> KernelPowerModel:
+    """Build Dorling et al. (2017)'s hover model, or its linear form (see :mod:`.dorling`)."""
+    values = {k: _value(v, f"power_model.params.{k}") for k, v in params.items()}
+    return KernelPowerModel(
+        DORLING, dorling.pack(values, linear=linear), name=name, meta=dict(params)
+    )
+
+
+def poly_model(spec: Mapping[str, Any], name: str = "poly") -> KernelPowerModel:
+    """Build a fitted ``P(m, v)`` polynomial from a profile section (see :mod:`.poly`).
+
+    ``spec`` holds ``coefficients`` (2 rows of 4: ``c_ij`` multiplies ``m^i v^j``, W),
+    ``v_cap_ms`` and ``max_mass_kg``.
+    """
+    try:
+        rows = spec["coefficients"]
+        coefs = [[_value(c, "power_model.coefficients") for c in row] for row in rows]
+        vec = poly.pack(
+            coefs,
+            _value(spec["v_cap_ms"], "power_model.v_cap_ms"),
+            _value(spec["max_mass_kg"], "power_model.max_mass_kg"),
+        )
+    except KeyError as exc:
+        raise ValueError(f"power_model: missing field {exc.args[0]!r}") from None
+    except TypeError:
+        raise ValueError("power_model.coefficients: needs 2 rows of 4 numbers") from None
+    return KernelPowerModel(POLY, vec, name=name, meta=dict(spec))
+
+
+def table_model(spec: Mapping[str, Any], name: str = "table") -> KernelPowerModel:
+    """Build a bilinear table from a profile section: ``mass_grid_kg``, ``speed_grid_ms``,
+    ``power_w`` (rows per mass, W) and ``max_speed_ms`` (per grid mass)."""
+    try:
+        vec = table.pack(
+            np.asarray(spec["mass_grid_kg"], np.float64),
+            np.asarray(spec["speed_grid_ms"], np.float64),
+            np.asarray(spec["power_w"], np.float64),
+            np.asarray(spec["max_speed_ms"], np.float64),
+        )
+    except KeyError as exc:
+        raise ValueError(f"power_model: missing field {exc.args[0]!r}") from None
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"power_model: {exc}") from None
+    return KernelPowerModel(TABLE, vec, name=name, meta=dict(spec))
+
+
+MODEL_TYPES = (
+    "physics",
+    "thrust_current",
+    "table",
+    "liu2017",
+    "dorling2017",
+    "dorling2017_linear",
+    "poly",
+)
+"""Values of a profile's ``power_model.type``."""
+
+
 def from_spec(spec: Mapping[str, Any], name: str) -> KernelPowerModel:
     """Build a model from a profile's ``power_model`` section (``type`` picks the family)."""
     kind = spec.get("type")
@@ -180,4 +255,12 @@ def from_spec(spec: Mapping[str, Any], name: str) -> KernelPowerModel:
         return physics_model(spec.get("params", {}), name=name)
     if kind == "thrust_current":
         return thrust_current_model(spec, name=name)
-    raise ValueError(f"power_model.type: unknown {kind!r} (known: physics, thrust_current)")
+    if kind == "liu2017":
+        return liu_model(spec.get("params", {}), name=name)
+    if kind in ("dorling2017", "dorling2017_linear"):
+        return dorling_model(spec.get("params", {}), linear=kind == "dorling2017_linear", name=name)
+    if kind == "poly":
+        return poly_model(spec, name=name)
+    if kind == "table":
+        return table_model(spec, name=name)
+    raise ValueError(f"power_model.type: unknown {kind!r} (known: {', '.join(MODEL_TYPES)})")

@@ -1,0 +1,187 @@
+"""``uavplan bench``: generate the suites, run methods on them, report on a run."""
+
+from __future__ import annotations
+
+import filecmp
+import functools
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+from typing import Annotated, ParamSpec, TypeVar
+
+import typer
+
+from uavplan.bench import BenchError
+
+bench_app = typer.Typer(
+    no_args_is_help=True,
+    help="Benchmarks: generate the paper's and the scaling suite, run methods, report.",
+)
+
+
+P = ParamSpec("P")
+R = TypeVar("R")
+
+
+def _user_error(msg: str) -> Exception:
+    from uavplan.cli import UserError
+
+    return UserError(msg)
+
+
+def _one_line(fn: Callable[P, R]) -> Callable[P, R]:
+    """Turn a :class:`BenchError` into the CLI's one-line user error (exit status 2)."""
+
+    @functools.wraps(fn)
+    def wrapper(*args: P.args, **kwargs: P.kwargs) -> R:
+        try:
+            return fn(*args, **kwargs)
+        except BenchError as exc:
+            raise _user_error(str(exc)) from None
+
+    return wrapper
+
+
+@bench_app.command("generate")
+@_one_line
+def generate_cmd(
+    suite: Annotated[str, typer.Option(help="paper or scaling.")] = "paper",
+    out: Annotated[
+        Path | None, typer.Option(help="Folder to write; default benchmarks/SUITE.")
+    ] = None,
+    seed: Annotated[int, typer.Option(help="Generator seed.")] = 2019,
+    check: Annotated[
+        bool,
+        typer.Option("--check", help="Regenerate into a temporary folder and compare with OUT."),
+    ] = False,
+) -> None:
+    """Write a suite as problem JSON files (byte-identical for the same seed)."""
+    from uavplan.bench.generate import write_suite
+
+    if suite not in ("paper", "scaling"):
+        raise _user_error(f"--suite: unknown {suite!r} (known: paper, scaling)")
+    folder = out if out is not None else Path("benchmarks") / suite
+    if check:
+        with tempfile.TemporaryDirectory() as tmp:
+            fresh = write_suite(suite, Path(tmp), seed)
+            diff = [
+                p.relative_to(tmp)
+                for p in [*fresh, Path(tmp) / "suite.json"]
+                if not (folder / p.relative_to(tmp)).is_file()
+                or not filecmp.cmp(p, folder / p.relative_to(tmp), shallow=False)
+            ]
+        if diff:
+            raise _user_error(
+                f"--check: {len(diff)} file(s) in {folder} differ from seed {seed}, e.g. {diff[0]}"
+            )
+        typer.echo(f"{folder}: {len(fresh)} instances, identical to seed {seed}")
+        return
+    paths = write_suite(suite, folder, seed)
+    typer.echo(f"wrote {len(paths)} instances and suite.json to {folder}")
+
+
+@bench_app.command("run")
+@_one_line
+def run_cmd(
+    suite: Annotated[str, typer.Option(help="Suite name under benchmarks/, or a folder.")] = (
+        "paper"
+    ),
+    methods: Annotated[
+        str, typer.Option(help="Comma-separated: greedy,anneal,exact,ortools,pyvrp.")
+    ] = "greedy,anneal,exact,ortools,pyvrp",
+    workers: Annotated[int, typer.Option(help="Parallel worker processes.")] = 2,
+    out: Annotated[Path, typer.Option(help="Folder for results.json and results.csv.")] = Path(
+        "results"
+    ),
+    time_limit: Annotated[
+        float, typer.Option("--time-limit", help="Seconds each method may use per instance.")
+    ] = 1.0,
+    exact_time_limit: Annotated[
+        float | None,
+        typer.Option("--exact-time-limit", help="Seconds for exact (default: --time-limit)."),
+    ] = None,
+    repeats: Annotated[int, typer.Option(help="Runs per method for the latency median.")] = 3,
+    seed: Annotated[int, typer.Option(help="Seed of anneal and PyVRP.")] = 0,
+    iterations: Annotated[int, typer.Option(help="Annealing iterations.")] = 5000,
+    profile: Annotated[
+        str | None, typer.Option(help="Drone profile to use instead of the instances' own.")
+    ] = None,
+    engine: Annotated[str, typer.Option(help="process (local pool) or dask.")] = "process",
+    scheduler: Annotated[
+        str | None,
+        typer.Option(help="Dask scheduler address (tcp://host:8786); default: a local cluster."),
+    ] = None,
+    limit: Annotated[int | None, typer.Option(help="Run only the first LIMIT instances.")] = None,
+    progress: Annotated[bool, typer.Option(help="Show a progress bar.")] = True,
+) -> None:
+    """Run methods on every instance of a suite; write results.json and results.csv."""
+    from uavplan.bench.run import RunConfig, instance_files, run, suite_dir, write_results
+
+    for name, value in (("--time-limit", time_limit), ("--exact-time-limit", exact_time_limit)):
+        if value is not None and not value > 0:
+            raise _user_error(f"{name}: must be a positive number of seconds, got {value}")
+    if repeats < 1:
+        raise _user_error(f"--repeats: must be >= 1, got {repeats}")
+    names = [m.strip() for m in methods.split(",") if m.strip()]
+    folder = suite_dir(suite)
+    files = instance_files(folder)
+    if limit is not None:
+        files = files[:limit]
+    if not files:
+        raise _user_error(f"--suite: no problem files in {folder}")
+    config = RunConfig(
+        time_limit_s=time_limit,
+        exact_time_limit_s=exact_time_limit,
+        repeats=repeats,
+        seed=seed,
+        iterations=iterations,
+        profile=profile,
+    )
+    doc = run(
+        files,
+        names,
+        config,
+        workers=workers,
+        engine=engine,
+        scheduler=scheduler,
+        progress=progress,
+        suite=folder.name,
+    )
+    jpath, cpath = write_results(doc, out)
+    typer.echo(
+        f"{len(doc['results'])} results on {doc['meta']['instances']} instances, all re-checked"
+        f" by the evaluator: {jpath}, {cpath}"
+    )
+
+
+@bench_app.command("check")
+@_one_line
+def check_cmd(
+    results: Annotated[Path, typer.Argument(help="A results folder (results.json).")],
+    suite: Annotated[str | None, typer.Option(help="Suite the results came from.")] = None,
+) -> None:
+    """Re-check a results file against its suite with the schedule evaluator."""
+    from uavplan.bench.run import check_rows, load_problems, read_results
+
+    doc = read_results(results)
+    problems = load_problems(doc, suite)
+    check_rows(doc["results"], problems)
+    typer.echo(f"{len(doc['results'])} results confirmed by the evaluator")
+
+
+@bench_app.command("report")
+@_one_line
+def report_cmd(
+    results: Annotated[Path, typer.Argument(help="A results folder (results.json).")],
+    out: Annotated[
+        Path | None, typer.Option(help="Folder for report.md and figures; default RESULTS.")
+    ] = None,
+) -> None:
+    """Write report.md and PNG figures from a results folder."""
+    from uavplan.bench.report import write_report
+
+    path = write_report(results, out if out is not None else results)
+    typer.echo(f"wrote {path}")
+
+
+__all__ = ["BenchError", "bench_app"]

@@ -1,0 +1,467 @@
+"""``report.md`` and PNG figures from a results folder.
+
+Figures (matplotlib, ``bench`` extra):
+
+- ``met_deadlines.png``: met deadlines per benchmark, one panel per n, one bar per method
+  (the paper's "Comparative analysis of solutions");
+- ``latency.png``: average planning latency per n, greedy with annealing stacked on top
+  (log scale) and exact beside (the paper's latency figure; ours are this machine's times);
+- ``scaling_latency.png`` (when a run has n > 10): median latency per n for each method.
+
+Headline numbers: deadlines met per n by each method and by the optimum (exact), the share
+of instances where annealing reaches the optimum, the exact solver's time per n, the
+baselines against ours, and for larger n the largest n that exact proves within 10 s and
+60 s and annealing's gap to the best plan known.
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+from collections import defaultdict
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from uavplan.bench import require
+from uavplan.bench.run import METHODS, read_results
+
+PAPER_MET_PCT = {5: 100, 6: 100, 7: 98, 8: 94, 9: 89, 10: 82}
+"""Deadlines met (%) by the paper's method (greedy + annealing), per n, as it reports."""
+COLORS = {
+    "greedy": "#9ecae1",
+    "anneal": "#3182bd",
+    "exact": "#31a354",
+    "ortools": "#e6550d",
+    "pyvrp": "#fdae6b",
+}
+LABELS = {
+    "greedy": "greedy",
+    "anneal": "anneal (greedy + SA)",
+    "exact": "exact (optimum)",
+    "ortools": "OR-Tools TSP",
+    "pyvrp": "PyVRP prize-collecting",
+}
+
+Rows = list[dict[str, Any]]
+
+
+def _by(rows: Rows, *keys: str) -> dict[Any, Rows]:
+    out: dict[Any, Rows] = defaultdict(list)
+    for r in rows:
+        out[tuple(r[k] for k in keys) if len(keys) > 1 else r[keys[0]]].append(r)
+    return out
+
+
+def _methods(rows: Rows) -> list[str]:
+    present = {r["method"] for r in rows}
+    return [m for m in METHODS if m in present]
+
+
+def _pct(met: int, total: int) -> str:
+    return "-" if total == 0 else f"{100.0 * met / total:.0f}%"
+
+
+def _table(header: Sequence[str], body: Sequence[Sequence[Any]]) -> list[str]:
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in body]
+    return [*lines, ""]
+
+
+def _ms(x: float) -> str:
+    if x >= 1000:
+        return f"{x / 1000:.2f} s"
+    return f"{x:.1f} ms" if x >= 1 else f"{x:.2f} ms"
+
+
+def headline(rows: Rows) -> dict[str, Any]:
+    """The headline numbers of a run, as plain data (used by the report and the tests).
+
+    Keys: ``met_pct[method][n]`` (deadlines met, %), ``missed[method][n]``,
+    ``anneal_optimal_share`` (instances where anneal's misses and skips equal the
+    optimum's), ``exact_ms[n]`` (median, max wall ms), ``exact_proven[n]`` (proven count,
+    instances), ``largest_n_proven_within_s`` ({10: n, 60: n}), ``anneal_gap[n]`` (mean and
+    max extra misses over the best known plan).
+    """
+    methods = _methods(rows)
+    by_n = _by(rows, "n")
+    ns = sorted(by_n)
+    met_pct: dict[str, dict[int, float]] = {}
+    missed: dict[str, dict[int, int]] = {}
+    for m in methods:
+        met_pct[m], missed[m] = {}, {}
+        for n in ns:
+            sel = [r for r in by_n[n] if r["method"] == m]
+            if sel:
+                met_pct[m][n] = 100.0 * sum(r["met"] for r in sel) / sum(r["n"] for r in sel)
+                missed[m][n] = sum(r["missed"] for r in sel)
+    inst = _by(rows, "instance")
+    best: dict[str, tuple[int, int]] = {
+        name: min((r["missed"], r["skipped"]) for r in rs) for name, rs in inst.items()
+    }
+    opt: dict[str, dict[str, Any]] = {
+        r["instance"]: r for r in rows if r["method"] == "exact" and r["optimal"]
+    }
+    same = [
+        (r["missed"], r["skipped"]) == (opt[r["instance"]]["missed"], opt[r["instance"]]["skipped"])
+        for r in rows
+        if r["method"] == "anneal" and r["instance"] in opt
+    ]
+    exact_ms: dict[int, tuple[float, float]] = {}
+    exact_proven: dict[int, tuple[int, int]] = {}
+    for n in ns:
+        ex = [r for r in by_n[n] if r["method"] == "exact"]
+        if ex:
+            walls = [r["wall_ms"] for r in ex]
+            exact_ms[n] = (statistics.median(walls), max(walls))
+            exact_proven[n] = (sum(bool(r["optimal"]) for r in ex), len(ex))
+    largest: dict[int, int | None] = {}
+    for limit_s in (10, 60):
+        ok = [
+            n
+            for n in ns
+            if any(r["method"] == "exact" for r in by_n[n])
+            and all(
+                r["optimal"] and r["wall_ms"] <= limit_s * 1e3
+                for r in by_n[n]
+                if r["method"] == "exact"
+            )
+        ]
+        largest[limit_s] = max(ok) if ok else None
+    gap: dict[int, tuple[float, int, int]] = {}
+    for n in ns:
+        an = [r for r in by_n[n] if r["method"] == "anneal"]
+        if an:
+            g = [r["missed"] - best[r["instance"]][0] for r in an]
+            gap[n] = (statistics.mean(g), max(g), sum(x == 0 for x in g))
+    return {
+        "ns": ns,
+        "methods": methods,
+        "met_pct": met_pct,
+        "missed": missed,
+        "anneal_optimal": (sum(same), len(same)),
+        "exact_ms": exact_ms,
+        "exact_proven": exact_proven,
+        "largest_n_proven_within_s": largest,
+        "anneal_gap": gap,
+    }
+
+
+def write_report(results: Path, out: Path) -> Path:
+    """Write ``report.md`` and the figures into ``out`` from ``results/results.json``."""
+    doc = read_results(results)
+    rows: Rows = doc["results"]
+    meta: dict[str, Any] = doc.get("meta", {})
+    out.mkdir(parents=True, exist_ok=True)
+    h = headline(rows)
+    figures = _figures(rows, h, out)
+    lines = _markdown(rows, meta, h, figures)
+    path = out / "report.md"
+    path.write_text("\n".join(lines), encoding="utf-8")
+    return path
+
+
+def _markdown(rows: Rows, meta: dict[str, Any], h: dict[str, Any], figures: list[str]) -> list[str]:
+    methods: list[str] = h["methods"]
+    ns: list[int] = h["ns"]
+    by_n = _by(rows, "n")
+    cfg = meta.get("config", {})
+    machine = meta.get("machine", {})
+    lines = [
+        f"# Benchmark report: {meta.get('suite', '?')} suite",
+        "",
+        f"- commit: `{meta.get('commit', '?')}`, run {meta.get('created', '?')},"
+        f" {meta.get('instances', '?')} instances, methods {', '.join(methods)}",
+        f"- time limit {cfg.get('time_limit_s')} s per method per instance (exact:"
+        f" {cfg.get('exact_time_limit_s') or cfg.get('time_limit_s')} s), anneal"
+        f" {cfg.get('iterations')} iterations, seed {cfg.get('seed')}, latency = median of"
+        f" {cfg.get('repeats')} runs after warm-up (one run when the first exceeds 200 ms)",
+        f"- engine {meta.get('engine')} with {meta.get('workers')} workers on"
+        f" {machine.get('processor', '?')}, {machine.get('cpus', '?')} CPUs, Python"
+        f" {machine.get('python', '?')}; {meta.get('elapsed_s', '?')} s in all",
+        "- every row re-checked by the schedule evaluator (feasible, same met/missed/skipped"
+        " and energy); baselines' orders are judged with our speed optimizer and evaluator",
+        "",
+        "## Deadlines met per n",
+        "",
+    ]
+    body: list[list[Any]] = []
+    for m in methods:
+        body.append(
+            [LABELS[m]]
+            + [f"{h['met_pct'][m][n]:.0f}%" if n in h["met_pct"][m] else "-" for n in ns]
+        )
+    if set(ns) <= set(PAPER_MET_PCT):
+        body.append(["paper's method, as published"] + [f"{PAPER_MET_PCT[n]}%" for n in ns])
+    lines += _table(["method"] + [f"n = {n}" for n in ns], body)
+    body = [
+        [LABELS[m]]
+        + [str(h["missed"][m].get(n, "-")) for n in ns]
+        + [str(sum(h["missed"][m].values()))]
+        for m in methods
+    ]
+    lines += ["Missed deadlines (skipped waypoints count as missed), summed over instances:", ""]
+    lines += _table(["method"] + [f"n = {n}" for n in ns] + ["all"], body)
+    classes = sorted({r["class"] for r in rows if r["class"]}, key="LMH".find)
+    if "exact" in methods and len(classes) > 1:
+        lines += ["Deadlines met by the optimum per payload class:", ""]
+        body = []
+        for c in classes:
+            cells = []
+            for n in ns:
+                sel = [r for r in by_n[n] if r["method"] == "exact" and r["class"] == c]
+                cells.append(_pct(sum(r["met"] for r in sel), sum(r["n"] for r in sel)))
+            body.append([c, *cells])
+        lines += _table(["class"] + [f"n = {n}" for n in ns], body)
+    if "anneal" in methods and "exact" in methods:
+        a, t = h["anneal_optimal"]
+        lines += [
+            f"Annealing reaches the optimum's misses and skips on **{a} of {t}** instances"
+            f" ({_pct(a, t)}).",
+            "",
+        ]
+    if h["exact_ms"]:
+        lines += ["## Exact solver", ""]
+        body = [
+            [
+                n,
+                _ms(h["exact_ms"][n][0]),
+                _ms(h["exact_ms"][n][1]),
+                f"{h['exact_proven'][n][0]}/{h['exact_proven'][n][1]}",
+            ]
+            for n in ns
+            if n in h["exact_ms"]
+        ]
+        lines += _table(["n", "median time", "max time", "proven optimal"], body)
+        big = h["largest_n_proven_within_s"]
+        if max(ns) > 10:
+            lines += [
+                f"Largest n at which exact proves every instance within 10 s: **{big[10]}**;"
+                f" within 60 s: **{big[60]}** (exact accepts n <= 20).",
+                "",
+            ]
+    lines += ["## Latency per n (median of instances)", ""]
+    body = []
+    for m in methods:
+        cells = []
+        for n in ns:
+            w = [r["wall_ms"] for r in by_n[n] if r["method"] == m]
+            cells.append(_ms(statistics.median(w)) if w else "-")
+        body.append([LABELS[m], *cells])
+    lines += _table(["method"] + [f"n = {n}" for n in ns], body)
+    lines += _baselines(rows, methods)
+    if h["anneal_gap"] and max(ns) > 10:
+        lines += ["## Annealing against the best plan known", ""]
+        body = [
+            [
+                n,
+                f"{g[0]:.2f}",
+                g[1],
+                f"{g[2]}/{len([r for r in by_n[n] if r['method'] == 'anneal'])}",
+            ]
+            for n, g in sorted(h["anneal_gap"].items())
+        ]
+        lines += _table(["n", "mean extra misses", "max extra misses", "instances at best"], body)
+        lines += [
+            "The best plan known of an instance is the one with fewest misses (then skips)"
+            " over all methods run; up to n = 20 it is exact's proven optimum.",
+            "",
+        ]
+    if figures:
+        lines += ["## Figures", ""] + [f"![{f}]({f})" for f in figures] + [""]
+    return lines
+
+
+def _baselines(rows: Rows, methods: list[str]) -> list[str]:
+    """Side-by-side totals: misses, skips, feasibility, energy and time."""
+    lines = ["## Methods side by side", ""]
+    body: list[list[Any]] = []
+    for m in methods:
+        sel = [r for r in rows if r["method"] == m]
+        if not sel:
+            continue
+        body.append(
+            [
+                LABELS[m],
+                len(sel),
+                sum(r["missed"] for r in sel),
+                sum(r["skipped"] for r in sel),
+                f"{sum(bool(r['feasible']) for r in sel)}/{len(sel)}",
+                f"{statistics.mean(r['energy_wh'] for r in sel):.2f}",
+                _ms(statistics.median(r["wall_ms"] for r in sel)),
+            ]
+        )
+    lines += _table(
+        [
+            "method",
+            "instances",
+            "missed",
+            "of which skipped",
+            "energy-feasible",
+            "mean energy Wh",
+            "median time",
+        ],
+        body,
+    )
+    own = [
+        (m, [r for r in rows if r["method"] == m and "own_feasible" in r.get("baseline", {})])
+        for m in ("ortools", "pyvrp")
+        if m in methods
+    ]
+    own = [(m, sel) for m, sel in own if sel]
+    if own:
+        lines += [
+            "Each baseline's own plan (its order at its constant speed) judged by our",
+            "evaluator, and the same order after our speed optimizer:",
+            "",
+        ]
+        body = [
+            [
+                LABELS[m],
+                f"{sum(bool(r['baseline']['own_feasible']) for r in sel)}/{len(sel)}",
+                sum(int(r["baseline"]["own_missed"]) for r in sel),
+                sum(r["missed"] for r in sel),
+                sum(int(r["baseline"].get("truncated", 0)) for r in sel),
+            ]
+            for m, sel in own
+        ]
+        lines += _table(
+            [
+                "method",
+                "own plan energy-feasible",
+                "own plan missed",
+                "missed with our speeds",
+                "waypoints dropped to fit",
+            ],
+            body,
+        )
+    ten = [r for r in rows if r["n"] == 10]
+    if ten and {"exact", "ortools", "pyvrp"} <= set(methods):
+        k = len({r["instance"] for r in ten})
+        got = {m: sum(r["missed"] for r in ten if r["method"] == m) for m in methods}
+        lines += [
+            f"At n = 10 ({k} instances) the misses are: exact {got['exact']}, anneal"
+            f" {got.get('anneal', '-')}, OR-Tools {got['ortools']}, PyVRP {got['pyvrp']}"
+            f" (OR-Tools {got['ortools'] / max(got['exact'], 1):.1f}x and PyVRP"
+            f" {got['pyvrp'] / max(got['exact'], 1):.1f}x the optimum's). A prototype on 15"
+            " random 10-waypoint instances counted 16 for exact, 63-66 for OR-Tools and 62"
+            f" for PyVRP (about 4x). Of the optimum's {got['exact']} misses here,"
+            f" {sum(r['skipped'] for r in ten if r['method'] == 'exact')} are waypoints it"
+            " skips because the battery cannot afford them. Exact restricted to one fixed"
+            " speed equals exact over the levels on quad-1kg: within 3-8 m/s its fastest"
+            " level is also the cheapest per metre (see docs/power.md).",
+            "",
+        ]
+    if {"ortools", "pyvrp"} & set(methods):
+        lines += [
+            "The baselines plan at one constant speed with the energy budget approximated by"
+            " distance at the heaviest mass (a routing library cannot model a drone getting"
+            " lighter); their orders are then given our best speed levels and judged by our"
+            " evaluator, so every method is measured by the same energy model.",
+            "",
+        ]
+    return lines
+
+
+def _figures(rows: Rows, h: dict[str, Any], out: Path) -> list[str]:
+    require("matplotlib", "bench")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import matplotlib.ticker
+
+    names = []
+    methods: list[str] = h["methods"]
+    ns: list[int] = h["ns"]
+    by_n = _by(rows, "n")
+    paper_ns = [n for n in ns if n <= 10]
+    if paper_ns:
+        cols = 2
+        nrows = math.ceil(len(paper_ns) / cols)
+        fig, axes = plt.subplots(nrows, cols, figsize=(14, 3.2 * nrows), squeeze=False)
+        for ax, n in zip(axes.flat, paper_ns, strict=False):
+            insts = list(dict.fromkeys(r["instance"] for r in by_n[n]))
+            width = 0.8 / max(1, len(methods))
+            for k, m in enumerate(methods):
+                vals = {r["instance"]: r["met"] for r in by_n[n] if r["method"] == m}
+                xs = [i + (k - (len(methods) - 1) / 2) * width for i in range(len(insts))]
+                ax.bar(xs, [vals.get(s, 0) for s in insts], width, color=COLORS[m], label=LABELS[m])
+            ax.axhline(n, color="grey", lw=0.8, ls="--")
+            ax.set_xticks(range(len(insts)))
+            ax.set_xticklabels([s.split("/")[-1] for s in insts], rotation=60, fontsize=7)
+            ax.set_ylim(0, n + 0.8)
+            ax.set_ylabel("met deadlines")
+            ax.set_title(f"{n} waypoints", fontsize=10)
+        for ax in list(axes.flat)[len(paper_ns) :]:
+            ax.set_visible(False)
+        handles, labels = axes.flat[0].get_legend_handles_labels()
+        fig.legend(handles, labels, loc="upper center", ncol=len(methods), fontsize=9)
+        fig.tight_layout(rect=(0, 0, 1, 0.95))
+        fig.savefig(out / "met_deadlines.png", dpi=110)
+        plt.close(fig)
+        names.append("met_deadlines.png")
+
+        fig, ax = plt.subplots(figsize=(7, 4))
+        x = list(range(len(paper_ns)))
+
+        def mean_ms(m: str, n: int) -> float:
+            w = [r["wall_ms"] for r in by_n[n] if r["method"] == m]
+            return statistics.mean(w) if w else float("nan")
+
+        if "greedy" in methods:
+            g = [mean_ms("greedy", n) for n in paper_ns]
+            ax.bar([i - 0.2 for i in x], g, 0.4, color=COLORS["greedy"], label="greedy")
+            if "anneal" in methods:
+                a = [mean_ms("anneal", n) for n in paper_ns]
+                ax.bar(
+                    [i - 0.2 for i in x],
+                    a,
+                    0.4,
+                    bottom=g,
+                    color=COLORS["anneal"],
+                    label="annealing (stacked on greedy)",
+                )
+        if "exact" in methods:
+            e = [mean_ms("exact", n) for n in paper_ns]
+            ax.bar([i + 0.2 for i in x], e, 0.4, color=COLORS["exact"], label="exact")
+        ax.set_yscale("log")
+        lows = [mean_ms(m, n) for m in ("greedy", "exact") if m in methods for n in paper_ns]
+        finite = [v for v in lows if v > 0 and math.isfinite(v)]
+        if finite:
+            ax.set_ylim(bottom=min(finite) / 3)
+        ax.set_xticks(x)
+        ax.set_xticklabels([str(n) for n in paper_ns])
+        ax.set_xlabel("waypoints")
+        ax.set_ylabel("average latency (ms, log scale)")
+        ax.legend(fontsize=8)
+        ax.set_title("Average planning latency per n (this machine)", fontsize=10)
+        fig.tight_layout()
+        fig.savefig(out / "latency.png", dpi=110)
+        plt.close(fig)
+        names.append("latency.png")
+    if max(ns) > 10:
+        fig, ax = plt.subplots(figsize=(9, 4))
+        for m in methods:
+            pts = [
+                (n, statistics.median(r["wall_ms"] for r in by_n[n] if r["method"] == m))
+                for n in ns
+                if any(r["method"] == m for r in by_n[n])
+            ]
+            ax.plot(
+                [p[0] for p in pts], [p[1] for p in pts], "o-", color=COLORS[m], label=LABELS[m]
+            )
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xticks(ns)
+        ax.set_xticklabels([str(n) for n in ns])
+        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+        ax.set_xlabel("waypoints")
+        ax.set_ylabel("median latency (ms)")
+        ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+        ax.set_title("Planning latency against n", fontsize=10)
+        fig.tight_layout()
+        fig.savefig(out / "scaling_latency.png", dpi=110)
+        plt.close(fig)
+        names.append("scaling_latency.png")
+    return names

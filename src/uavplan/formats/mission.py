@@ -1,0 +1,137 @@
+"""Mission options shared by the QGroundControl, WPL and MAVLink writers, and the WGS84
+positions of a plan's depot and stops.
+
+Local-frame problems (``x_m``/``y_m``) have no latitude or longitude: a mission file for one
+needs an origin (the depot's WGS84 position, ``--origin LAT,LON``); without it the writers
+refuse with a :class:`~uavplan.formats.FormatError`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from uavplan import geo
+from uavplan.formats import FormatError
+from uavplan.schedule import Plan
+
+RELEASES = ("gripper", "winch", "servo", "none")
+"""Payload-release actions: DO_GRIPPER release, DO_WINCH deliver, DO_SET_SERVO, or nothing."""
+FIRMWARES = {"px4": 12, "ardupilot": 3}
+"""Firmware name -> MAV_AUTOPILOT number (QGroundControl's ``firmwareType``)."""
+VEHICLES = {
+    "quadrotor": 2,
+    "coaxial": 3,
+    "helicopter": 4,
+    "hexarotor": 13,
+    "octorotor": 14,
+    "tricopter": 15,
+}
+"""Vehicle name -> MAV_TYPE number (QGroundControl's ``vehicleType``)."""
+
+
+@dataclass(frozen=True)
+class MissionOptions:
+    """How a plan becomes a flyable mission.
+
+    Attributes
+    ----------
+    altitude_m: cruise altitude above home (metres), for take-off and every waypoint.
+    min_hold_s: least hover (seconds) at each stop, so the parcel is released in a hover;
+        the hold is ``max(service_s, min_hold_s)``.
+    release: payload-release action at each delivery: ``gripper`` (DO_GRIPPER release),
+        ``winch`` (DO_WINCH deliver), ``servo`` (DO_SET_SERVO to ``servo_pwm``) or ``none``.
+    gripper_id, winch_id: instance numbers of the gripper and the winch (1-based).
+    servo_channel, servo_pwm: output channel and PWM (microseconds) for ``servo`` releases.
+    firmware: ``px4`` or ``ardupilot`` (QGroundControl's ``firmwareType``).
+    vehicle: MAV_TYPE name (QGroundControl's ``vehicleType``), e.g. ``quadrotor``.
+    origin: (lat, lon) degrees of the depot for local-frame problems; ignored for WGS84 ones.
+    home_alt_m: altitude of home above mean sea level (metres), for the planned home position.
+    acceptance_m: waypoint acceptance radius (metres); 0 lets the autopilot choose.
+    """
+
+    altitude_m: float = 30.0
+    min_hold_s: float = 2.0
+    release: str = "gripper"
+    gripper_id: int = 1
+    winch_id: int = 1
+    servo_channel: int = 9
+    servo_pwm: int = 1900
+    firmware: str = "px4"
+    vehicle: str = "quadrotor"
+    origin: tuple[float, float] | None = None
+    home_alt_m: float = 0.0
+    acceptance_m: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not 0 < self.altitude_m < 10000:
+            raise FormatError(f"--altitude: must be in (0, 10000) m, got {self.altitude_m:g}")
+        if not 0 <= self.min_hold_s < 3600:
+            raise FormatError(f"--min-hold: must be in [0, 3600) s, got {self.min_hold_s:g}")
+        if self.release not in RELEASES:
+            raise FormatError(f"--release: unknown {self.release!r} (known: {', '.join(RELEASES)})")
+        if self.firmware not in FIRMWARES:
+            raise FormatError(
+                f"--firmware: unknown {self.firmware!r} (known: {', '.join(FIRMWARES)})"
+            )
+        if self.vehicle not in VEHICLES:
+            raise FormatError(f"--vehicle: unknown {self.vehicle!r} (known: {', '.join(VEHICLES)})")
+        if self.origin is not None:
+            lat, lon = self.origin
+            if not (-90 <= lat <= 90 and -180 <= lon <= 180):
+                raise FormatError(f"--origin: not a latitude,longitude in degrees: {lat},{lon}")
+        if not 800 <= self.servo_pwm <= 2200:
+            raise FormatError(f"--servo-pwm: must be in [800, 2200] us, got {self.servo_pwm}")
+
+
+def parse_origin(text: str | None) -> tuple[float, float] | None:
+    """``"LAT,LON"`` (degrees) -> (lat, lon); None stays None."""
+    if text is None:
+        return None
+    parts = text.split(",")
+    try:
+        lat, lon = (float(p) for p in parts)
+    except ValueError:
+        raise FormatError(f"--origin: expected LAT,LON in degrees, got {text!r}") from None
+    if not (-90 <= lat <= 90 and -180 <= lon <= 180):
+        raise FormatError(f"--origin: not a latitude,longitude in degrees: {text!r}")
+    return lat, lon
+
+
+@dataclass(frozen=True)
+class Positions:
+    """WGS84 positions (degrees) of a plan's depot and waypoints, by waypoint id."""
+
+    depot: tuple[float, float]
+    waypoints: dict[str, tuple[float, float]]
+
+
+def wgs84_positions(
+    plan: Plan, origin: tuple[float, float] | None, what: str = "this export"
+) -> Positions:
+    """The depot and waypoint positions of ``plan`` in WGS84 (lat, lon degrees).
+
+    WGS84 problems keep their own positions; local-frame ones are placed about ``origin``
+    (the depot's lat, lon) with :func:`uavplan.geo.to_wgs84`. Raises :class:`FormatError`
+    for a local-frame problem without an origin.
+    """
+    p = plan.problem
+    if p.frame == "wgs84":
+        assert p.depot.lat is not None and p.depot.lon is not None
+        wps: dict[str, tuple[float, float]] = {}
+        for w in p.waypoints:
+            assert w.lat is not None and w.lon is not None
+            wps[w.id] = (w.lat, w.lon)
+        return Positions((p.depot.lat, p.depot.lon), wps)
+    if origin is None:
+        raise FormatError(
+            f"problem {p.name!r} is in a local frame (x_m/y_m): {what} needs the depot's"
+            " position, give --origin LAT,LON"
+        )
+    lat0, lon0 = origin
+    return Positions(
+        origin,
+        {
+            w.id: geo.to_wgs84(w.x_m - p.depot.x_m, w.y_m - p.depot.y_m, lat0, lon0)
+            for w in p.waypoints
+        },
+    )

@@ -1,0 +1,83 @@
+"""GeoJSON export: depot, stops and legs as a FeatureCollection, against golden files."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+import uavplan
+from tests.conftest import DATA, EXAMPLES
+from uavplan.cli import main
+from uavplan.formats.geojson import to_geojson
+from uavplan.problem import Problem
+
+
+def _rounded(x: Any) -> Any:
+    if isinstance(x, float):
+        return round(x, 6)
+    if isinstance(x, list):
+        return [_rounded(v) for v in x]
+    if isinstance(x, dict):
+        return {k: _rounded(v) for k, v in x.items() if k != "method"}
+    return x
+
+
+def test_geojson_features(campus: Problem) -> None:
+    plan = uavplan.solve(campus, "exact")
+    doc = to_geojson(plan)
+    assert doc["type"] == "FeatureCollection"
+    kinds = [f["properties"]["kind"] for f in doc["features"]]
+    assert kinds.count("depot") == 1
+    assert kinds.count("stop") == len(plan.stops)
+    assert kinds.count("skipped") == len(plan.skipped)
+    assert kinds.count("leg") == len(plan.legs)
+    depot = doc["features"][0]["geometry"]["coordinates"]
+    assert depot == [campus.depot.lon, campus.depot.lat]
+    stops = [f for f in doc["features"] if f["properties"]["kind"] == "stop"]
+    for f, s in zip(stops, plan.stops, strict=True):
+        p = f["properties"]
+        assert {"id", "app", "deadline", "arrival", "met", "payload"} <= set(p)
+        assert (p["id"], p["arrival"], p["met"], p["payload"]) == (
+            s.id,
+            s.arrive_s,
+            s.met,
+            s.payload_kg,
+        )
+    legs = [f for f in doc["features"] if f["properties"]["kind"] == "leg"]
+    for f, leg in zip(legs, plan.legs, strict=True):
+        p = f["properties"]
+        assert (p["speed"], p["mass"], p["energy"]) == (leg.speed_ms, leg.mass_kg, leg.energy_wh)
+        assert f["geometry"]["type"] == "LineString"
+    assert legs[0]["geometry"]["coordinates"][0] == depot
+    assert legs[-1]["geometry"]["coordinates"][-1] == depot
+
+
+@pytest.mark.parametrize(
+    ("example", "extra"),
+    [("campus_deliveries", []), ("five_stops_local", ["--origin", "52.2,0.12"])],
+)
+def test_geojson_golden(example: str, extra: list[str], tmp_path: Path) -> None:
+    problem = EXAMPLES / f"{example}.json"
+    plan_json = DATA / "golden" / f"{example}.plan.json"
+    out = tmp_path / "out.geojson"
+    assert (
+        main(
+            [
+                "export",
+                str(plan_json),
+                "--problem",
+                str(problem),
+                "-f",
+                "geojson",
+                "-o",
+                str(out),
+                *extra,
+            ]
+        )
+        == 0
+    )
+    expected = json.loads((DATA / "golden" / f"{example}.geojson").read_text())
+    assert _rounded(json.loads(out.read_text())) == _rounded(expected)

@@ -1,0 +1,505 @@
+"""Mission exports (QGroundControl .plan, QGC WPL 110, MAVLink items), checked by independent
+readers: MAVSDK 4's QGroundControl importer and pymavlink's waypoint loader."""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import uavplan
+from tests.conftest import DATA, EXAMPLES, problems
+from uavplan.cli import main
+from uavplan.formats import mavlink_items as mi
+from uavplan.formats import qgc, wpl
+from uavplan.formats.mission import FormatError, MissionOptions
+from uavplan.problem import Problem
+from uavplan.schedule import Plan
+
+ORIGIN = (52.2, 0.12)
+CAMPUS_ORDER = [
+    "kings-college",
+    "newnham-college",
+    "grantchester-meadows",
+    "botanic-garden",
+    "railway-station",
+    "mill-road",
+    "castle-hill",
+]
+
+
+def campus_plan(campus: Problem) -> Plan:
+    """A fixed plan of the campus example (order and speeds given, judged by the evaluator)."""
+    speeds = [8.0, 7.0, 8.0, 6.0, 8.0, 7.5, 8.0, 8.0]
+    return uavplan.evaluate(campus, CAMPUS_ORDER, speeds)
+
+
+# -- MAVSDK: a ground-station instance fed one autopilot heartbeat over a raw connection ---
+
+
+@pytest.fixture(scope="module")
+def mavsdk_mission_raw() -> Iterator[Any]:
+    """MAVSDK's MissionRaw plugin on a system discovered from a pymavlink heartbeat (no
+    sockets: MAVSDK's ``raw://`` connection takes the bytes directly)."""
+    mavsdk = pytest.importorskip("mavsdk")
+    from mavsdk.plugins.mission_raw.mission_raw import MissionRaw
+    from pymavlink.dialects.v20 import common as mav
+
+    sdk = mavsdk.Mavsdk(
+        mavsdk.Configuration.create_with_component_type(mavsdk.ComponentType.GROUND_STATION)
+    )
+    sdk.add_any_connection("raw://")
+    sdk.subscribe_raw_bytes_to_be_sent(lambda _b: None)
+
+    class Sink:
+        buf = b""
+
+        def write(self, b: bytes) -> None:
+            self.buf += b
+
+    sink = Sink()
+    link = mav.MAVLink(sink, srcSystem=1, srcComponent=1)
+    system = None
+    for _ in range(40):
+        sink.buf = b""
+        link.heartbeat_send(
+            mav.MAV_TYPE_QUADROTOR, mav.MAV_AUTOPILOT_PX4, 0, 0, mav.MAV_STATE_STANDBY
+        )
+        sdk.pass_received_raw_bytes(sink.buf)
+        system = sdk.first_autopilot(0.1)
+        if system is not None:
+            break
+        time.sleep(0.05)
+    assert system is not None, "MAVSDK did not discover the heartbeat's autopilot"
+    yield MissionRaw(system)
+
+
+def _same(a: float, b: float) -> bool:
+    return (math.isnan(a) and math.isnan(b)) or abs(a - b) <= 1e-5 * max(1.0, abs(a))
+
+
+def _float_frame(frame: int) -> int:
+    return (
+        mi.MAV_FRAME_GLOBAL_RELATIVE_ALT if frame == mi.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT else frame
+    )
+
+
+def assert_items_equal(ours: list[mi.MissionItem], theirs: list[Any], seq_offset: int = 0) -> None:
+    """Item by item: MAVSDK/pymavlink items against ours (frame 6 == its float alias 3)."""
+    assert len(theirs) == len(ours)
+    for a, b in zip(ours, theirs, strict=True):
+        assert b.seq == a.seq + seq_offset
+        assert b.command == a.command
+        assert b.frame == _float_frame(a.frame)
+        assert b.autocontinue == a.autocontinue
+        for k in ("param1", "param2", "param3", "param4"):
+            assert _same(getattr(a, k), getattr(b, k)), (a, k, getattr(b, k))
+        bx, by = b.x, b.y
+        if isinstance(bx, float) and a.is_position:  # float form: degrees
+            bx, by = round(bx * 1e7), round(by * 1e7)
+        assert (int(bx), int(by)) == (a.x, a.y)
+        assert _same(a.z, float(b.z))
+
+
+def test_mavlink_numbers_match_pymavlink() -> None:
+    from pymavlink import mavutil
+
+    m = mavutil.mavlink
+    for name in (
+        "MAV_FRAME_GLOBAL",
+        "MAV_FRAME_MISSION",
+        "MAV_FRAME_GLOBAL_RELATIVE_ALT",
+        "MAV_FRAME_GLOBAL_RELATIVE_ALT_INT",
+        "MAV_CMD_NAV_WAYPOINT",
+        "MAV_CMD_NAV_RETURN_TO_LAUNCH",
+        "MAV_CMD_NAV_TAKEOFF",
+        "MAV_CMD_DO_CHANGE_SPEED",
+        "MAV_CMD_DO_SET_SERVO",
+        "MAV_CMD_DO_GRIPPER",
+        "MAV_CMD_DO_WINCH",
+    ):
+        assert getattr(mi, name) == getattr(m, name), name
+    assert mi.GRIPPER_ACTION_RELEASE == m.GRIPPER_ACTION_RELEASE
+    assert mi.GRIPPER_ACTION_GRAB == m.GRIPPER_ACTION_GRAB
+    assert mi.WINCH_DELIVER == m.WINCH_DELIVER
+
+
+def test_mission_items_follow_the_plan(campus: Problem) -> None:
+    plan = campus_plan(campus)
+    items = mi.mission_items(plan, MissionOptions(altitude_m=40.0))
+    assert [it.seq for it in items] == list(range(len(items)))
+    assert items[0].command == mi.MAV_CMD_NAV_TAKEOFF and items[0].current == 1
+    assert all(it.current == 0 for it in items[1:])
+    assert items[-1].command == mi.MAV_CMD_NAV_RETURN_TO_LAUNCH
+    wps = [it for it in items if it.command == mi.MAV_CMD_NAV_WAYPOINT]
+    assert len(wps) == len(plan.stops)
+    by_id = {w.id: w for w in campus.waypoints}
+    for it, stop in zip(wps, plan.stops, strict=True):
+        w = by_id[stop.id]
+        assert w.lat is not None and w.lon is not None
+        assert (it.x, it.y) == (round(w.lat * 1e7), round(w.lon * 1e7))
+        assert it.frame == mi.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT and it.z == 40.0
+        assert it.param1 == max(stop.service_s, 2.0)
+    # one DO_CHANGE_SPEED before each leg, with that leg's planned speed
+    speeds = [it.param2 for it in items if it.command == mi.MAV_CMD_DO_CHANGE_SPEED]
+    assert speeds == [leg.speed_ms for leg in plan.legs]
+    for k, it in enumerate(items):
+        if it.command in (mi.MAV_CMD_NAV_WAYPOINT, mi.MAV_CMD_NAV_RETURN_TO_LAUNCH):
+            assert items[k - 1].command == mi.MAV_CMD_DO_CHANGE_SPEED
+    # a release after each delivery, a grab after the pickup
+    grips = [it for it in items if it.command == mi.MAV_CMD_DO_GRIPPER]
+    deliveries = [s for s in plan.stops if s.payload_kg > 0]
+    pickups = [s for s in plan.stops if s.payload_kg < 0]
+    assert sum(g.param2 == mi.GRIPPER_ACTION_RELEASE for g in grips) == len(deliveries)
+    assert sum(g.param2 == mi.GRIPPER_ACTION_GRAB for g in grips) == len(pickups)
+
+
+@pytest.mark.parametrize(
+    ("release", "command"),
+    [
+        ("gripper", mi.MAV_CMD_DO_GRIPPER),
+        ("winch", mi.MAV_CMD_DO_WINCH),
+        ("servo", mi.MAV_CMD_DO_SET_SERVO),
+        ("none", None),
+    ],
+)
+def test_release_actions(campus: Problem, release: str, command: int | None) -> None:
+    plan = campus_plan(campus)
+    items = mi.mission_items(plan, MissionOptions(release=release))
+    deliveries = sum(1 for s in plan.stops if s.payload_kg > 0)
+    actions = [
+        it
+        for it in items
+        if it.command in (mi.MAV_CMD_DO_GRIPPER, mi.MAV_CMD_DO_WINCH, mi.MAV_CMD_DO_SET_SERVO)
+    ]
+    if command is None:
+        assert actions == []
+    else:
+        released = [
+            a
+            for a in actions
+            if a.command == command and not (command == mi.MAV_CMD_DO_GRIPPER and a.param2 == 1)
+        ]
+        assert len(released) == deliveries
+    if release == "winch":
+        assert all(a.param2 == mi.WINCH_DELIVER for a in actions)
+
+
+def test_qgc_export_is_accepted_by_mavsdk(
+    campus: Problem, mavsdk_mission_raw: Any, tmp_path: Path
+) -> None:
+    plan = campus_plan(campus)
+    options = MissionOptions(altitude_m=35.0, min_hold_s=3.0)
+    out = tmp_path / "campus.plan"
+    assert (
+        main(
+            [
+                "export",
+                str(_plan_json(plan, tmp_path)),
+                "--problem",
+                str(EXAMPLES / "campus_deliveries.json"),
+                "--format",
+                "qgc",
+                "-o",
+                str(out),
+                "--altitude",
+                "35",
+                "--min-hold",
+                "3",
+            ]
+        )
+        == 0
+    )
+    imported = mavsdk_mission_raw.import_qgroundcontrol_mission(str(out))
+    assert_items_equal(mi.mission_items(plan, options), imported.mission_items)
+    doc = json.loads(out.read_text())
+    m = doc["mission"]
+    assert doc["fileType"] == "Plan" and doc["version"] == 1 and m["version"] == 2
+    assert m["firmwareType"] == 12 and m["vehicleType"] == 2
+    assert m["cruiseSpeed"] > 0 and m["hoverSpeed"] > 0
+    assert m["plannedHomePosition"][:2] == [campus.depot.lat, campus.depot.lon]
+
+
+def test_mavsdk_accepts_local_frame_export_with_origin(
+    five_local: Problem, mavsdk_mission_raw: Any, tmp_path: Path
+) -> None:
+    plan = uavplan.solve(five_local, "greedy")
+    options = MissionOptions(origin=ORIGIN, release="winch", firmware="ardupilot")
+    out = tmp_path / "five.plan"
+    out.write_text(qgc.to_plan_text(plan, options))
+    imported = mavsdk_mission_raw.import_qgroundcontrol_mission(str(out))
+    assert_items_equal(mi.mission_items(plan, options), imported.mission_items)
+    assert json.loads(out.read_text())["mission"]["firmwareType"] == 3
+
+
+def test_mavsdk_rejects_a_wrong_version(
+    campus: Problem, mavsdk_mission_raw: Any, tmp_path: Path
+) -> None:
+    """The importer really checks: our version numbers are the ones it requires."""
+    doc = qgc.to_plan_dict(campus_plan(campus), MissionOptions())
+    doc["mission"]["version"] = 3
+    bad = tmp_path / "bad.plan"
+    bad.write_text(json.dumps(doc))
+    with pytest.raises(Exception, match="PARSE"):
+        mavsdk_mission_raw.import_qgroundcontrol_mission(str(bad))
+
+
+def _plan_json(plan: Plan, tmp_path: Path) -> Path:
+    path = tmp_path / "plan.json"
+    path.write_text(json.dumps(plan.to_dict()))
+    return path
+
+
+def _load_wpl(path: Path) -> list[Any]:
+    from pymavlink import mavwp
+
+    loader = mavwp.MAVWPLoader()
+    loader.load(str(path))
+    return [loader.wp(i) for i in range(loader.count())]
+
+
+def test_wpl_round_trips_through_pymavlink(campus: Problem, tmp_path: Path) -> None:
+    plan = campus_plan(campus)
+    options = MissionOptions(home_alt_m=12.5)
+    out = tmp_path / "campus.waypoints"
+    assert (
+        main(
+            [
+                "export",
+                str(_plan_json(plan, tmp_path)),
+                "--problem",
+                str(EXAMPLES / "campus_deliveries.json"),
+                "-f",
+                "wpl",
+                "-o",
+                str(out),
+                "--home-alt",
+                "12.5",
+            ]
+        )
+        == 0
+    )
+    assert out.read_text().startswith("QGC WPL 110\n")
+    loaded = _load_wpl(out)
+    home = loaded[0]
+    assert home.seq == 0 and home.command == mi.MAV_CMD_NAV_WAYPOINT and home.frame == 0
+    assert (round(home.x * 1e7), round(home.y * 1e7), home.z) == (
+        round(campus.depot.lat * 1e7),
+        round(campus.depot.lon * 1e7),
+        12.5,
+    )  # type: ignore[operator]
+    assert_items_equal(mi.mission_items(plan, options), loaded[1:], seq_offset=1)
+
+
+@settings(max_examples=15)
+@given(problems(max_n=5), st.data())
+def test_wpl_and_qgc_round_trip_random_plans(problem: Problem, data: st.DataObject) -> None:
+    """Any judged plan, any order and speeds: pymavlink reads back exactly our items, and the
+    .plan file holds the same items."""
+    n = problem.n
+    order = data.draw(
+        st.permutations(range(n)).flatmap(lambda p: st.integers(0, n).map(lambda k: list(p[:k])))
+    )
+    levels = [float(v) for v in problem.drone.speed_levels_ms]
+    speeds = data.draw(
+        st.lists(st.sampled_from(levels), min_size=len(order) + 1, max_size=len(order) + 1)
+    )
+    plan = uavplan.evaluate(problem, order, speeds)
+    release = data.draw(st.sampled_from(["gripper", "winch", "servo", "none"]))
+    options = MissionOptions(
+        origin=ORIGIN, release=release, altitude_m=data.draw(st.sampled_from([10.0, 30.0, 120.5]))
+    )
+    items = mi.mission_items(plan, options)
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as d:
+        path = Path(d) / "m.waypoints"
+        path.write_text(wpl.to_wpl_text(plan, options))
+        assert_items_equal(items, _load_wpl(path)[1:], seq_offset=1)
+    if not order:
+        return
+    doc = qgc.to_plan_dict(plan, options)
+    contents = qgc.read_plan(doc)
+    assert [w.seq for w in contents.waypoints] == [
+        it.seq + 1 for it in items if it.command == mi.MAV_CMD_NAV_WAYPOINT
+    ]
+
+
+def test_mavlink_export_json(
+    campus: Problem, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    plan = campus_plan(campus)
+    assert (
+        main(
+            [
+                "export",
+                str(_plan_json(plan, tmp_path)),
+                "--problem",
+                str(EXAMPLES / "campus_deliveries.json"),
+                "-f",
+                "mavlink",
+            ]
+        )
+        == 0
+    )
+    doc = json.loads(capsys.readouterr().out)
+    ours = mi.mission_items(plan, MissionOptions())
+    assert len(doc) == len(ours)
+    fields = {
+        "seq",
+        "frame",
+        "command",
+        "current",
+        "autocontinue",
+        "param1",
+        "param2",
+        "param3",
+        "param4",
+        "x",
+        "y",
+        "z",
+        "mission_type",
+    }
+    for d, it in zip(doc, ours, strict=True):
+        assert set(d) == fields
+        assert d["command"] == it.command and d["x"] == it.x and isinstance(d["x"], int)
+        assert d["param4"] is None if math.isnan(it.param4) else d["param4"] == it.param4
+    # ArduPilot: home first, at seq 0
+    assert (
+        main(
+            [
+                "export",
+                str(_plan_json(plan, tmp_path)),
+                "--problem",
+                str(EXAMPLES / "campus_deliveries.json"),
+                "-f",
+                "mavlink",
+                "--firmware",
+                "ardupilot",
+            ]
+        )
+        == 0
+    )
+    ardu = json.loads(capsys.readouterr().out)
+    assert len(ardu) == len(ours) + 1
+    assert ardu[0]["frame"] == 0 and ardu[0]["command"] == 16 and ardu[1]["command"] == 22
+    assert [d["seq"] for d in ardu] == list(range(len(ardu)))
+
+
+def _rounded(x: Any) -> Any:
+    if isinstance(x, float):
+        return round(x, 6)
+    if isinstance(x, list):
+        return [_rounded(v) for v in x]
+    if isinstance(x, dict):
+        return {k: _rounded(v) for k, v in x.items()}
+    return x
+
+
+@pytest.mark.parametrize(
+    ("example", "golden", "extra"),
+    [
+        ("campus_deliveries.json", "campus_deliveries.plan", []),
+        ("five_stops_local.json", "five_stops_local.plan", ["--origin", "52.2,0.12"]),
+    ],
+)
+def test_qgc_golden_files(example: str, golden: str, extra: list[str], tmp_path: Path) -> None:
+    """The exports of the shipped examples' optimal plans (found by the exact solver and
+    stored as order + speeds in tests/data/golden/*.plan.json) match the golden files
+    (floats to 6 decimals)."""
+    problem = EXAMPLES / example
+    plan_json = DATA / "golden" / example.replace(".json", ".plan.json")
+    out = tmp_path / golden
+    assert main(["export", str(plan_json), "--problem", str(problem), "-o", str(out), *extra]) == 0
+    expected = json.loads((DATA / "golden" / golden).read_text())
+    assert _rounded(json.loads(out.read_text())) == _rounded(expected)
+
+
+def test_local_frame_without_origin_is_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "x.plan"
+    for fmt in ("qgc", "wpl", "mavlink", "geojson"):
+        assert (
+            main(["export", str(EXAMPLES / "five_stops_local.json"), "-f", fmt, "-o", str(out)])
+            == 2
+        )
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "--origin LAT,LON" in err and "Traceback" not in err
+    assert not out.exists() and list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--release", "rope"], "--release: unknown 'rope'"),
+        (["--firmware", "inav"], "--firmware: unknown"),
+        (["--altitude", "-5"], "--altitude"),
+        (["--origin", "north"], "--origin"),
+        (["-f", "kml"], "--format: unknown 'kml'"),
+        (["-f", "png"], "-o"),
+    ],
+)
+def test_bad_export_options(
+    args: list[str], message: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["export", str(EXAMPLES / "campus_deliveries.json"), *args]) == 2
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1
+
+
+def test_plan_json_must_match_its_problem(
+    campus: Problem, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    plan_json = _plan_json(campus_plan(campus), tmp_path)
+    assert main(["export", str(plan_json)]) == 2
+    assert "--problem" in capsys.readouterr().err
+    assert (
+        main(["export", str(plan_json), "--problem", str(EXAMPLES / "five_stops_local.json")]) == 2
+    )
+    assert "the plan is for 'campus-deliveries'" in capsys.readouterr().err
+    doc = json.loads(plan_json.read_text())
+    doc["energy_wh"] += 1.0
+    plan_json.write_text(json.dumps(doc))
+    assert (
+        main(["export", str(plan_json), "--problem", str(EXAMPLES / "campus_deliveries.json")]) == 2
+    )
+    assert "energy_wh" in capsys.readouterr().err
+
+
+def test_export_reads_the_evaluated_plan(campus: Problem, tmp_path: Path) -> None:
+    """The plan rebuilt from plan JSON is the evaluator's plan, leg for leg."""
+    from uavplan.formats.planfile import load_plan_json
+
+    plan = campus_plan(campus)
+    again = load_plan_json(_plan_json(plan, tmp_path), campus)
+    assert again.legs == plan.legs and again.stops == plan.stops
+
+
+def test_unwritable_output_is_one_line(
+    campus: Problem, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "missing-dir" / "x.plan"
+    assert main(["export", str(EXAMPLES / "campus_deliveries.json"), "-o", str(out)]) == 2
+    assert "cannot write" in capsys.readouterr().err
+    with pytest.raises(FormatError):
+        qgc.read_plan({"fileType": "Plan"})
+
+
+@pytest.mark.parametrize("example", ["campus_deliveries", "five_stops_local"])
+def test_stored_golden_plans_are_still_optimal(example: str) -> None:
+    """The stored plans are what the exact solver finds (same misses and energy)."""
+    problem = uavplan.load_problem(EXAMPLES / f"{example}.json")
+    doc = json.loads((DATA / "golden" / f"{example}.plan.json").read_text())
+    stored = uavplan.evaluate(problem, doc["order"], doc["speeds_ms"])
+    best = uavplan.solve(problem, "exact", time_limit_s=60.0)
+    assert best.optimal
+    assert stored.missed == best.missed and len(stored.skipped) == len(best.skipped)
+    assert stored.energy_wh == pytest.approx(best.energy_wh, rel=1e-9)

@@ -1,0 +1,94 @@
+"""``uavplan plan --png``: the route and charts drawn with matplotlib."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+import uavplan
+from tests.conftest import EXAMPLES
+from uavplan.cli import main
+from uavplan.formats.png import draw
+from uavplan.problem import Problem
+
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.parametrize("example", ["campus_deliveries.json", "five_stops_local.json"])
+def test_plan_png(example: str, tmp_path: Path) -> None:
+    out = tmp_path / "plan.png"
+    assert main(["plan", str(EXAMPLES / example), "--method", "greedy", "--png", str(out)]) == 0
+    data = out.read_bytes()
+    assert data.startswith(PNG_MAGIC) and len(data) > 30000
+    assert [p.name for p in tmp_path.iterdir()] == ["plan.png"]  # no temporary left
+
+
+def test_png_draws_one_marker_per_stop(campus: Problem) -> None:
+    plan = uavplan.solve(campus, "exact")
+    fig = draw(plan)
+    route = fig.axes[0]
+    # depot, one collection per stop, one per skipped waypoint
+    assert len(route.collections) == 1 + len(plan.stops) + len(plan.skipped)
+    assert len(route.lines) == len(plan.legs)
+    assert len(fig.axes) == 4
+
+
+def test_png_unwritable(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "no-such-dir" / "p.png"
+    assert (
+        main(
+            [
+                "plan",
+                str(EXAMPLES / "five_stops_local.json"),
+                "--method",
+                "greedy",
+                "--png",
+                str(out),
+            ]
+        )
+        == 2
+    )
+    err = capsys.readouterr().err
+    assert "cannot write" in err and err.count("\n") == 1
+
+
+@pytest.mark.parametrize(
+    ("module", "fmt", "extra"),
+    [("plotly", "html", "uavplan[html]"), ("matplotlib", "png", "uavplan[plot]")],
+)
+def test_missing_optional_package_names_the_extra(
+    module: str,
+    fmt: str,
+    extra: str,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    import sys
+
+    for name in list(sys.modules):
+        if name == module or name.startswith(module + "."):
+            monkeypatch.delitem(sys.modules, name)
+    monkeypatch.setitem(sys.modules, module, None)  # import raises ImportError
+    out = tmp_path / f"plan.{fmt}"
+    assert main(["export", str(EXAMPLES / "five_stops_local.json"), "-f", fmt, "-o", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert extra in err and err.count("\n") == 1
+    assert not out.exists()
+
+
+def test_plan_with_a_missing_extra_writes_nothing(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import sys
+
+    for name in list(sys.modules):
+        if name == "plotly" or name.startswith("plotly."):
+            monkeypatch.delitem(sys.modules, name)
+    monkeypatch.setitem(sys.modules, "plotly", None)
+    args = ["plan", str(EXAMPLES / "five_stops_local.json"), "--method", "greedy"]
+    outs = ["-o", str(tmp_path / "p.json"), "--png", str(tmp_path / "p.png")]
+    assert main([*args, *outs, "--html", str(tmp_path / "p.html")]) == 2
+    assert "uavplan[html]" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
