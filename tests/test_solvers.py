@@ -186,3 +186,25 @@ def test_unsupported_sizes_and_methods_are_refused() -> None:
 def test_any_seed_gives_a_consistent_plan(seed: int) -> None:
     p = uavplan.load_problem(EXAMPLES / "five_stops_local.json")
     assert_consistent(p, solve(p, "anneal", seed=seed, iterations=500))
+
+
+def test_auto_past_exact_uses_the_time_for_annealing() -> None:
+    rng = np.random.default_rng(11)
+    n = 24
+    wps = [
+        {
+            "id": f"w{i}",
+            "x_m": float(rng.uniform(-1500, 1500)),
+            "y_m": float(rng.uniform(-1500, 1500)),
+            "payload_kg": float(rng.uniform(0.005, 0.03)),
+            "deadline_s": float(rng.uniform(200, 1500)),
+            "app": "a",
+        }
+        for i in range(n)
+    ]
+    p = local_problem(wps)
+    auto = solve(p, "auto", time_limit_s=1.0, seed=0)
+    plain = solve(p, "anneal", seed=0)
+    assert_consistent(p, auto)
+    assert auto.method == "auto/anneal" and not auto.optimal
+    assert auto.objective <= plain.objective  # the first of its runs is this very run

@@ -8,7 +8,8 @@ Which to pick:
 - ``anneal``: simulated annealing seeded by greedy; any size, good plans, no proof.
 - ``greedy``: the paper's nearest-first heuristic per speed level; instant, any size.
 - ``auto`` (default): exact when it proves optimality within the time limit, otherwise the
-  best plan found by annealing.
+  best plan found by annealing; past exact's size limit, annealing gets as many iterations
+  as fit in the time limit.
 
 ``solve(problem, method="auto", time_limit_s=1.0, seed=0) -> Plan``. Every plan returned is
 evaluated by :func:`uavplan.schedule.evaluate` and feasible.
@@ -35,17 +36,37 @@ SOLVERS: dict[str, ModuleType] = {m.name: m for m in (greedy, anneal, brute, exa
 METHODS: tuple[str, ...] = ("auto", *SOLVERS)
 
 
+def _anneal_within(problem: Problem, *, time_limit_s: float, seed: int, iterations: int) -> Plan:
+    """Anneal with as many iterations as fit in the time limit (at least ``iterations``).
+
+    A first run of ``iterations`` measures the cost of one iteration on this problem; a
+    second run, seeded with the first's plan, gets 80 % of the time left, so that its
+    cooling schedule completes within the limit.
+    """
+    t0 = time.perf_counter()
+    first = anneal.solve(problem, seed=seed, iterations=iterations, time_limit_s=time_limit_s)
+    per_iteration_s = max(first.stats["wall_ms"] / 1e3 / max(iterations, 1), 1e-9)
+    remaining = time_limit_s - (time.perf_counter() - t0)
+    more = int(0.8 * remaining / per_iteration_s)
+    if more <= iterations:
+        return first
+    second = anneal.solve(
+        problem, seed=seed + 1, iterations=more, time_limit_s=remaining, seed_plan=first
+    )
+    return second if second.objective < first.objective else first
+
+
 def _auto(problem: Problem, *, time_limit_s: float, seed: int, **options: Any) -> Plan:
     t0 = time.perf_counter()
     iterations = int(options.get("iterations", 5000))
-    inc = anneal.solve(problem, seed=seed, iterations=iterations, time_limit_s=time_limit_s / 4)
     if exact.supports(problem):
+        inc = anneal.solve(problem, seed=seed, iterations=iterations, time_limit_s=time_limit_s / 4)
         remaining = max(time_limit_s - (time.perf_counter() - t0), 1e-3)
         plan = exact.solve(problem, time_limit_s=remaining, seed=seed, incumbent=inc)
         if not plan.optimal and inc.objective <= plan.objective:
             plan = inc
     else:
-        plan = inc
+        plan = _anneal_within(problem, time_limit_s=time_limit_s, seed=seed, iterations=iterations)
     stats = dict(plan.stats)
     stats["wall_ms"] = (time.perf_counter() - t0) * 1e3
     stats["auto_chose"] = plan.method
