@@ -26,18 +26,16 @@ from uavplan.schedule import Plan
 ORIGIN = (52.2, 0.12)
 CAMPUS_ORDER = [
     "kings-college",
-    "newnham-college",
-    "grantchester-meadows",
-    "botanic-garden",
-    "railway-station",
-    "mill-road",
     "castle-hill",
+    "parkers-piece",
+    "railway-station",
+    "botanic-garden",
 ]
 
 
 def campus_plan(campus: Problem) -> Plan:
     """A fixed plan of the campus example (order and speeds given, judged by the evaluator)."""
-    speeds = [8.0, 7.0, 8.0, 6.0, 8.0, 7.5, 8.0, 8.0]
+    speeds = [8.0, 7.0, 8.0, 6.0, 8.0, 7.5]
     return uavplan.evaluate(campus, CAMPUS_ORDER, speeds)
 
 
@@ -316,6 +314,10 @@ def test_wpl_and_qgc_round_trip_random_plans(problem: Problem, data: st.DataObje
     options = MissionOptions(
         origin=ORIGIN, release=release, altitude_m=data.draw(st.sampled_from([10.0, 30.0, 120.5]))
     )
+    if not plan.feasible:
+        with pytest.raises(FormatError, match="infeasible"):
+            mi.mission_items(plan, options)
+        return
     items = mi.mission_items(plan, options)
     import tempfile
 
@@ -503,3 +505,19 @@ def test_stored_golden_plans_are_still_optimal(example: str) -> None:
     assert best.optimal
     assert stored.missed == best.missed and len(stored.skipped) == len(best.skipped)
     assert stored.energy_wh == pytest.approx(best.energy_wh, rel=1e-9)
+
+
+def test_no_mission_for_an_infeasible_plan(tmp_path: Path) -> None:
+    # the campus example flown at 3 m/s everywhere breaks the energy budget
+    problem = uavplan.load_problem(EXAMPLES / "campus_deliveries.json")
+    slow = uavplan.evaluate(problem, [w.id for w in problem.waypoints], [3.0] * (problem.n + 1))
+    assert not slow.feasible
+    plan_json = tmp_path / "slow.json"
+    plan_json.write_text(json.dumps(slow.to_dict()))
+    for fmt in ("qgc", "wpl", "mavlink"):
+        out = tmp_path / f"out.{fmt}"
+        args = ["export", str(plan_json), "--problem", str(EXAMPLES / "campus_deliveries.json")]
+        assert main([*args, "-f", fmt, "-o", str(out)]) == 2
+        assert not out.exists()
+    # a picture of it is still allowed: it shows why
+    assert main([*args, "-f", "geojson", "-o", str(tmp_path / "slow.geojson")]) == 0

@@ -21,6 +21,7 @@ import math
 from dataclasses import asdict, dataclass, replace
 from typing import Any
 
+from uavplan.formats import FormatError
 from uavplan.formats.mission import MissionOptions, Positions, wgs84_positions
 from uavplan.schedule import Plan
 
@@ -148,9 +149,14 @@ def mission_items(
     item current. Home is not an item (``home_item`` gives ArduPilot's seq-0 home).
 
     Reads only ``plan.legs`` and ``plan.stops`` (the evaluator's output) and the problem's
-    positions. Raises :class:`~uavplan.formats.FormatError` for a local-frame problem
-    without ``options.origin``.
+    positions. Raises :class:`~uavplan.formats.FormatError` for an infeasible plan and for a
+    local-frame problem without ``options.origin``.
     """
+    if not plan.feasible:
+        raise FormatError(
+            f"plan: infeasible ({plan.violations[0]}); no mission is written for a plan that"
+            " breaks the drone's limits"
+        )
     pos = positions if positions is not None else wgs84_positions(plan, options.origin)
     alt = options.altitude_m
     items = [_nav(MAV_CMD_NAV_TAKEOFF, pos.depot, alt)]
