@@ -149,3 +149,21 @@ def test_nothing_reachable_says_so(tmp_path: Path, capsys: pytest.CaptureFixture
     assert main(["plan", str(f)]) == 0
     out = capsys.readouterr().out
     assert "nothing planned" in out and "met 0/1" in out
+
+
+def test_cold_cache_detection(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from uavplan._jit import HAVE_NUMBA, cache_is_cold
+
+    if not HAVE_NUMBA:
+        assert cache_is_cold(main) is False
+        return
+    (tmp_path / "fresh_kernel.py").write_text(
+        "import numba\n\n@numba.njit(cache=True)\ndef twice(x):\n    return 2.0 * x\n"
+    )
+    monkeypatch.syspath_prepend(str(tmp_path))
+    import importlib
+
+    mod = importlib.import_module("fresh_kernel")
+    assert cache_is_cold(mod.twice) is True  # never compiled: no cache on disk
+    assert mod.twice(2.0) == 4.0
+    assert cache_is_cold(mod.twice) is False

@@ -33,3 +33,19 @@ def jit(func: F) -> F:
         return func
     compiled: F = _njit(cache=True)(func)
     return compiled
+
+
+def cache_is_cold(*funcs: Any) -> bool:
+    """Whether any of the compiled ``funcs`` has no on-disk cache yet, so that its first call
+    will compile (the first run after an install). False without numba, or when numba's
+    cache layout cannot be read."""
+    if _njit is None:
+        return False
+    for f in funcs:
+        try:
+            path = f._cache._cache_file._index_path
+        except AttributeError:
+            return False
+        if not os.path.exists(path):
+            return True
+    return False

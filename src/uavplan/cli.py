@@ -151,6 +151,7 @@ def plan_cmd(
         raise UserError(f"--time-limit: must be a positive number of seconds, got {time_limit}")
     if iterations < 0:
         raise UserError(f"--iterations: must be >= 0, got {iterations}")
+    _warn_if_compiling()
     prob = _load(problem)
     options: dict[str, Any] = {}
     if method in ("anneal", "auto"):
@@ -333,6 +334,19 @@ def import_plan_cmd(
         _write_json(output, doc)
     else:
         typer.echo(json.dumps(doc, indent=2))
+
+
+def _warn_if_compiling() -> None:
+    """Say so on standard error when the solver kernels are about to be compiled."""
+    from uavplan._jit import cache_is_cold
+    from uavplan.solvers import _kernels
+
+    if cache_is_cold(_kernels.exact_kernel, _kernels.anneal_kernel, _kernels.greedy_kernel):
+        typer.echo(
+            "compiling the solver kernels (first run after an install, about 20 s; later runs"
+            " start in about a second)...",
+            err=True,
+        )
 
 
 def _console() -> Console:
