@@ -17,6 +17,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
+from uavplan._files import write_text_atomic
 from uavplan.bench.cli import bench_app
 from uavplan.formats import FormatError
 from uavplan.power.cli import power_app
@@ -356,12 +357,9 @@ def _console() -> Console:
 
 def _write_json(path: Path, doc: dict[str, Any]) -> None:
     """Write JSON atomically: a temporary file next to the target, then a rename."""
-    tmp = path.with_name(path.name + ".tmp")
     try:
-        tmp.write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
-        tmp.replace(path)
+        write_text_atomic(path, json.dumps(doc, indent=2) + "\n")
     except OSError as exc:
-        tmp.unlink(missing_ok=True)
         raise UserError(f"--output: cannot write {path} ({exc.strerror})") from None
 
 

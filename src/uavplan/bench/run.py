@@ -27,6 +27,7 @@ from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
+from uavplan._files import write_text_atomic
 from uavplan.bench import BenchError
 from uavplan.problem import Problem, problem_from_dict
 from uavplan.schedule import ENERGY_TOL_WH, Plan, evaluate
@@ -524,6 +525,4 @@ def read_results(folder: Path) -> dict[str, Any]:
 
 
 def _atomic(path: Path, text: str) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text, encoding="utf-8")
-    tmp.replace(path)
+    write_text_atomic(path, text)

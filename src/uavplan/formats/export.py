@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from uavplan._files import write_text_atomic
 from uavplan.formats import FormatError
 from uavplan.formats.mission import MissionOptions
 from uavplan.schedule import Plan
@@ -45,12 +46,9 @@ def render_text(plan: Plan, fmt: str, options: MissionOptions, *, show_tiles: bo
 
 def write_text(path: Path, text: str) -> None:
     """Write ``text`` to ``path`` atomically; raises :class:`FormatError` when it cannot."""
-    tmp = path.with_name(path.name + ".tmp")
     try:
-        tmp.write_text(text, encoding="utf-8")
-        tmp.replace(path)
+        write_text_atomic(path, text)
     except OSError as exc:
-        tmp.unlink(missing_ok=True)
         raise FormatError(f"cannot write {path} ({exc.strerror})") from None
 
 

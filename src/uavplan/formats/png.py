@@ -124,12 +124,10 @@ def draw(plan: Plan) -> Any:
 def write_png(plan: Plan, path: Path) -> None:
     """Draw ``plan`` into a PNG file at ``path`` (written whole or not at all)."""
     fig = draw(plan)
-    tmp = path.with_name(path.name + ".tmp")
-    try:
-        fig.savefig(tmp, format="png")
-        tmp.replace(path)
-    except OSError as exc:
-        tmp.unlink(missing_ok=True)
-        from uavplan.formats import FormatError
+    from uavplan._files import write_atomic
+    from uavplan.formats import FormatError
 
+    try:
+        write_atomic(path, lambda tmp: fig.savefig(tmp, format="png"))
+    except OSError as exc:
         raise FormatError(f"cannot write {path} ({exc.strerror})") from None

@@ -9,13 +9,13 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import shlex
 from pathlib import Path
 from typing import Annotated, Any
 
 import typer
 
+from uavplan._files import write_text_atomic
 from uavplan.power.profiles import ProfileError, load_profile
 
 power_app = typer.Typer(
@@ -27,12 +27,9 @@ power_app = typer.Typer(
 
 
 def _write_text(path: Path, text: str, what: str = "-o") -> None:
-    tmp = path.with_name(path.name + ".tmp")
     try:
-        tmp.write_text(text, encoding="utf-8")
-        os.replace(tmp, path)
+        write_text_atomic(path, text)
     except OSError as exc:
-        tmp.unlink(missing_ok=True)
         raise ProfileError(f"{what}: cannot write {path} ({exc.strerror})") from None
 
 

@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import os
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from uavplan._files import write_atomic
 from uavplan.power.profiles import DroneProfile
 
 
@@ -130,11 +130,7 @@ def plot_profile(
     kind = profile.raw.get("power_model", {}).get("type", "")
     fig.suptitle(f"{profile.name} ({kind} power model)")
     fig.tight_layout()
-    target = Path(path)
-    tmp = target.with_name(target.name + ".tmp.png")
     try:
-        fig.savefig(tmp, dpi=100)
-        os.replace(tmp, target)
+        write_atomic(Path(path), lambda tmp: fig.savefig(tmp, dpi=100))
     finally:
         plt.close(fig)
-        tmp.unlink(missing_ok=True)
