@@ -28,6 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from uavplan._jit import jit
+from uavplan.power._params import named_values
 
 PARAM_NAMES: tuple[str, ...] = (
     "g_ms2",
@@ -63,13 +64,7 @@ def dorling_max_speed(p: NDArray[np.float64], mass_kg: float) -> float:
 
 def pack(params: dict[str, float], *, linear: bool) -> NDArray[np.float64]:
     """Pack named parameters (:data:`PARAM_NAMES`) into the kernel vector."""
-    missing = [k for k in PARAM_NAMES if k not in params]
-    unknown = [k for k in params if k not in PARAM_NAMES]
-    if missing:
-        raise ValueError(f"power_model.params: missing {', '.join(missing)}")
-    if unknown:
-        raise ValueError(f"power_model.params: unknown {', '.join(unknown)}")
-    v = [float(params[k]) for k in PARAM_NAMES]
+    v = named_values(params, PARAM_NAMES)
     vec = np.array([1.0 if linear else 0.0, *v], dtype=np.float64)
     if not np.all(np.isfinite(vec)) or np.any(vec[[G, RHO, S, N, T_MAX]] <= 0):
         raise ValueError("power_model.params: values must be finite, geometry positive")

@@ -29,6 +29,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from uavplan._jit import jit
+from uavplan.power._params import named_values
 
 PARAM_NAMES: tuple[str, ...] = (
     "g_ms2",
@@ -84,13 +85,7 @@ def liu_max_speed(p: NDArray[np.float64], mass_kg: float) -> float:
 
 def pack(params: dict[str, float]) -> NDArray[np.float64]:
     """Pack named parameters (:data:`PARAM_NAMES`; angle in degrees) into the kernel vector."""
-    missing = [k for k in PARAM_NAMES if k not in params]
-    unknown = [k for k in params if k not in PARAM_NAMES]
-    if missing:
-        raise ValueError(f"power_model.params: missing {', '.join(missing)}")
-    if unknown:
-        raise ValueError(f"power_model.params: unknown {', '.join(unknown)}")
-    v = {k: float(params[k]) for k in PARAM_NAMES}
+    v = dict(zip(PARAM_NAMES, named_values(params, PARAM_NAMES), strict=True))
     if v["k2"] <= 0 or v["g_ms2"] <= 0 or v["max_thrust_n"] <= 0:
         raise ValueError("power_model.params: k2, g_ms2 and max_thrust_n must be > 0")
     vec = np.array(

@@ -32,6 +32,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from uavplan._jit import jit
+from uavplan.power._params import named_values
 
 # Index of each parameter in the packed parameter vector used by the kernels.
 PARAM_NAMES: tuple[str, ...] = (
@@ -140,13 +141,7 @@ def physics_max_speed(p: NDArray[np.float64], mass_kg: float) -> float:
 
 def pack(params: dict[str, float]) -> NDArray[np.float64]:
     """Pack a parameter mapping (names of :data:`PARAM_NAMES`) into the kernel vector."""
-    missing = [k for k in PARAM_NAMES if k not in params]
-    unknown = [k for k in params if k not in PARAM_NAMES]
-    if missing:
-        raise ValueError(f"power_model.params: missing {', '.join(missing)}")
-    if unknown:
-        raise ValueError(f"power_model.params: unknown {', '.join(unknown)}")
-    vec = np.array([float(params[k]) for k in PARAM_NAMES], dtype=np.float64)
+    vec = np.array(named_values(params, PARAM_NAMES), dtype=np.float64)
     if not np.all(np.isfinite(vec)) or np.any(vec[[RHO, NROT, RADIUS, CT, ETA, T_MAX]] <= 0):
         raise ValueError("power_model.params: values must be finite and the geometry positive")
     vec.setflags(write=False)
