@@ -203,3 +203,33 @@ def test_shipped_profiles_load_by_name_and_document_sources() -> None:
 def test_unknown_profile_is_a_clear_error() -> None:
     with pytest.raises(power.ProfileError, match="unknown profile 'nope'"):
         power.load("nope")
+
+
+def test_every_family_code_dispatches_to_its_own_formulas() -> None:
+    # The compiled dispatch is generated from kernel.FAMILIES: code c must call row c's
+    # formulas, so each shipped profile gives exactly its family's numbers through power_at.
+    from uavplan.power import kernel
+
+    seen = set()
+    for name in power.shipped_profiles():
+        model = power.load(name)
+        fam = kernel.FAMILIES[model.kind]
+        seen.add(model.kind)
+        for m, v in ((1.0, 0.0), (1.3, 4.5), (1.6, 8.0)):
+            assert kernel.power_at(model.kind, model.params, m, v) == fam.power(model.params, m, v)
+            assert kernel.max_speed_at(model.kind, model.params, m) == fam.max_speed(
+                model.params, m
+            )
+    assert seen <= set(range(len(kernel.FAMILIES)))
+    assert kernel.CODES == {f.name: c for c, f in enumerate(kernel.FAMILIES)}
+
+
+def test_every_profile_type_has_one_reader_and_a_family() -> None:
+    from uavplan.power import kernel
+    from uavplan.power.models import MODEL_TYPES, SPEC_READERS
+
+    assert MODEL_TYPES == tuple(SPEC_READERS)
+    for family in kernel.FAMILIES:
+        assert any(t.startswith(family.name) for t in MODEL_TYPES), family.name
+    with pytest.raises(ValueError, match=r"power_model\.type: unknown 'nope' \(known: physics"):
+        power.models.from_spec({"type": "nope"}, "x")

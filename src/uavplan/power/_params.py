@@ -1,9 +1,15 @@
-"""Checking a profile's named parameters against the names a formula expects."""
+"""Numbers in profiles: one parameter given plainly or with its unit and source, the named
+parameters a formula expects, and fitted values rounded so that they are identical across
+BLAS builds."""
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
+from typing import Any
+
+SIG_DIGITS = 10
+"""Significant digits kept in fitted numbers written to a profile."""
 
 
 def named_values(params: Mapping[str, float], names: Sequence[str]) -> list[float]:
@@ -20,3 +26,25 @@ def named_values(params: Mapping[str, float], names: Sequence[str]) -> list[floa
     if bad:
         raise ValueError(f"power_model.params.{bad[0]}: must be a finite number")
     return values
+
+
+def param_value(x: Any, where: str) -> float:
+    """A parameter given as a number or as ``{"value": ..., "unit": ..., "source": ...}``;
+    raises ``ValueError`` naming ``where`` for anything but a finite number."""
+    if isinstance(x, Mapping):
+        if "value" not in x:
+            raise ValueError(f"{where}: needs a 'value'")
+        x = x["value"]
+    if isinstance(x, bool) or not isinstance(x, int | float):
+        raise ValueError(f"{where}: must be a number, got {x!r}")
+    v = float(x)
+    if not math.isfinite(v):
+        raise ValueError(f"{where}: must be finite, got {x!r}")
+    return v
+
+
+def round_sig(x: float, digits: int = SIG_DIGITS) -> float:
+    """``x`` to ``digits`` significant digits (profiles are then identical across BLAS)."""
+    if x == 0 or not math.isfinite(x):
+        return float(x)
+    return float(f"{x:.{digits}g}")

@@ -30,22 +30,16 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from uavplan.power._params import round_sig
+
 HOLDOUT_EVERY = 4
 CV_FOLDS = 5
 MAX_SPEED_KNOTS = 3
 MAX_MASS_KNOTS = 1
-SIG_DIGITS = 10
 
 
 class FitError(ValueError):
     """Input data that cannot be fitted; the message names the file and the problem."""
-
-
-def _round(x: float, digits: int = SIG_DIGITS) -> float:
-    """``x`` to ``digits`` significant digits (profiles are then identical across BLAS)."""
-    if x == 0 or not math.isfinite(x):
-        return float(x)
-    return float(f"{x:.{digits}g}")
 
 
 def sha256_bytes(data: bytes) -> str:
@@ -143,7 +137,7 @@ def read_current_curve(path: str | Path) -> CurrentCurve:
     if any(b < a for a, b in itertools.pairwise(y)):
         raise FitError(f"--current-curve: {p.name}: current must not fall as thrust grows")
     return CurrentCurve(
-        tuple(_round(xi) for xi in x), tuple(y), max_g, sha256=sha256_bytes(raw), name=p.name
+        tuple(round_sig(xi) for xi in x), tuple(y), max_g, sha256=sha256_bytes(raw), name=p.name
     )
 
 
@@ -280,7 +274,7 @@ def fit_thrust_fraction(
     rmse_h = float(np.sqrt(np.mean((pred_h - f[held]) ** 2)))
     # the shipped fit: all traces
     vk, mk, cv = _select_knots(m, v, f, mr, vt)
-    coef = np.array([_round(c) for c in _lstsq(_design(m, v, vk, mk), f)])
+    coef = np.array([round_sig(c) for c in _lstsq(_design(m, v, vk, mk), f)])
     resid = _design(m, v, vk, mk) @ coef - f
     n_v = len(vk)
     return PiecewiseFit(
@@ -290,11 +284,11 @@ def fit_thrust_fraction(
         mass_speed_coef=float(coef[3]),
         speed_knots=tuple((float(k), float(c)) for k, c in zip(vk, coef[4 : 4 + n_v], strict=True)),
         mass_knots=tuple((float(k), float(c)) for k, c in zip(mk, coef[4 + n_v :], strict=True)),
-        rmse=_round(float(np.sqrt(np.mean(resid**2))), 4),
-        max_abs_error=_round(float(np.max(np.abs(resid))), 4),
-        cv_rmse=_round(cv, 4),
-        heldout_mape_percent=_round(mape, 4),
-        heldout_rmse=_round(rmse_h, 4),
+        rmse=round_sig(float(np.sqrt(np.mean(resid**2))), 4),
+        max_abs_error=round_sig(float(np.max(np.abs(resid))), 4),
+        cv_rmse=round_sig(cv, 4),
+        heldout_mape_percent=round_sig(mape, 4),
+        heldout_rmse=round_sig(rmse_h, 4),
         n_traces=int(m.size),
         n_heldout=int(held.sum()),
     )

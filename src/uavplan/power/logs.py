@@ -33,7 +33,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from uavplan.power.fit import FitError, _round
+from uavplan.power._params import round_sig
+from uavplan.power.fit import FitError
 
 HOLDOUT_EVERY = 4
 
@@ -269,13 +270,13 @@ def fit_segments(segments: Sequence[Segment]) -> PolyFit:
     mape = float(np.mean(np.abs(pred - pw[held]) / np.abs(pw[held]))) * 100.0
     rmse_h = float(np.sqrt(np.mean((pred - pw[held]) ** 2)))
     coef, *_ = np.linalg.lstsq(x, pw, rcond=None)
-    c = [_round(float(ci)) for ci in coef]
+    c = [round_sig(float(ci)) for ci in coef]
     resid = x @ np.array(c) - pw
     return PolyFit(
         coefficients=(tuple(c[:4]), tuple(c[4:])),
-        rmse_w=_round(float(np.sqrt(np.mean(resid**2))), 4),
-        heldout_mape_percent=_round(mape, 4),
-        heldout_rmse_w=_round(rmse_h, 4),
+        rmse_w=round_sig(float(np.sqrt(np.mean(resid**2))), 4),
+        heldout_mape_percent=round_sig(mape, 4),
+        heldout_rmse_w=round_sig(rmse_h, 4),
         n_segments=int(m.size),
         n_heldout=int(held.sum()),
     )
@@ -308,17 +309,17 @@ def logs_profile(
     doc.setdefault(
         "v_min_ms",
         {
-            "value": _round(max(min(s for s in speeds if s > 0.5), 0.5), 3),
+            "value": round_sig(max(min(s for s in speeds if s > 0.5), 0.5), 3),
             "unit": "m/s",
             "source": "slowest logged cruise",
         },
     )
     doc.setdefault(
-        "v_max_ms", {"value": _round(v_top, 3), "unit": "m/s", "source": "fastest logged cruise"}
+        "v_max_ms", {"value": round_sig(v_top, 3), "unit": "m/s", "source": "fastest logged cruise"}
     )
     doc.setdefault(
         "max_takeoff_mass_kg",
-        {"value": _round(max(masses), 6), "unit": "kg", "source": "heaviest logged flight"},
+        {"value": round_sig(max(masses), 6), "unit": "kg", "source": "heaviest logged flight"},
     )
     doc["power_model"] = {
         "type": "poly",
@@ -326,12 +327,12 @@ def logs_profile(
         "unit": "W: P = sum c[i][j] m^i v^j, m total mass in kg, v horizontal speed in m/s",
         "source": "least squares on cruise segments of the logs (see calibration)",
         "v_cap_ms": {
-            "value": _round(v_top, 4),
+            "value": round_sig(v_top, 4),
             "unit": "m/s",
             "source": "fastest logged cruise: the fit is not extrapolated beyond",
         },
         "max_mass_kg": {
-            "value": _round(max(masses), 6),
+            "value": round_sig(max(masses), 6),
             "unit": "kg",
             "source": "heaviest logged flight",
         },

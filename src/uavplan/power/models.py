@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
 
@@ -10,6 +10,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from uavplan.power import dorling, liu, physics, poly, table, thrust_current
+from uavplan.power._params import param_value
 from uavplan.power.kernel import (
     DORLING,
     LIU,
@@ -109,23 +110,9 @@ class KernelPowerModel:
         return float(grid[int(np.argmin(pw))])
 
 
-def _value(x: Any, where: str) -> float:
-    """A parameter given as a number or as ``{"value": ..., "unit": ..., "source": ...}``."""
-    if isinstance(x, Mapping):
-        if "value" not in x:
-            raise ValueError(f"{where}: needs a 'value'")
-        x = x["value"]
-    if isinstance(x, bool) or not isinstance(x, int | float):
-        raise ValueError(f"{where}: must be a number, got {x!r}")
-    v = float(x)
-    if not np.isfinite(v):
-        raise ValueError(f"{where}: must be finite, got {x!r}")
-    return v
-
-
 def physics_model(params: Mapping[str, Any], name: str = "physics") -> KernelPowerModel:
     """Build the momentum-theory model from named parameters (see :mod:`.physics`)."""
-    values = {k: _value(v, f"power_model.params.{k}") for k, v in params.items()}
+    values = {k: param_value(v, f"power_model.params.{k}") for k, v in params.items()}
     return KernelPowerModel(PHYSICS, physics.pack(values), name=name, meta=dict(params))
 
 
@@ -141,20 +128,22 @@ def thrust_current_model(spec: Mapping[str, Any], name: str = "thrust-current") 
         tf = spec["thrust_fraction"]
         curve = spec["current_curve"]
         vec = thrust_current.pack(
-            intercept=_value(tf["intercept"], "thrust_fraction.intercept"),
-            mass_coef=_value(tf.get("mass_coef", 0.0), "thrust_fraction.mass_coef"),
-            speed_coef=_value(tf.get("speed_coef", 0.0), "thrust_fraction.speed_coef"),
-            mass_speed_coef=_value(
+            intercept=param_value(tf["intercept"], "thrust_fraction.intercept"),
+            mass_coef=param_value(tf.get("mass_coef", 0.0), "thrust_fraction.mass_coef"),
+            speed_coef=param_value(tf.get("speed_coef", 0.0), "thrust_fraction.speed_coef"),
+            mass_speed_coef=param_value(
                 tf.get("mass_speed_coef", 0.0), "thrust_fraction.mass_speed_coef"
             ),
             speed_knots=[(float(k), float(c)) for k, c in tf.get("speed_knots", [])],
             mass_knots=[(float(k), float(c)) for k, c in tf.get("mass_knots", [])],
             curve_fraction=curve["thrust_fraction"],
             curve_current_a=curve["current_a"],
-            max_thrust_fraction=_value(spec.get("max_thrust_fraction", 1.0), "max_thrust_fraction"),
-            voltage_v=_value(spec["voltage_v"], "voltage_v"),
-            current_scale=_value(spec.get("current_scale", 1.0), "current_scale"),
-            v_cap_ms=_value(spec.get("v_cap_ms", 20.0), "v_cap_ms"),
+            max_thrust_fraction=param_value(
+                spec.get("max_thrust_fraction", 1.0), "max_thrust_fraction"
+            ),
+            voltage_v=param_value(spec["voltage_v"], "voltage_v"),
+            current_scale=param_value(spec.get("current_scale", 1.0), "current_scale"),
+            v_cap_ms=param_value(spec.get("v_cap_ms", 20.0), "v_cap_ms"),
         )
     except KeyError as exc:
         raise ValueError(f"power_model: missing field {exc.args[0]!r}") from None
@@ -184,7 +173,7 @@ def tabulate(
 
 def liu_model(params: Mapping[str, Any], name: str = "liu-2017") -> KernelPowerModel:
     """Build Liu et al. (2017)'s model from named parameters (see :mod:`.liu`)."""
-    values = {k: _value(v, f"power_model.params.{k}") for k, v in params.items()}
+    values = {k: param_value(v, f"power_model.params.{k}") for k, v in params.items()}
     return KernelPowerModel(LIU, liu.pack(values), name=name, meta=dict(params))
 
 
@@ -192,7 +181,7 @@ def dorling_model(
     params: Mapping[str, Any], *, linear: bool = False, name: str = "dorling-2017"
 ) -> KernelPowerModel:
     """Build Dorling et al. (2017)'s hover model, or its linear form (see :mod:`.dorling`)."""
-    values = {k: _value(v, f"power_model.params.{k}") for k, v in params.items()}
+    values = {k: param_value(v, f"power_model.params.{k}") for k, v in params.items()}
     return KernelPowerModel(
         DORLING, dorling.pack(values, linear=linear), name=name, meta=dict(params)
     )
@@ -206,11 +195,11 @@ def poly_model(spec: Mapping[str, Any], name: str = "poly") -> KernelPowerModel:
     """
     try:
         rows = spec["coefficients"]
-        coefs = [[_value(c, "power_model.coefficients") for c in row] for row in rows]
+        coefs = [[param_value(c, "power_model.coefficients") for c in row] for row in rows]
         vec = poly.pack(
             coefs,
-            _value(spec["v_cap_ms"], "power_model.v_cap_ms"),
-            _value(spec["max_mass_kg"], "power_model.max_mass_kg"),
+            param_value(spec["v_cap_ms"], "power_model.v_cap_ms"),
+            param_value(spec["max_mass_kg"], "power_model.max_mass_kg"),
         )
     except KeyError as exc:
         raise ValueError(f"power_model: missing field {exc.args[0]!r}") from None
@@ -236,31 +225,30 @@ def table_model(spec: Mapping[str, Any], name: str = "table") -> KernelPowerMode
     return KernelPowerModel(TABLE, vec, name=name, meta=dict(spec))
 
 
-MODEL_TYPES = (
-    "physics",
-    "thrust_current",
-    "table",
-    "liu2017",
-    "dorling2017",
-    "dorling2017_linear",
-    "poly",
-)
+SpecReader = Callable[[Mapping[str, Any], str], KernelPowerModel]
+"""``(power_model section, name) -> model``: how a profile's ``power_model.type`` is read."""
+
+SPEC_READERS: dict[str, SpecReader] = {
+    "physics": lambda spec, name: physics_model(spec.get("params", {}), name=name),
+    "thrust_current": lambda spec, name: thrust_current_model(spec, name=name),
+    "table": lambda spec, name: table_model(spec, name=name),
+    "liu2017": lambda spec, name: liu_model(spec.get("params", {}), name=name),
+    "dorling2017": lambda spec, name: dorling_model(spec.get("params", {}), name=name),
+    "dorling2017_linear": lambda spec, name: dorling_model(
+        spec.get("params", {}), linear=True, name=name
+    ),
+    "poly": lambda spec, name: poly_model(spec, name=name),
+}
+"""Every value of a profile's ``power_model.type`` and the builder that reads it."""
+
+MODEL_TYPES: tuple[str, ...] = tuple(SPEC_READERS)
 """Values of a profile's ``power_model.type``."""
 
 
 def from_spec(spec: Mapping[str, Any], name: str) -> KernelPowerModel:
     """Build a model from a profile's ``power_model`` section (``type`` picks the family)."""
     kind = spec.get("type")
-    if kind == "physics":
-        return physics_model(spec.get("params", {}), name=name)
-    if kind == "thrust_current":
-        return thrust_current_model(spec, name=name)
-    if kind == "liu2017":
-        return liu_model(spec.get("params", {}), name=name)
-    if kind in ("dorling2017", "dorling2017_linear"):
-        return dorling_model(spec.get("params", {}), linear=kind == "dorling2017_linear", name=name)
-    if kind == "poly":
-        return poly_model(spec, name=name)
-    if kind == "table":
-        return table_model(spec, name=name)
-    raise ValueError(f"power_model.type: unknown {kind!r} (known: {', '.join(MODEL_TYPES)})")
+    reader = SPEC_READERS.get(kind) if isinstance(kind, str) else None
+    if reader is None:
+        raise ValueError(f"power_model.type: unknown {kind!r} (known: {', '.join(MODEL_TYPES)})")
+    return reader(spec, name)

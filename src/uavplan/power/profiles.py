@@ -15,7 +15,8 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from uavplan.power.models import KernelPowerModel, _value, from_spec
+from uavplan.power._params import param_value
+from uavplan.power.models import KernelPowerModel, from_spec
 
 
 class ProfileError(ValueError):
@@ -101,7 +102,7 @@ def load_profile(name_or_path: str) -> DroneProfile:
                 raise ProfileError(f"{where}: missing field {key!r}")
             return default
         try:
-            return _value(data[key], key)
+            return param_value(data[key], key)
         except ValueError as exc:
             raise ProfileError(f"{where}: {exc}") from None
 
