@@ -47,6 +47,16 @@ def sha256_bytes(data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()
 
 
+def _read_csv(path: Path, option: str) -> tuple[bytes, list[dict[str, str]]]:
+    """The bytes of a CSV file with a header (for its checksum) and its rows; a file that
+    cannot be read is a :class:`FitError` naming the command-line ``option``."""
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise FitError(f"{option}: cannot read {path} ({exc.strerror})") from None
+    return raw, list(csv.DictReader(raw.decode("utf-8").splitlines()))
+
+
 @dataclass(frozen=True)
 class Traces:
     """Thrust traces: total mass (kg), speed (m/s), thrust fraction (0..1), per row."""
@@ -61,11 +71,7 @@ class Traces:
 def read_traces(path: str | Path) -> Traces:
     """Read a traces CSV (see the module docstring for its columns)."""
     p = Path(path)
-    try:
-        raw = p.read_bytes()
-    except OSError as exc:
-        raise FitError(f"--traces: cannot read {p} ({exc.strerror})") from None
-    rows = list(csv.DictReader(raw.decode("utf-8").splitlines()))
+    raw, rows = _read_csv(p, "--traces")
     if not rows:
         raise FitError(f"--traces: {p.name} has no rows")
     cols = set(rows[0])
@@ -111,11 +117,7 @@ def read_current_curve(path: str | Path) -> CurrentCurve:
     """Read a curve CSV: columns ``current_a`` and ``thrust_fraction`` or ``thrust_g`` (then
     the fraction is thrust over the largest measured thrust)."""
     p = Path(path)
-    try:
-        raw = p.read_bytes()
-    except OSError as exc:
-        raise FitError(f"--current-curve: cannot read {p} ({exc.strerror})") from None
-    rows = list(csv.DictReader(raw.decode("utf-8").splitlines()))
+    raw, rows = _read_csv(p, "--current-curve")
     if not rows or "current_a" not in rows[0]:
         raise FitError(f"--current-curve: {p.name} needs a current_a column and rows")
     key = "thrust_fraction" if "thrust_fraction" in rows[0] else "thrust_g"
