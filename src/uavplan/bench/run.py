@@ -28,13 +28,14 @@ from pathlib import Path
 from typing import Any
 
 from uavplan._files import write_text_atomic
-from uavplan.bench import BenchError
+from uavplan.bench import BenchError, require
+from uavplan.bench.baselines import BASELINES
 from uavplan.problem import Problem, problem_from_dict
 from uavplan.schedule import ENERGY_TOL_WH, Plan, evaluate
 
-METHODS: tuple[str, ...] = ("greedy", "anneal", "exact", "ortools", "pyvrp")
-"""Methods the runner knows, in the order rows are written."""
 OURS: tuple[str, ...] = ("greedy", "anneal", "exact")
+METHODS: tuple[str, ...] = (*OURS, *BASELINES)
+"""Methods the runner knows, in the order rows are written: ours, then the baselines."""
 COLUMNS: tuple[str, ...] = (
     "instance",
     "n",
@@ -145,16 +146,9 @@ def _solver(method: str) -> Callable[..., Plan]:
             return solve(problem, method, time_limit_s=time_limit_s, seed=seed, **opts)
 
         return ours
-    if method == "ortools":
-        from uavplan.bench.baselines import ortools_tsp
-
-        return lambda p, time_limit_s, seed, iterations: ortools_tsp.solve(
-            p, time_limit_s=time_limit_s, seed=seed
-        )
-    if method == "pyvrp":
-        from uavplan.bench.baselines import pyvrp_pc
-
-        return lambda p, time_limit_s, seed, iterations: pyvrp_pc.solve(
+    if method in BASELINES:
+        baseline = BASELINES[method]
+        return lambda p, time_limit_s, seed, iterations: baseline.solve(
             p, time_limit_s=time_limit_s, seed=seed
         )
     raise BenchError(f"--methods: unknown {method!r} (known: {', '.join(METHODS)})")
@@ -358,14 +352,9 @@ def run(
         )
     if not texts:
         raise BenchError(f"--profile: {config.profile!r} cannot fly any instance of the suite")
-    if "ortools" in methods:
-        from uavplan.bench import require
-
-        require("ortools", "bench")
-    if "pyvrp" in methods:
-        from uavplan.bench import require
-
-        require("pyvrp", "bench")
+    for m in methods:
+        if m in BASELINES:
+            require(BASELINES[m].library, "bench")
     t0 = time.perf_counter()
     if engine == "process":
         rows = _run_pool(list(texts.values()), methods, config, workers, progress)
@@ -447,8 +436,6 @@ def _run_dask(
     scheduler: str | None,
     progress: bool,
 ) -> list[dict[str, Any]]:
-    from uavplan.bench import require
-
     distributed = require("dask.distributed", "dask")
     cluster = None
     if scheduler is None:

@@ -27,11 +27,13 @@ import math
 import time
 
 from uavplan.bench import require
-from uavplan.bench.baselines import approximation, plan_for_order
+from uavplan.bench.baselines.common import approximation, plan_for_order
 from uavplan.problem import Problem
 from uavplan.schedule import Plan
 
 name = "ortools"
+library = "ortools"
+"""The routing library it needs (in the ``bench`` extra)."""
 TIME_SCALE = 10
 """Time units per second in the routing model (deciseconds)."""
 LATE_PENALTY = 10_000_000

@@ -26,11 +26,13 @@ import math
 import time
 
 from uavplan.bench import require
-from uavplan.bench.baselines import approximation, plan_for_order
+from uavplan.bench.baselines.common import approximation, plan_for_order
 from uavplan.problem import Problem
 from uavplan.schedule import Plan
 
 name = "pyvrp"
+library = "pyvrp"
+"""The routing library it needs (in the ``bench`` extra)."""
 TIME_SCALE = 10
 """Time units per second (deciseconds)."""
 PENALTY_FACTOR = 1000
