@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import filecmp
 import json
+import math
 from pathlib import Path
 
 import pytest
@@ -77,3 +78,17 @@ def test_cli_generate_and_check(tmp_path: Path, capsys: pytest.CaptureFixture[st
     err = capsys.readouterr().err
     assert err.startswith("error: --check:") and err.count("\n") == 1
     assert main(["bench", "generate", "--suite", "nope"]) == 2
+
+
+def test_random_instances_are_seeded_valid_and_inside_their_disc() -> None:
+    doc = generate.random_instance(12, 1000)
+    assert doc == generate.random_instance(12, 1000)
+    assert doc != generate.random_instance(12, 1001)
+    problem = problem_from_dict(doc)
+    assert problem.n == 12
+    lo, hi = generate.RANDOM_PAYLOAD_KG
+    for w in doc["waypoints"]:
+        assert math.hypot(w["x_m"], w["y_m"]) <= generate.RANDOM_RADIUS_M
+        assert lo <= w["payload_kg"] <= hi
+        assert 0.2 * 12 * generate.RANDOM_RADIUS_M / 5.0 <= w["deadline_s"]
+        assert w["deadline_s"] <= 12 * generate.RANDOM_RADIUS_M / 5.0

@@ -73,6 +73,12 @@ SCALING_VARIANTS = ("base", "pickup", "service")
 PICKUP_SHARE = 0.25
 SERVICE_RANGE_S = (5.0, 30.0)
 """Service (hover) time range (s) per waypoint of the ``service`` variant, for n <= 10."""
+RANDOM_RADIUS_M = 1500.0
+"""Radius (m) of the disc of the ``random`` latency instances (:func:`random_instance`)."""
+RANDOM_PAYLOAD_KG = (0.02, 0.08)
+"""Uniform range (kg) of a ``random`` instance's parcels (medium)."""
+RANDOM_APPS = 3
+"""Applications of a ``random`` instance, asking in turn."""
 APPS = ("medical", "parcels", "food", "lab-samples")
 DEFAULT_SEED = 2019
 DRONE = "quad-1kg"
@@ -215,3 +221,34 @@ def write_suite(suite: str, out: Path, seed: int = DEFAULT_SEED) -> list[Path]:
     }
     (out / "suite.json").write_text(dumps(manifest), encoding="utf-8")
     return paths
+
+
+def random_instance(n: int, seed: int, radius_m: float = RANDOM_RADIUS_M) -> dict[str, Any]:
+    """The problem JSON document of a ``random`` latency instance (what
+    ``benchmarks/solver_speed.py`` times): ``n`` waypoints uniform by area on a disc of
+    ``radius_m`` metres around the depot, in a local frame (``x_m``, ``y_m``); parcels
+    uniform over :data:`RANDOM_PAYLOAD_KG`; deadlines uniform on [0.2, 1] x ``n`` x
+    ``radius_m`` / 5 m/s seconds (spread over what 3-8 m/s allows); :data:`RANDOM_APPS`
+    applications; the :data:`DRONE` profile. Drawn from ``numpy.random.default_rng(seed)``.
+    """
+    rng = np.random.default_rng(seed)
+    wps = []
+    for i in range(n):
+        r = radius_m * np.sqrt(rng.random())
+        th = rng.random() * 2 * np.pi
+        wps.append(
+            {
+                "id": f"w{i}",
+                "x_m": float(r * np.cos(th)),
+                "y_m": float(r * np.sin(th)),
+                "payload_kg": float(rng.uniform(*RANDOM_PAYLOAD_KG)),
+                "deadline_s": float(rng.uniform(0.2, 1.0) * n * radius_m / 5.0),
+                "app": f"app{i % RANDOM_APPS}",
+            }
+        )
+    return {
+        "name": f"n{n}-s{seed}",
+        "depot": {"x_m": 0, "y_m": 0},
+        "waypoints": wps,
+        "drone": DRONE,
+    }
