@@ -24,7 +24,8 @@ from pathlib import Path
 from typing import Any
 
 from uavplan.bench import require
-from uavplan.bench.run import METHODS, read_results
+from uavplan.bench.results import read_results
+from uavplan.bench.run import METHODS
 
 PAPER_MET_PCT = {5: 100, 6: 100, 7: 98, 8: 94, 9: 89, 10: 82}
 """Deadlines met (%) by the paper's method (greedy + annealing), per n, as it reports."""
