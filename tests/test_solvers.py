@@ -188,7 +188,7 @@ def test_any_seed_gives_a_consistent_plan(seed: int) -> None:
     assert_consistent(p, solve(p, "anneal", seed=seed, iterations=500))
 
 
-def test_auto_past_exact_uses_the_time_for_annealing() -> None:
+def test_auto_past_exact_runs_the_local_search() -> None:
     rng = np.random.default_rng(11)
     n = 24
     wps = [
@@ -203,8 +203,8 @@ def test_auto_past_exact_uses_the_time_for_annealing() -> None:
         for i in range(n)
     ]
     p = local_problem(wps)
-    auto = solve(p, "auto", time_limit_s=1.0, seed=0)
+    auto = solve(p, "auto", time_limit_s=30.0, seed=0)
     plain = solve(p, "anneal", seed=0)
     assert_consistent(p, auto)
-    assert auto.method == "auto/anneal" and not auto.optimal
-    assert auto.objective <= plain.objective  # the first of its runs is this very run
+    assert auto.method == "auto/ils" and not auto.optimal
+    assert auto.objective <= plain.objective

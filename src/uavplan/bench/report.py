@@ -31,6 +31,7 @@ PAPER_MET_PCT = {5: 100, 6: 100, 7: 98, 8: 94, 9: 89, 10: 82}
 COLORS = {
     "greedy": "#9ecae1",
     "anneal": "#3182bd",
+    "ils": "#756bb1",
     "exact": "#31a354",
     "ortools": "#e6550d",
     "pyvrp": "#fdae6b",
@@ -38,6 +39,7 @@ COLORS = {
 LABELS = {
     "greedy": "greedy",
     "anneal": "anneal (greedy + SA)",
+    "ils": "ils (iterated local search)",
     "exact": "exact (optimum)",
     "ortools": "OR-Tools TSP",
     "pyvrp": "PyVRP prize-collecting",

@@ -32,9 +32,9 @@ from uavplan.bench import BenchError
 from uavplan.problem import Problem, problem_from_dict
 from uavplan.schedule import ENERGY_TOL_WH, Plan, evaluate
 
-METHODS: tuple[str, ...] = ("greedy", "anneal", "exact", "ortools", "pyvrp")
+METHODS: tuple[str, ...] = ("greedy", "anneal", "ils", "exact", "ortools", "pyvrp")
 """Methods the runner knows, in the order rows are written."""
-OURS: tuple[str, ...] = ("greedy", "anneal", "exact")
+OURS: tuple[str, ...] = ("greedy", "anneal", "ils", "exact")
 COLUMNS: tuple[str, ...] = (
     "instance",
     "n",

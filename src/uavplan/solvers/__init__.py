@@ -5,11 +5,14 @@ Which to pick:
 - ``exact``: proven optimum over the speed levels (label-setting DP); the default when it
   finishes in the time limit. Up to n = 20.
 - ``brute``: every visiting sequence; the slow reference for n <= 9.
-- ``anneal``: simulated annealing seeded by greedy; any size, good plans, no proof.
+- ``anneal``: simulated annealing seeded by greedy (the paper's method); any size, no proof.
+- ``ils``: iterated local search from greedy with a budget of candidate evaluations that
+  grows with n; any size, the best plans past exact's reach, reproducible from the seed.
 - ``greedy``: the paper's nearest-first heuristic per speed level; instant, any size.
 - ``auto`` (default): exact when it proves optimality within the time limit, otherwise the
-  best plan found by annealing; past exact's size limit, annealing gets as many iterations
-  as fit in the time limit.
+  best plan found by annealing; past exact's size limit, ils with its default evaluation
+  budget (the time limit only stops it on a slow machine), so the plan depends on the
+  seed alone.
 
 ``solve(problem, method="auto", time_limit_s=1.0, seed=0) -> Plan``. Every plan returned is
 evaluated by :func:`uavplan.schedule.evaluate` and feasible.
@@ -25,35 +28,15 @@ from typing import Any
 
 from uavplan.problem import Problem
 from uavplan.schedule import Plan
-from uavplan.solvers import anneal, brute, exact, greedy
+from uavplan.solvers import anneal, brute, exact, greedy, ils
 from uavplan.solvers.base import SolverError
 from uavplan.solvers.speeds import best_speeds
 
-SOLVERS: dict[str, ModuleType] = {m.name: m for m in (greedy, anneal, brute, exact)}
+SOLVERS: dict[str, ModuleType] = {m.name: m for m in (greedy, anneal, ils, brute, exact)}
 """The registry: name -> module with ``solve(problem, *, time_limit_s, seed, ...)`` and
 ``supports(problem)``."""
 
 METHODS: tuple[str, ...] = ("auto", *SOLVERS)
-
-
-def _anneal_within(problem: Problem, *, time_limit_s: float, seed: int, iterations: int) -> Plan:
-    """Anneal with as many iterations as fit in the time limit (at least ``iterations``).
-
-    A first run of ``iterations`` measures the cost of one iteration on this problem; a
-    second run, seeded with the first's plan, gets 80 % of the time left, so that its
-    cooling schedule completes within the limit.
-    """
-    t0 = time.perf_counter()
-    first = anneal.solve(problem, seed=seed, iterations=iterations, time_limit_s=time_limit_s)
-    per_iteration_s = max(first.stats["wall_ms"] / 1e3 / max(iterations, 1), 1e-9)
-    remaining = time_limit_s - (time.perf_counter() - t0)
-    more = int(0.8 * remaining / per_iteration_s)
-    if more <= iterations:
-        return first
-    second = anneal.solve(
-        problem, seed=seed + 1, iterations=more, time_limit_s=remaining, seed_plan=first
-    )
-    return second if second.objective < first.objective else first
 
 
 def _auto(problem: Problem, *, time_limit_s: float, seed: int, **options: Any) -> Plan:
@@ -66,7 +49,13 @@ def _auto(problem: Problem, *, time_limit_s: float, seed: int, **options: Any) -
         if not plan.optimal and inc.objective <= plan.objective:
             plan = inc
     else:
-        plan = _anneal_within(problem, time_limit_s=time_limit_s, seed=seed, iterations=iterations)
+        evaluations = options.get("evaluations")
+        plan = ils.solve(
+            problem,
+            time_limit_s=time_limit_s,
+            seed=seed,
+            evaluations=None if evaluations is None else int(evaluations),
+        )
     stats = dict(plan.stats)
     stats["wall_ms"] = (time.perf_counter() - t0) * 1e3
     stats["auto_chose"] = plan.method
@@ -83,7 +72,8 @@ def solve(
 ) -> Plan:
     """Plan ``problem`` with ``method`` (one of :data:`METHODS`) within ``time_limit_s``.
 
-    Options pass through to the solver (e.g. ``iterations`` for anneal).
+    Options pass through to the solver (e.g. ``iterations`` for anneal, ``evaluations`` for
+    ils; ``auto`` passes ``iterations`` to anneal and ``evaluations`` to ils).
     """
     if time_limit_s <= 0:
         raise ValueError("time_limit_s: must be > 0")

@@ -1,0 +1,112 @@
+"""Iterated local search: an anytime heuristic for any size, reproducible from its seed.
+
+Start: the greedy plan. Local search: a descent that takes any move making (misses,
+skipped, energy) strictly better, through
+
+- inserting a skipped waypoint (at its best position) and removing a visited one,
+- relocating a segment of one to three waypoints (or-opt) next to one of its nearest
+  neighbours, 2-opt reversals and swaps that join a waypoint to a near one,
+- exchanging a visited and a skipped waypoint,
+- changing one leg's speed level (only levels that are not dominated: a faster level that
+  costs no more energy per metre makes a slower one useless).
+
+Candidates are judged from the first leg they change, with power tables over the carried
+mass (a cheap repair of the speeds: each waypoint keeps its level, clipped to what the mass
+allows); every new best is re-optimised over the speed levels for its order
+(:func:`uavplan.solvers.speeds.best_speeds`' dynamic programme) and re-judged with the
+exact power formulas. Kick: a few visited waypoints skipped and a segment reversed, then
+the descent again; the walk goes on from a local optimum that misses no more than the
+walk's, and restarts from the best after 40 kicks without a new best.
+
+Budget: ``evaluations`` candidate evaluations, by default :func:`default_evaluations` of n,
+so the same seed gives the same plan on any machine, with or without numba. ``time_limit_s``
+only guards against a slow machine: a search it stops says ``status: time_limit``.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from uavplan.problem import Problem
+from uavplan.schedule import Plan
+from uavplan.solvers import greedy
+from uavplan.solvers._search_kernels import ils_kernel
+from uavplan.solvers.base import arrays, plan_from_levels
+
+name = "ils"
+MIN_EVALUATIONS = 20_000
+PER_N2 = 5_000
+OVER_N = 30_000_000
+
+
+def default_evaluations(n: int) -> int:
+    """Evaluation budget for ``n`` waypoints: ``max(20,000, min(5,000 n^2, 40,000,000 / n))``.
+
+    A candidate costs time roughly in proportion to n, so past n = 20 (2,000,000
+    evaluations) the budget falls as 1 / n and the search takes about the same time at
+    every size (about 0.5 s on one core of a 2020s laptop); below, it grows with the
+    number of moves, n^2.
+    """
+    return max(MIN_EVALUATIONS, min(PER_N2 * n * n, OVER_N // max(n, 1)))
+
+
+def supports(problem: Problem) -> bool:
+    """The search handles any size."""
+    return True
+
+
+def solve(
+    problem: Problem,
+    *,
+    time_limit_s: float = 10.0,
+    seed: int = 0,
+    evaluations: int | None = None,
+    seed_plan: Plan | None = None,
+) -> Plan:
+    """Search from the greedy plan (or ``seed_plan``) for ``evaluations`` candidate
+    evaluations (default :func:`default_evaluations`), stopping early at ``time_limit_s``
+    s; see the module docstring."""
+    budget = default_evaluations(problem.n) if evaluations is None else int(evaluations)
+    if budget < 0:
+        raise ValueError("evaluations: must be >= 0")
+    t0 = time.perf_counter()
+    start = seed_plan if seed_plan is not None else greedy.solve(problem)
+    a = arrays(problem)
+    ids = {w.id: i for i, w in enumerate(problem.waypoints)}
+    visited = [ids[o] for o in start.order]
+    rest = [i for i in range(problem.n) if i not in set(visited)]
+    perm0 = np.array(visited + rest, dtype=np.int64)
+    lvl0 = np.zeros(problem.n + 1, dtype=np.int64)
+    for pos, v in enumerate(start.speeds_ms):
+        lvl0[pos] = int(np.argmin(np.abs(a.levels - v)))
+    remaining = max(time_limit_s - (time.perf_counter() - t0), 1e-3)
+    perm, nv, lvl, m, s, e, evals, kicks, bests, stopped = ils_kernel(
+        *a.args(), a.budget, perm0, len(visited), lvl0, budget, seed, remaining
+    )
+    stats: dict[str, object] = {
+        "status": "time_limit" if stopped else "completed",
+        "evaluations": int(evals),
+        "evaluation_budget": budget,
+        "kicks": int(kicks),
+        "new_bests": int(bests),
+        "seed": seed,
+    }
+    plan = start
+    if np.isfinite(e):
+        found = plan_from_levels(
+            problem,
+            a,
+            perm,
+            nv,
+            lvl,
+            method=name,
+            optimal=False,
+            stats=stats,
+            claimed=(int(m), int(s), float(e)),
+        )
+        if found.objective <= start.objective:
+            plan = found
+    stats["wall_ms"] = (time.perf_counter() - t0) * 1e3
+    return plan.with_meta(name, False, stats)
