@@ -17,6 +17,7 @@ from hypothesis import strategies as st
 import uavplan
 from tests.conftest import EXAMPLES, local_problem, problems
 from tests.test_solvers import assert_consistent
+from uavplan.cli import main
 from uavplan.problem import Problem
 from uavplan.solvers import exact, ils, solve
 
@@ -151,3 +152,14 @@ def test_pure_python_gives_the_compiled_plans() -> None:
         ), f
         # libm and LLVM may differ in the last bit of pow/sqrt
         assert energy == pytest.approx(plan.energy_wh, rel=1e-12), f
+
+
+def test_the_command_line_takes_an_evaluation_budget(capsys: pytest.CaptureFixture[str]) -> None:
+    f = str(EXAMPLES / "campus_deliveries.json")
+    assert main(["plan", f, "--method", "ils", "--evaluations", "700", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["method"] == "ils" and doc["feasible"]
+    assert doc["stats"]["evaluation_budget"] == 700
+    assert main(["plan", f, "--method", "ils", "--evaluations", "-3"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("error: --evaluations") and "\n" not in err

@@ -133,6 +133,10 @@ def plan_cmd(
     ] = 1.0,
     seed: Annotated[int, typer.Option(help="Random seed (annealing).")] = 0,
     iterations: Annotated[int, typer.Option(help="Annealing iterations.")] = 5000,
+    evaluations: Annotated[
+        int | None,
+        typer.Option(help="Local search (ils) evaluation budget; default: grows with n."),
+    ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print the plan as JSON.")] = False,
     output: Annotated[
         Path | None, typer.Option("-o", "--output", help="Also write the plan JSON here.")
@@ -152,11 +156,15 @@ def plan_cmd(
         raise UserError(f"--time-limit: must be a positive number of seconds, got {time_limit}")
     if iterations < 0:
         raise UserError(f"--iterations: must be >= 0, got {iterations}")
+    if evaluations is not None and evaluations < 0:
+        raise UserError(f"--evaluations: must be >= 0, got {evaluations}")
     _warn_if_compiling()
     prob = _load(problem)
     options: dict[str, Any] = {}
     if method in ("anneal", "auto"):
         options["iterations"] = iterations
+    if method in ("ils", "auto") and evaluations is not None:
+        options["evaluations"] = evaluations
     try:
         plan = solve(prob, method, time_limit_s=time_limit, seed=seed, **options)
     except ValueError as exc:
@@ -340,9 +348,14 @@ def import_plan_cmd(
 def _warn_if_compiling() -> None:
     """Say so on standard error when the solver kernels are about to be compiled."""
     from uavplan._jit import cache_is_cold
-    from uavplan.solvers import _kernels
+    from uavplan.solvers import _kernels, _search_kernels
 
-    if cache_is_cold(_kernels.exact_kernel, _kernels.anneal_kernel, _kernels.greedy_kernel):
+    if cache_is_cold(
+        _kernels.exact_kernel,
+        _kernels.anneal_kernel,
+        _kernels.greedy_kernel,
+        _search_kernels.ils_kernel,
+    ):
         typer.echo(
             "compiling the solver kernels (first run after an install, about 20 s; later runs"
             " start in about a second)...",
