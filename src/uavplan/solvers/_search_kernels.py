@@ -69,7 +69,7 @@ Tables = tuple[
     float,
     float,
 ]
-"""What :func:`table_eval` judges with: dist, pay, dl, sv, levels; energy per metre (Wh/m,
+"""What :func:`table_eval` judges with: dist, pay, dl, sv, 1 / levels (s/m); energy per metre (Wh/m,
 grid x level), hover energy per second (Wh/s), fastest and least-energy level per cell;
 budget (Wh), lightest mass (kg), grid points per kg."""
 Prefix = tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64], NDArray[np.float64]]
@@ -188,7 +188,7 @@ def table_eval(
     misses, mass kg) with the tables ``tb``. Returns (misses among visited, energy Wh), or
     (BIG, inf) as soon as the misses pass ``miss_cap``, the energy the budget, or a leg is
     not flyable."""
-    dist, pay, dl, sv, levels, epm, hov, topc, retc, budget, m_lo, inv_step = tb
+    dist, pay, dl, sv, inv_v, epm, hov, topc, retc, budget, m_lo, inv_step = tb
     prev = 0 if lo == 0 else perm[lo - 1] + 1
     for pos in range(lo, nv):
         node = perm[pos] + 1
@@ -198,7 +198,7 @@ def table_eval(
             return BIG, INF
         k = min(nlv[node], tk)
         length = dist[prev, node]
-        t = t + length / levels[k]
+        t = t + length * inv_v[k]
         e = e + (epm[c, k] + f * (epm[c + 1, k] - epm[c, k])) * length
         if t > dl[node]:
             miss += 1
@@ -233,7 +233,7 @@ def table_prefix(
 ) -> None:
     """Record into ``pre`` (time s, energy Wh, misses, mass kg) the state before each leg
     of ``perm[:nv]`` and after the last stop, as :func:`table_eval` computes it."""
-    dist, pay, dl, sv, levels, epm, hov, topc, _, _, m_lo, inv_step = tb
+    dist, pay, dl, sv, inv_v, epm, hov, topc, _, _, m_lo, inv_step = tb
     pt, pe, pm, pmass = pre
     t = 0.0
     e = 0.0
@@ -249,7 +249,7 @@ def table_prefix(
         c, f = cell_of(mass, m_lo, inv_step)
         k = min(nlv[node], max(topc[c], 0))
         length = dist[prev, node]
-        t = t + length / levels[k]
+        t = t + length * inv_v[k]
         e = e + (epm[c, k] + f * (epm[c + 1, k] - epm[c, k])) * length
         if t > dl[node]:
             miss += 1
@@ -736,7 +736,8 @@ def ils_kernel(
             m_hi -= pay[j]
     m_hi = max(m_hi, m_lo + 1e-6)
     epm, hov, topc, retc, nd = mass_tables(kind, p, levels, mtom, m_lo, m_hi)
-    tb = (dist, pay, dl, sv, levels, epm, hov, topc, retc, budget, m_lo, (GRID - 1) / (m_hi - m_lo))
+    inv_step = (GRID - 1) / (m_hi - m_lo)
+    tb = (dist, pay, dl, sv, 1.0 / levels, epm, hov, topc, retc, budget, m_lo, inv_step)
     near = nearest(dist, min(NEAR, n - 1) if n > 1 else 0)
     pre = (np.zeros(n + 1), np.zeros(n + 1), np.zeros(n + 1, dtype=np.int64), np.zeros(n + 1))
     posof = np.zeros(n, dtype=np.int64)

@@ -1,7 +1,7 @@
 """Iterated local search: an anytime heuristic for any size, reproducible from its seed.
 
 Start: the greedy plan. Local search: a descent that takes any move making (misses,
-skipped, energy) strictly better, through
+skipped, energy) strictly better (the order moves first, then insertions), through
 
 - inserting a skipped waypoint (at its best position) and removing a visited one,
 - relocating a segment of one to three waypoints (or-opt) next to one of its nearest
@@ -20,7 +20,8 @@ walk's, and restarts from the best after 40 kicks without a new best.
 
 Budget: ``evaluations`` candidate evaluations, by default :func:`default_evaluations` of n,
 so the same seed gives the same plan on any machine, with or without numba. ``time_limit_s``
-only guards against a slow machine: a search it stops says ``status: time_limit``.
+only guards against a slow machine: a search it stops says ``status: time_limit``. The plan
+is a valid incumbent for :func:`uavplan.solvers.exact.solve` (``incumbent=``).
 """
 
 from __future__ import annotations
@@ -42,12 +43,12 @@ OVER_N = 30_000_000
 
 
 def default_evaluations(n: int) -> int:
-    """Evaluation budget for ``n`` waypoints: ``max(20,000, min(5,000 n^2, 40,000,000 / n))``.
+    """Evaluation budget for ``n`` waypoints: ``max(20,000, min(5,000 n^2, 30,000,000 / n))``.
 
-    A candidate costs time roughly in proportion to n, so past n = 20 (2,000,000
-    evaluations) the budget falls as 1 / n and the search takes about the same time at
-    every size (about 0.5 s on one core of a 2020s laptop); below, it grows with the
-    number of moves, n^2.
+    Below n = 20 (1,500,000 evaluations) the budget grows with the number of moves, n^2;
+    past it, a candidate costs time roughly in proportion to n, so the budget falls as 1 / n
+    and the search takes about the same time at every size: 0.15-0.35 s of CPU time per
+    scaling-suite instance on the 2-core machine of ``docs/performance.md``.
     """
     return max(MIN_EVALUATIONS, min(PER_N2 * n * n, OVER_N // max(n, 1)))
 
