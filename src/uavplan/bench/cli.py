@@ -87,7 +87,7 @@ def run_cmd(
         "paper"
     ),
     methods: Annotated[
-        str, typer.Option(help="Comma-separated: greedy,anneal,exact,ortools,pyvrp.")
+        str, typer.Option(help="Comma-separated: greedy,anneal,ils,exact,ortools,pyvrp.")
     ] = "greedy,anneal,exact,ortools,pyvrp",
     workers: Annotated[int, typer.Option(help="Parallel worker processes.")] = 2,
     out: Annotated[Path, typer.Option(help="Folder for results.json and results.csv.")] = Path(

@@ -69,9 +69,9 @@ Tables = tuple[
     float,
     float,
 ]
-"""What :func:`table_eval` judges with: dist, pay, dl, sv, 1 / levels (s/m); energy per metre (Wh/m,
-grid x level), hover energy per second (Wh/s), fastest and least-energy level per cell;
-budget (Wh), lightest mass (kg), grid points per kg."""
+"""What :func:`table_eval` judges with: dist, pay, dl, sv, 1 / levels (s/m); energy per
+metre (Wh/m, grid x level), hover energy per second (Wh/s), fastest and least-energy level
+per cell; budget (Wh), lightest mass (kg), grid points per kg."""
 Prefix = tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64], NDArray[np.float64]]
 """Time (s), energy (Wh), misses and mass (kg) before each leg of the current solution."""
 
