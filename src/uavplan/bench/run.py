@@ -31,7 +31,7 @@ from uavplan.bench.results import COLUMNS, check_rows, read_results, to_csv, wri
 from uavplan.problem import Problem, problem_from_dict
 from uavplan.schedule import Plan
 
-OURS: tuple[str, ...] = ("greedy", "anneal", "exact")
+OURS: tuple[str, ...] = ("greedy", "anneal", "ils", "exact")
 METHODS: tuple[str, ...] = (*OURS, *BASELINES)
 """Methods the runner knows, in the order rows are written: ours, then the baselines."""
 REPEAT_ABOVE_MS = 200.0
