@@ -21,6 +21,7 @@ from uavplan.bench.run import (
     write_results,
 )
 from uavplan.cli import main
+from uavplan.errors import MissingDependencyError
 from uavplan.problem import load_problem
 from uavplan.schedule import evaluate
 
@@ -216,7 +217,7 @@ def test_missing_extra_is_one_line(
     from uavplan.bench import require
 
     monkeypatch.setitem(sys.modules, "pyvrp", None)  # importing it now fails
-    with pytest.raises(BenchError, match=r'pip install -e "\.\[bench\]"'):
+    with pytest.raises(MissingDependencyError, match=r"pip install 'uavplan\[bench\]'"):
         require("pyvrp", "bench")
     folder = tiny_suite(tmp_path, ["n05/M_A2"])
     capsys.readouterr()
@@ -235,7 +236,9 @@ def test_missing_extra_is_one_line(
     )
     err = capsys.readouterr().err
     assert code == 2
-    assert err == 'error: pyvrp is not installed; install it with pip install -e ".[bench]"\n'
+    assert err == (
+        "error: pyvrp is not installed; install it with: python3 -m pip install 'uavplan[bench]'\n"
+    )
 
 
 def test_profile_that_cannot_carry_an_instance_leaves_it_out(tmp_path: Path) -> None:

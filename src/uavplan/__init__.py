@@ -7,11 +7,11 @@
 
 from __future__ import annotations
 
+from uavplan.errors import ProblemError, SolverError, UavplanError
 from uavplan.problem import (
     Depot,
     Drone,
     Problem,
-    ProblemError,
     Waypoint,
     load_problem,
     problem_from_dict,
@@ -30,7 +30,9 @@ __all__ = [
     "Plan",
     "Problem",
     "ProblemError",
+    "SolverError",
     "Stop",
+    "UavplanError",
     "Waypoint",
     "__version__",
     "evaluate",

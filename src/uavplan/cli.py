@@ -1,12 +1,13 @@
 """The ``uavplan`` command: a thin layer over the library.
 
-``main(argv) -> int`` is the testable entry point; bad input prints one line naming the
-field and the problem to standard error and returns 2, with no traceback.
+``main(argv) -> int`` is the testable entry point and the one boundary: every
+:class:`~uavplan.errors.UavplanError` a command raises becomes one line on standard error,
+``error: <field>: <problem>``, and exit status 2, with no traceback. Any other exception is
+a bug and propagates.
 """
 
 from __future__ import annotations
 
-import json
 import math
 import sys
 from importlib import resources
@@ -19,17 +20,17 @@ from rich.table import Table
 
 from uavplan._files import write_text_atomic
 from uavplan.bench.cli import bench_app
-from uavplan.formats import FormatError
+from uavplan.errors import OptionError, UavplanError
+from uavplan.jsonio import dumps_json
 from uavplan.power.cli import power_app
-from uavplan.power.profiles import ProfileError
-from uavplan.problem import Problem, ProblemError, load_problem
+from uavplan.problem import Problem, load_problem
 
 try:  # typer >= 0.16 carries its own copy of click
     from typer._click import exceptions as click_exc
 except ImportError:  # pragma: no cover - older typer uses click itself
     from click import exceptions as click_exc  # type: ignore[no-redef]
 from uavplan.schedule import Plan, evaluate
-from uavplan.solvers import METHODS, solve
+from uavplan.solvers import METHODS, check_arguments, solve
 
 DEFAULT_EXAMPLE = "campus_deliveries.json"
 
@@ -43,8 +44,8 @@ app.add_typer(bench_app, name="bench")
 app.add_typer(power_app, name="power")
 
 
-class UserError(Exception):
-    """Bad input from the command line: printed as one line, exit status 2."""
+UserError = OptionError
+"""Bad input from the command line (the name the commands have used for it)."""
 
 
 def example_path(name: str = DEFAULT_EXAMPLE) -> Path:
@@ -148,26 +149,25 @@ def plan_cmd(
     """Plan the visiting order and per-leg speeds of a problem."""
     if method not in METHODS:
         raise UserError(f"--method: unknown {method!r} (known: {', '.join(METHODS)})")
-    if not time_limit > 0 or not math.isfinite(time_limit):
-        raise UserError(f"--time-limit: must be a positive number of seconds, got {time_limit}")
-    if iterations < 0:
-        raise UserError(f"--iterations: must be >= 0, got {iterations}")
-    _warn_if_compiling()
-    prob = _load(problem)
     options: dict[str, Any] = {}
     if method in ("anneal", "auto"):
         options["iterations"] = iterations
-    try:
-        plan = solve(prob, method, time_limit_s=time_limit, seed=seed, **options)
-    except ValueError as exc:
-        raise UserError(str(exc)) from None
+    check_arguments(
+        time_limit,
+        seed,
+        {"iterations": iterations},
+        names={"time_limit_s": "--time-limit", "seed": "--seed", "iterations": "--iterations"},
+    )
+    prob = _load(problem)
+    _warn_if_compiling()
+    plan = solve(prob, method, time_limit_s=time_limit, seed=seed, **options)
     doc = plan.to_dict()
     if html is not None or png is not None:
         _write_pictures(plan, html, png)
     if output is not None:
         _write_json(output, doc)
     if as_json:
-        typer.echo(json.dumps(doc, indent=2))
+        typer.echo(dumps_json(doc))
     else:
         render_plan(plan, _console())
 
@@ -190,12 +190,9 @@ def evaluate_cmd(
         raise UserError(f"--speeds: not a list of numbers: {speeds!r}") from None
     if len(vals) == 1:
         vals = vals * (len(ids) + 1)
-    try:
-        plan = evaluate(prob, ids, vals)
-    except ValueError as exc:
-        raise UserError(str(exc)) from None
+    plan = evaluate(prob, ids, vals)
     if as_json:
-        typer.echo(json.dumps(plan.to_dict(), indent=2))
+        typer.echo(dumps_json(plan.to_dict()))
     else:
         render_plan(plan, _console())
         for v in plan.violations:
@@ -330,11 +327,11 @@ def import_plan_cmd(
     )
     problem_from_dict(doc)  # validate before writing anything
     for line in contents.ignored:
-        typer.echo(f"ignored {line}", err=True)
+        typer.echo(_printable(f"ignored {line}"), err=True)
     if output is not None:
         _write_json(output, doc)
     else:
-        typer.echo(json.dumps(doc, indent=2))
+        typer.echo(dumps_json(doc))
 
 
 def _warn_if_compiling() -> None:
@@ -357,24 +354,42 @@ def _console() -> Console:
 
 def _write_json(path: Path, doc: dict[str, Any]) -> None:
     """Write JSON atomically: a temporary file next to the target, then a rename."""
+    text = dumps_json(doc) + "\n"
     try:
-        write_text_atomic(path, json.dumps(doc, indent=2) + "\n")
+        write_text_atomic(path, text)
     except OSError as exc:
         raise UserError(f"--output: cannot write {path} ({exc.strerror})") from None
 
 
+def _printable(text: str) -> str:
+    """``text`` as one line that standard error can encode (lone surrogates and characters
+    the terminal lacks are written as backslash escapes)."""
+    line = " ".join(text.splitlines())
+    encoding = getattr(sys.stderr, "encoding", None) or "utf-8"
+    return line.encode(encoding, "backslashreplace").decode(encoding, "replace")
+
+
+def _error_line(message: str) -> None:
+    """Print ``error: <message>`` as exactly one line that any terminal can show."""
+    typer.echo(f"error: {_printable(message) or 'unknown error'}", err=True)
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Run the command line; returns the exit status (0 ok, 2 bad input)."""
+    """Run the command line; returns the exit status (0 ok, 2 bad input).
+
+    A :class:`~uavplan.errors.UavplanError` is bad input (or a result the evaluator refused)
+    and prints one line; any other exception is a bug and propagates with its traceback.
+    """
     args = sys.argv[1:] if argv is None else argv
     try:
         app(args=args, prog_name="uavplan", standalone_mode=False)
-    except (ProblemError, UserError, FormatError, ProfileError) as exc:
-        typer.echo(f"error: {exc}", err=True)
+    except UavplanError as exc:
+        _error_line(str(exc))
         return 2
     except click_exc.NoArgsIsHelpError:
         return 2  # the help has been printed
     except click_exc.UsageError as exc:
-        typer.echo(f"error: {exc.format_message()}", err=True)
+        _error_line(exc.format_message())
         return 2
     except typer.Exit as exc:
         return int(exc.exit_code)

@@ -8,7 +8,6 @@ depot; problems given in WGS84 keep the depot's latitude and longitude to map ba
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -19,12 +18,24 @@ import numpy as np
 from numpy.typing import NDArray
 
 from uavplan import geo
+from uavplan.errors import (
+    ProblemError,  # also importable from here, its former home
+    ProfileError,
+)
+from uavplan.jsonio import as_finite, read_json
 from uavplan.power.models import KernelPowerModel
-from uavplan.power.profiles import ProfileError, load_profile
+from uavplan.power.profiles import load_profile
 
-
-class ProblemError(ValueError):
-    """Invalid problem data. The message is one line that names the field and the problem."""
+MAX_SPEED_LEVELS = 64
+"""Most speed levels a drone may have (v_min to v_max by the step)."""
+COORD_LIMIT_M = 1e7
+"""Largest local coordinate (m) a problem file may give, east or north."""
+OFFSET_LIMIT_M = 5e7
+"""Largest east or north offset (m) of a waypoint from the depot (above the Earth's
+circumference, so any WGS84 position fits)."""
+NUMBER_LIMIT = 1e12
+"""Largest magnitude of any number in a problem (in its unit: kg, s, Wh, m/s, ...), so that
+every time, mass and energy computed from it stays finite."""
 
 
 @dataclass(frozen=True)
@@ -69,14 +80,17 @@ class Drone:
 
     Attributes
     ----------
-    profile: name of the profile it came from.
+    profile: the profile it came from: a shipped profile's name, or the path of a profile
+        JSON file as given (then the file's own ``name`` is not used, so that it cannot be
+        taken for a shipped profile).
     empty_mass_kg: mass without parcels (kg).
     max_takeoff_mass_kg: most total mass it may carry aloft (kg).
     battery_wh: battery capacity (Wh).
     initial_charge: state of charge at departure (fraction of capacity, 0..1).
     reserve_wh: energy that must remain on landing (the paper's e_min), Wh.
     v_min_ms, v_max_ms, speed_step_ms: cruise speed range and its quantization (m/s).
-    power: the power model.
+    power: the power model, set to this drone's empty mass (the physics model charges
+        the drag of the mass above it as parcels).
     """
 
     profile: str
@@ -90,6 +104,10 @@ class Drone:
     speed_step_ms: float
     power: KernelPowerModel = field(repr=False)
 
+    def __post_init__(self) -> None:
+        # the power model judges parcels against this drone's empty mass, overridden or not
+        object.__setattr__(self, "power", self.power.with_empty_mass(self.empty_mass_kg))
+
     @property
     def energy_budget_wh(self) -> float:
         """Energy the plan may use (Wh): charge at departure minus the reserve."""
@@ -97,8 +115,19 @@ class Drone:
 
     @property
     def speed_levels_ms(self) -> NDArray[np.float64]:
-        """The quantized cruise speeds (m/s): v_min to v_max by the step, v_max included."""
-        n = math.floor((self.v_max_ms - self.v_min_ms) / self.speed_step_ms + 1e-9)
+        """The quantized cruise speeds (m/s): v_min to v_max by the step, v_max included.
+
+        Raises :class:`ProblemError` when there would be more than :data:`MAX_SPEED_LEVELS`
+        (counted before any array is built)."""
+        if not self.speed_step_ms > 0:
+            raise ProblemError(f"drone.speed_step_ms: must be > 0 m/s, got {self.speed_step_ms:g}")
+        steps = (self.v_max_ms - self.v_min_ms) / self.speed_step_ms
+        if not steps < MAX_SPEED_LEVELS - 1e-9:  # also NaN and inf
+            raise ProblemError(
+                f"drone.speed_step_ms: more than {MAX_SPEED_LEVELS} speed levels; use a coarser"
+                " step"
+            )
+        n = math.floor(steps + 1e-9)
         levels = self.v_min_ms + self.speed_step_ms * np.arange(n + 1)
         if self.v_max_ms - levels[-1] > 1e-9:
             levels = np.append(levels, self.v_max_ms)
@@ -138,7 +167,8 @@ class Problem:
 
     @property
     def takeoff_mass_kg(self) -> float:
-        """Mass at departure (kg): empty mass plus every parcel to drop (paper's q_0)."""
+        """Mass at departure (kg): empty mass plus every parcel to drop (the paper's q_0,
+        without its pickups: a parcel to pick up is not on board at departure)."""
         return self.drone.empty_mass_kg + sum(max(w.payload_kg, 0.0) for w in self.waypoints)
 
     @property
@@ -195,11 +225,11 @@ def validate(problem: Problem) -> None:
     d = problem.drone
     if not problem.waypoints:
         raise ProblemError("waypoints: the list is empty; give at least one waypoint")
+    _check_text(problem.name, "name", blank_ok=True)
     seen: set[str] = set()
     for i, w in enumerate(problem.waypoints):
         where = f"waypoints[{i}]"
-        if not w.id:
-            raise ProblemError(f"{where}.id: must be a non-empty string")
+        _check_id(w.id, f"{where}.id")
         if w.id in seen:
             raise ProblemError(f"{where}.id: duplicate id {w.id!r}")
         if w.id == "depot":
@@ -207,12 +237,17 @@ def validate(problem: Problem) -> None:
         seen.add(w.id)
         for name in ("x_m", "y_m", "payload_kg", "deadline_s", "service_s"):
             _finite(getattr(w, name), f"{where}.{name}")
+        for name in ("x_m", "y_m"):
+            if abs(getattr(w, name)) > OFFSET_LIMIT_M:
+                raise ProblemError(
+                    f"{where}.{name}: {getattr(w, name):g} m from the depot is beyond the"
+                    f" {OFFSET_LIMIT_M:g} m limit"
+                )
         if w.deadline_s < 0:
             raise ProblemError(f"{where}.deadline_s: must be >= 0 seconds, got {w.deadline_s:g}")
         if w.service_s < 0:
             raise ProblemError(f"{where}.service_s: must be >= 0 seconds, got {w.service_s:g}")
-        if not w.app:
-            raise ProblemError(f"{where}.app: must be a non-empty string")
+        _check_text(w.app, f"{where}.app")
     for name in (
         "empty_mass_kg",
         "max_takeoff_mass_kg",
@@ -276,6 +311,47 @@ def validate(problem: Problem) -> None:
 def _finite(x: float, where: str) -> None:
     if not math.isfinite(x):
         raise ProblemError(f"{where}: must be a finite number, got {x!r}")
+    if abs(x) > NUMBER_LIMIT:
+        raise ProblemError(
+            f"{where}: {x:g} is out of range (at most {NUMBER_LIMIT:g} in magnitude)"
+        )
+
+
+def _show(x: Any) -> str:
+    """``repr(x)`` cut to a readable length for a one-line message."""
+    try:
+        text = repr(x)
+    except (RecursionError, ValueError):  # deep nesting, integers past the digit limit
+        text = f"a {type(x).__name__}"
+    return text if len(text) <= 40 else f"{text[:30]}... ({len(text)} characters)"
+
+
+def _key(k: str) -> str:
+    """A JSON key for a message: escaped like ``repr`` (no newlines or surrogates), cut."""
+    text = repr(k)[1:-1]
+    return text if len(text) <= 40 else f"{text[:30]}..."
+
+
+def _check_text(x: str, where: str, *, blank_ok: bool = False) -> None:
+    """A name that can be printed and written: valid Unicode (no lone surrogates) and, unless
+    ``blank_ok``, not empty or only whitespace."""
+    if not blank_ok and not x.strip():
+        raise ProblemError(f"{where}: must be a non-empty string, got {x!r}")
+    try:
+        x.encode("utf-8")
+    except UnicodeEncodeError:
+        raise ProblemError(
+            f"{where}: {x!r} holds a lone surrogate, which is not a character"
+        ) from None
+
+
+def _check_id(x: str, where: str) -> None:
+    """A waypoint id: a printable name without commas (``--order`` lists ids with commas)."""
+    _check_text(x, where)
+    if "," in x:
+        raise ProblemError(f"{where}: {x!r} holds a comma, which --order uses between ids")
+    if x != x.strip():
+        raise ProblemError(f"{where}: {x!r} begins or ends with whitespace")
 
 
 # ---------------------------------------------------------------------------------------
@@ -310,10 +386,19 @@ def _number(obj: Mapping[str, Any], key: str, where: str, default: float | None 
         return default
     x = obj[key]
     if isinstance(x, bool) or not isinstance(x, int | float):
-        raise ProblemError(f"{where}.{key}: must be a number, got {x!r}")
-    v = float(x)
-    if not math.isfinite(v):
-        raise ProblemError(f"{where}.{key}: must be a finite number, got {x!r}")
+        raise ProblemError(f"{where}.{key}: must be a number, got {_show(x)}")
+    v = as_finite(x)
+    if v is None and isinstance(x, int):
+        raise ProblemError(
+            f"{where}.{key}: a {len(str(abs(x)))}-digit integer is out of range (at most"
+            f" {NUMBER_LIMIT:g} in magnitude)"
+        )
+    if v is None:
+        raise ProblemError(f"{where}.{key}: must be a finite number, got {_show(x)}")
+    if abs(v) > NUMBER_LIMIT:
+        raise ProblemError(
+            f"{where}.{key}: {v:g} is out of range (at most {NUMBER_LIMIT:g} in magnitude)"
+        )
     return v
 
 
@@ -321,8 +406,9 @@ def _string(obj: Mapping[str, Any], key: str, where: str) -> str:
     if key not in obj:
         raise ProblemError(f"{where}.{key}: missing")
     x = obj[key]
-    if not isinstance(x, str) or not x:
-        raise ProblemError(f"{where}.{key}: must be a non-empty string, got {x!r}")
+    if not isinstance(x, str):
+        raise ProblemError(f"{where}.{key}: must be a non-empty string, got {_show(x)}")
+    _check_text(x, f"{where}.{key}")
     return x
 
 
@@ -331,7 +417,7 @@ def _object(x: Any, where: str, allowed: set[str]) -> Mapping[str, Any]:
         raise ProblemError(f"{where}: must be a JSON object")
     unknown = sorted(set(x) - allowed)
     if unknown:
-        raise ProblemError(f"{where}.{unknown[0]}: unknown field")
+        raise ProblemError(f"{where}.{_key(unknown[0])}: unknown field")
     return x
 
 
@@ -349,7 +435,11 @@ def _position(obj: Mapping[str, Any], where: str) -> tuple[str, float, float]:
             raise ProblemError(f"{where}.lon: must be within [-180, 180] degrees, got {lon:g}")
         return "wgs84", lat, lon
     if has_local:
-        return "local", _number(obj, "x_m", where), _number(obj, "y_m", where)
+        x, y = _number(obj, "x_m", where), _number(obj, "y_m", where)
+        for key, v in (("x_m", x), ("y_m", y)):
+            if abs(v) > COORD_LIMIT_M:
+                raise ProblemError(f"{where}.{key}: must be within ±{COORD_LIMIT_M:g} m, got {v:g}")
+        return "local", x, y
     raise ProblemError(f"{where}: missing position (lat/lon or x_m/y_m)")
 
 
@@ -390,7 +480,9 @@ def resolve_drone(spec: Any) -> Drone:
             raise ProblemError(f"drone.reserve_fraction: must be in [0, 1), got {frac:g}")
         reserve_wh = frac * battery_wh
     return Drone(
-        profile=prof.name,
+        # a shipped profile by its name, any other by the path it was loaded from, so that a
+        # plan and a saved problem name the very file whose model judged them
+        profile=name,
         empty_mass_kg=_number(obj, "empty_mass_kg", "drone", prof.empty_mass_kg),
         max_takeoff_mass_kg=_number(obj, "max_takeoff_mass_kg", "drone", prof.max_takeoff_mass_kg),
         battery_wh=battery_wh,
@@ -414,7 +506,8 @@ def problem_from_dict(data: Any, default_name: str = "problem") -> Problem:
         raise ProblemError('drone: missing (a profile name such as "quad-1kg", or an object)')
     name = top.get("name", default_name)
     if not isinstance(name, str):
-        raise ProblemError(f"name: must be a string, got {name!r}")
+        raise ProblemError(f"name: must be a string, got {_show(name)}")
+    _check_text(name, "name", blank_ok=True)
     depot_obj = _object(top["depot"], "depot", {"lat", "lon", "x_m", "y_m"})
     frame, a, b = _position(depot_obj, "depot")
     raw_wps = top["waypoints"]
@@ -436,8 +529,9 @@ def problem_from_dict(data: Any, default_name: str = "problem") -> Problem:
                 f"{where}: position in {wframe} but the depot is in {frame}; use one frame"
             )
         wid = obj.get("id")
-        if not isinstance(wid, str) or not wid:
-            raise ProblemError(f"{where}.id: must be a non-empty string, got {wid!r}")
+        if not isinstance(wid, str):
+            raise ProblemError(f"{where}.id: must be a non-empty string, got {_show(wid)}")
+        _check_id(wid, f"{where}.id")
         if frame == "wgs84":
             x, y = geo.to_local(p, q, a, b)
             lat, lon = p, q
@@ -466,27 +560,7 @@ def problem_from_dict(data: Any, default_name: str = "problem") -> Problem:
 def load_problem(path: str | Path) -> Problem:
     """Read and validate a problem JSON file. Raises :class:`ProblemError` with one line."""
     p = Path(path)
-    if not p.exists():
-        raise ProblemError(f"{p}: file does not exist")
-    if not p.is_file():
-        raise ProblemError(f"{p}: not a file")
-    try:
-        text = p.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ProblemError(f"{p}: cannot be read ({exc})") from None
-    try:
-        data = json.loads(text, parse_constant=_reject_constant)
-    except json.JSONDecodeError as exc:
-        raise ProblemError(
-            f"{p}: not valid JSON ({exc.msg} at line {exc.lineno}, column {exc.colno})"
-        ) from None
-    except ValueError as exc:
-        raise ProblemError(f"{p}: {exc}") from None
-    return problem_from_dict(data, default_name=p.stem)
-
-
-def _reject_constant(name: str) -> float:
-    raise ValueError(f"{name} is not a finite number (NaN and Infinity are not allowed)")
+    return problem_from_dict(read_json(p, ProblemError), default_name=p.stem)
 
 
 def waypoints_from_rows(rows: Sequence[Mapping[str, Any]]) -> tuple[Waypoint, ...]:

@@ -3,7 +3,8 @@
 Semantics (every solver, report and export reads the :class:`Plan` this module builds):
 
 - The drone departs the depot at t = 0 carrying every parcel it is to drop
-  (``q_0 = W_d + sum of positive payloads``, as in the paper). Visiting a waypoint drops
+  (``q_0 = W_d + sum of positive payloads``; the paper's sum also subtracts the pickups,
+  but a pickup is not on board at departure). Visiting a waypoint drops
   its parcel (positive ``payload_kg``) or picks one up (negative). A skipped delivery's parcel
   stays on board and comes back; a skipped pickup is never picked up.
 - The mass on a leg is the empty mass plus parcels not yet dropped plus parcels already
@@ -13,10 +14,10 @@ Semantics (every solver, report and export reads the :class:`Plan` this module b
   at the mass it arrived with (``hover_power_w(mass) * service_s`` joules), then departs.
 - A waypoint is met when the arrival time is at or before its deadline; a skipped waypoint is
   missed.
-- A leg's speed must lie in [v_min, v_max] and not above the thrust-limited
-  ``max_speed_ms`` at the leg's mass, and the leg's mass must not exceed the maximum take-off
-  mass. Feasible = every leg's speed allowed and total energy <= the energy budget
-  (charge at departure minus the reserve).
+- A leg's speed must be one of the drone's speed levels (v_min to v_max by the step), not
+  above the thrust-limited ``max_speed_ms`` at the leg's mass, and the leg's mass must not
+  exceed the maximum take-off mass. Feasible = every leg's speed allowed and total energy
+  <= the energy budget (charge at departure minus the reserve).
 - Objective, in order: fewest missed deadlines, then fewest skipped waypoints, then least
   energy (:attr:`Plan.objective`).
 """
@@ -25,17 +26,22 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from numbers import Integral
 from typing import Any
 
 import numpy as np
 
+from uavplan.errors import PlanError
 from uavplan.power.kernel import max_speed_at, power_at
 from uavplan.problem import Problem
 
 ENERGY_TOL_WH = 1e-9
 """Tolerance (Wh) on the energy budget, for floating-point sums."""
 SPEED_TOL_MS = 1e-9
-"""Tolerance (m/s) on speed limits."""
+"""Tolerance (m/s) on speed limits and on matching a speed level."""
+SPEED_LIMIT_MS = 1e6
+"""Speeds above this (m/s), always outside the drone's range, are judged at this speed, so
+that every figure of the plan stays finite."""
 
 
 @dataclass(frozen=True)
@@ -210,32 +216,37 @@ def evaluate(
         or as ids. Waypoints not listed are skipped.
     speeds_ms: one speed (m/s) per leg, ``len(order) + 1`` of them (the return leg last).
 
-    Raises ``ValueError`` for an order that repeats or names unknown waypoints, or a wrong
-    number of speeds; an order that breaks energy or speed limits is judged infeasible, with
-    the reasons in :attr:`Plan.violations`.
+    Raises :class:`~uavplan.errors.PlanError` (a ``ValueError``) for an order that repeats
+    or names unknown waypoints, an index that is not an integer (floats and bools are not),
+    or a wrong number of speeds; an order that breaks energy or speed limits, or flies a
+    speed that is not one of the levels, is judged infeasible, with the reasons in
+    :attr:`Plan.violations`.
     """
     wps = problem.waypoints
     index = {w.id: i for i, w in enumerate(wps)}
     idx: list[int] = []
-    for o in order:
+    for k, o in enumerate(order):
         if isinstance(o, str):
             if o not in index:
-                raise ValueError(f"order: unknown waypoint id {o!r}")
+                raise PlanError(f"order: unknown waypoint id {o!r}")
             idx.append(index[o])
-        else:
+        elif isinstance(o, Integral) and not isinstance(o, bool | np.bool_):
             i = int(o)
             if not 0 <= i < len(wps):
-                raise ValueError(f"order: waypoint index {i} out of range")
+                raise PlanError(f"order: waypoint index {i} out of range")
             idx.append(i)
+        else:
+            raise PlanError(f"order[{k}]: must be a waypoint id or an integer index, got {o!r}")
     if len(set(idx)) != len(idx):
-        raise ValueError("order: a waypoint appears twice")
+        raise PlanError("order: a waypoint appears twice")
     if len(speeds_ms) != len(idx) + 1:
-        raise ValueError(
+        raise PlanError(
             f"speeds_ms: need {len(idx) + 1} speeds (one per leg), got {len(speeds_ms)}"
         )
 
     d = problem.drone
     kind, params = d.power.kind, d.power.params
+    levels = d.speed_levels_ms
     dist = problem.distances_m
     mass = problem.takeoff_mass_kg
     t = 0.0
@@ -258,6 +269,12 @@ def evaluate(
         if v < d.v_min_ms - SPEED_TOL_MS or v > d.v_max_ms + SPEED_TOL_MS:
             violations.append(
                 f"leg {prev_id}->{to_id}: speed {v:g} m/s outside [{d.v_min_ms:g}, {d.v_max_ms:g}]"
+            )
+            v = min(v, SPEED_LIMIT_MS)  # an absurd speed is judged at a finite one
+        elif not np.any(np.abs(levels - v) <= SPEED_TOL_MS):
+            violations.append(
+                f"leg {prev_id}->{to_id}: speed {v:g} m/s is not one of the speed levels"
+                f" ({d.v_min_ms:g} to {d.v_max_ms:g} m/s by {d.speed_step_ms:g})"
             )
         if v > vmax + SPEED_TOL_MS:
             violations.append(

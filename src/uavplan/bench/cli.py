@@ -3,47 +3,24 @@
 from __future__ import annotations
 
 import filecmp
-import functools
 import tempfile
-from collections.abc import Callable
 from pathlib import Path
-from typing import Annotated, ParamSpec, TypeVar
+from typing import Annotated
 
 import typer
 
 from uavplan.bench import BenchError
+from uavplan.errors import OptionError
 
 bench_app = typer.Typer(
     no_args_is_help=True,
     help="Benchmarks: generate the paper's and the scaling suite, run methods, report.",
 )
-
-
-P = ParamSpec("P")
-R = TypeVar("R")
-
-
-def _user_error(msg: str) -> Exception:
-    from uavplan.cli import UserError
-
-    return UserError(msg)
-
-
-def _one_line(fn: Callable[P, R]) -> Callable[P, R]:
-    """Turn a :class:`BenchError` into the CLI's one-line user error (exit status 2)."""
-
-    @functools.wraps(fn)
-    def wrapper(*args: P.args, **kwargs: P.kwargs) -> R:
-        try:
-            return fn(*args, **kwargs)
-        except BenchError as exc:
-            raise _user_error(str(exc)) from None
-
-    return wrapper
+"""Errors are :class:`~uavplan.errors.UavplanError`; ``uavplan.cli.main`` prints them as
+one line with exit status 2."""
 
 
 @bench_app.command("generate")
-@_one_line
 def generate_cmd(
     suite: Annotated[str, typer.Option(help="paper or scaling.")] = "paper",
     out: Annotated[
@@ -59,7 +36,7 @@ def generate_cmd(
     from uavplan.bench.generate import write_suite
 
     if suite not in ("paper", "scaling"):
-        raise _user_error(f"--suite: unknown {suite!r} (known: paper, scaling)")
+        raise OptionError(f"--suite: unknown {suite!r} (known: paper, scaling)")
     folder = out if out is not None else Path("benchmarks") / suite
     if check:
         with tempfile.TemporaryDirectory() as tmp:
@@ -71,7 +48,7 @@ def generate_cmd(
                 or not filecmp.cmp(p, folder / p.relative_to(tmp), shallow=False)
             ]
         if diff:
-            raise _user_error(
+            raise OptionError(
                 f"--check: {len(diff)} file(s) in {folder} differ from seed {seed}, e.g. {diff[0]}"
             )
         typer.echo(f"{folder}: {len(fresh)} instances, identical to seed {seed}")
@@ -81,7 +58,6 @@ def generate_cmd(
 
 
 @bench_app.command("run")
-@_one_line
 def run_cmd(
     suite: Annotated[str, typer.Option(help="Suite name under benchmarks/, or a folder.")] = (
         "paper"
@@ -116,19 +92,25 @@ def run_cmd(
 ) -> None:
     """Run methods on every instance of a suite; write results.json and results.csv."""
     from uavplan.bench.run import RunConfig, instance_files, run, suite_dir, write_results
+    from uavplan.solvers import check_arguments
 
-    for name, value in (("--time-limit", time_limit), ("--exact-time-limit", exact_time_limit)):
-        if value is not None and not value > 0:
-            raise _user_error(f"{name}: must be a positive number of seconds, got {value}")
+    names = {"time_limit_s": "--time-limit", "seed": "--seed", "iterations": "--iterations"}
+    check_arguments(time_limit, seed, {"iterations": iterations}, names)
+    if exact_time_limit is not None:
+        check_arguments(exact_time_limit, seed, None, {"time_limit_s": "--exact-time-limit"})
+    if not 1 <= workers <= 1024:
+        raise OptionError(f"--workers: must be in [1, 1024], got {workers}")
+    if limit is not None and limit < 0:
+        raise OptionError(f"--limit: must be >= 0, got {limit}")
     if repeats < 1:
-        raise _user_error(f"--repeats: must be >= 1, got {repeats}")
-    names = [m.strip() for m in methods.split(",") if m.strip()]
+        raise OptionError(f"--repeats: must be >= 1, got {repeats}")
+    method_names = [m.strip() for m in methods.split(",") if m.strip()]
     folder = suite_dir(suite)
     files = instance_files(folder)
     if limit is not None:
         files = files[:limit]
     if not files:
-        raise _user_error(f"--suite: no problem files in {folder}")
+        raise OptionError(f"--suite: no problem files in {folder}")
     config = RunConfig(
         time_limit_s=time_limit,
         exact_time_limit_s=exact_time_limit,
@@ -139,7 +121,7 @@ def run_cmd(
     )
     doc = run(
         files,
-        names,
+        method_names,
         config,
         workers=workers,
         engine=engine,
@@ -155,7 +137,6 @@ def run_cmd(
 
 
 @bench_app.command("check")
-@_one_line
 def check_cmd(
     results: Annotated[Path, typer.Argument(help="A results folder (results.json).")],
     suite: Annotated[str | None, typer.Option(help="Suite the results came from.")] = None,
@@ -170,7 +151,6 @@ def check_cmd(
 
 
 @bench_app.command("report")
-@_one_line
 def report_cmd(
     results: Annotated[Path, typer.Argument(help="A results folder (results.json).")],
     out: Annotated[

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import math
 import os
 import platform
@@ -29,6 +28,8 @@ from typing import Any
 
 from uavplan._files import write_text_atomic
 from uavplan.bench import BenchError
+from uavplan.errors import ProblemError
+from uavplan.jsonio import dumps_json, parse_json, read_json
 from uavplan.problem import Problem, problem_from_dict
 from uavplan.schedule import ENERGY_TOL_WH, Plan, evaluate
 
@@ -99,13 +100,19 @@ def instance_files(folder: Path) -> list[Path]:
     """The problem files of a suite folder, in the manifest's order when there is one."""
     manifest = folder / "suite.json"
     if manifest.is_file():
-        names = json.loads(manifest.read_text(encoding="utf-8"))["instances"]
-        return [folder / f"{name}.json" for name in names]
+        names = read_json(manifest, BenchError)
+        if not isinstance(names, dict) or not isinstance(names.get("instances"), list):
+            raise BenchError(f"{manifest}.instances: missing or not a list of names")
+        return [folder / f"{name}.json" for name in names["instances"]]
     return sorted(p for p in folder.rglob("*.json") if p.name != "suite.json")
 
 
-def _problem(text: str, profile: str | None) -> tuple[dict[str, Any], Problem]:
-    doc = json.loads(text)
+def _problem(
+    text: str, profile: str | None, where: str = "problem"
+) -> tuple[dict[str, Any], Problem]:
+    doc = parse_json(text, where, ProblemError)
+    if not isinstance(doc, dict):
+        raise ProblemError(f"{where}: must be a JSON object")
     if profile is not None:
         doc = {**doc, "drone": profile}
     return doc, problem_from_dict(doc)
@@ -341,13 +348,14 @@ def run(
     for f in files:
         text = f.read_text(encoding="utf-8")
         try:
-            doc, prob = _problem(text, config.profile)
-        except ValueError as exc:
+            doc, prob = _problem(text, config.profile, str(f))
+        except ProblemError as exc:
             if config.profile is None:
                 raise BenchError(f"{f}: {exc}") from None
             # another vehicle may not be able to carry an instance (parcels over its maximum
             # take-off mass): leave the instance out and say so in the results
-            excluded.append({"instance": json.loads(text).get("name", str(f)), "reason": str(exc)})
+            name = parse_json(text, str(f), BenchError).get("name", str(f))
+            excluded.append({"instance": str(name), "reason": str(exc)})
             continue
         texts[str(f)] = text
         problems[describe(doc)["instance"]] = prob
@@ -495,7 +503,7 @@ def write_results(doc: dict[str, Any], out: Path) -> tuple[Path, Path]:
     """Write ``results.json`` and ``results.csv`` into ``out``; returns their paths."""
     out.mkdir(parents=True, exist_ok=True)
     jpath, cpath = out / "results.json", out / "results.csv"
-    _atomic(jpath, json.dumps(doc, indent=1) + "\n")
+    _atomic(jpath, dumps_json(doc, indent=1) + "\n")
     _atomic(cpath, to_csv(doc["results"]))
     return jpath, cpath
 
@@ -513,12 +521,7 @@ def to_csv(rows: Sequence[dict[str, Any]]) -> str:
 def read_results(folder: Path) -> dict[str, Any]:
     """The results document of a run folder (``results.json``)."""
     path = folder / "results.json"
-    try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise BenchError(f"{path}: cannot read ({exc.strerror})") from None
-    except json.JSONDecodeError as exc:
-        raise BenchError(f"{path}: not JSON ({exc.msg}, line {exc.lineno})") from None
+    doc = read_json(path, BenchError)
     if not isinstance(doc, dict) or "results" not in doc:
         raise BenchError(f"{path}: not a results file (no 'results')")
     return doc

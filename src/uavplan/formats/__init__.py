@@ -18,28 +18,11 @@ module             what it reads or writes
 =================  ==========================================================
 
 Optional dependencies are imported where they are needed; a missing one raises
-:class:`FormatError` naming the extra that installs it.
+:class:`~uavplan.errors.MissingDependencyError` naming the extra that installs it.
 """
 
 from __future__ import annotations
 
-import importlib
-from types import ModuleType
-
-
-class FormatError(ValueError):
-    """A mission file or export request that cannot be honoured: one line, naming the cause."""
-
-
-def require(module: str, extra: str) -> ModuleType:
-    """Import an optional dependency, or raise :class:`FormatError` naming the extra."""
-    try:
-        return importlib.import_module(module)
-    except ImportError:
-        top = module.split(".", 1)[0]
-        raise FormatError(
-            f"{top} is not installed; install it with: python3 -m pip install 'uavplan[{extra}]'"
-        ) from None
-
+from uavplan.errors import FormatError, require
 
 __all__ = ["FormatError", "require"]

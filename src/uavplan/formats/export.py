@@ -4,12 +4,12 @@ rename)."""
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 from uavplan._files import write_text_atomic
 from uavplan.formats import FormatError
 from uavplan.formats.mission import MissionOptions
+from uavplan.jsonio import dumps_json
 from uavplan.schedule import Plan
 
 FORMATS = ("qgc", "wpl", "mavlink", "geojson", "html", "png")
@@ -32,11 +32,11 @@ def render_text(plan: Plan, fmt: str, options: MissionOptions, *, show_tiles: bo
     if fmt == "mavlink":
         from uavplan.formats.mavlink_items import to_json
 
-        return json.dumps(to_json(plan, options), indent=2) + "\n"
+        return dumps_json(to_json(plan, options)) + "\n"
     if fmt == "geojson":
         from uavplan.formats.geojson import to_geojson
 
-        return json.dumps(to_geojson(plan, options.origin), indent=2) + "\n"
+        return dumps_json(to_geojson(plan, options.origin)) + "\n"
     if fmt == "html":
         from uavplan.formats.html import to_html
 

@@ -10,12 +10,11 @@ version of the problem is refused).
 
 from __future__ import annotations
 
-import json
-import math
 from pathlib import Path
 from typing import Any
 
-from uavplan.formats import FormatError
+from uavplan.errors import FormatError, PlanError
+from uavplan.jsonio import as_finite, parse_json, read_json
 from uavplan.problem import Problem
 from uavplan.schedule import Plan, evaluate
 
@@ -43,16 +42,17 @@ def plan_from_dict(doc: Any, problem: Problem, where: str = "plan") -> Plan:
         if not isinstance(legs, list) or not all(isinstance(g, dict) for g in legs):
             raise FormatError(f"{where}.legs: missing or not a list of legs")
         speeds = [g.get("speed_ms") for g in legs]
-    if not isinstance(speeds, list) or not all(
-        isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) for v in speeds
-    ):
-        raise FormatError(f"{where}.legs[].speed_ms: must all be numbers (m/s)")
+    values = [as_finite(v) for v in speeds] if isinstance(speeds, list) else [None]
+    if not all(v is not None for v in values):
+        raise FormatError(f"{where}.legs[].speed_ms: must all be finite numbers (m/s)")
     try:
-        plan = evaluate(problem, order, [float(v) for v in speeds])
-    except ValueError as exc:
+        plan = evaluate(problem, order, [float(v) for v in values if v is not None])
+    except PlanError as exc:
         raise FormatError(f"{where}: {exc}") from None
-    reported = doc.get("energy_wh")
-    if isinstance(reported, int | float) and abs(float(reported) - plan.energy_wh) > max(
+    reported = as_finite(doc.get("energy_wh"))
+    if "energy_wh" in doc and reported is None:
+        raise FormatError(f"{where}.energy_wh: must be a finite number (Wh)")
+    if reported is not None and abs(reported - plan.energy_wh) > max(
         ENERGY_AGREE_WH, 1e-9 * abs(plan.energy_wh)
     ):
         raise FormatError(
@@ -60,31 +60,24 @@ def plan_from_dict(doc: Any, problem: Problem, where: str = "plan") -> Plan:
             " for this order and speeds; was the plan made for another version of the problem?"
         )
     method = doc.get("method")
+    stats = doc.get("stats")
     return plan.with_meta(
         str(method) if isinstance(method, str) else "evaluate",
         bool(doc.get("optimal", False)),
-        dict(doc.get("stats") or {}),
+        dict(stats) if isinstance(stats, dict) else {},
     )
 
 
 def load_plan_json(path: Path, problem: Problem) -> Plan:
     """Read a plan JSON file and re-evaluate it against ``problem``."""
-    try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise FormatError(f"{path}: file does not exist") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise FormatError(f"{path}: cannot be read ({exc})") from None
-    except json.JSONDecodeError as exc:
-        raise FormatError(f"{path}: not valid JSON ({exc.msg} at line {exc.lineno})") from None
-    return plan_from_dict(doc, problem, str(path))
+    return plan_from_dict(read_json(path, FormatError), problem, str(path))
 
 
 def plan_doc_kind(path: Path) -> str:
     """``"problem"`` when ``path`` holds a problem JSON (it has ``waypoints``), else ``"plan"``
     (unreadable files count as plans, so the plan reader reports the error)."""
     try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+        doc = parse_json(path.read_text(encoding="utf-8"), str(path), FormatError)
+    except (OSError, UnicodeDecodeError, FormatError):
         return "plan"
     return "problem" if isinstance(doc, dict) and "waypoints" in doc else "plan"

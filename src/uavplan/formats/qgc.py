@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -33,6 +32,7 @@ from uavplan.formats.mavlink_items import (
     mission_items,
 )
 from uavplan.formats.mission import FIRMWARES, VEHICLES, MissionOptions, wgs84_positions
+from uavplan.jsonio import as_finite, dumps_json, parse_json
 from uavplan.schedule import Plan
 
 PLAN_VERSION = 1
@@ -151,7 +151,7 @@ def to_plan_dict(plan: Plan, options: MissionOptions) -> dict[str, Any]:
 
 def to_plan_text(plan: Plan, options: MissionOptions) -> str:
     """The ``.plan`` file text (JSON, 4-space indent as QGroundControl writes)."""
-    return json.dumps(to_plan_dict(plan, options), indent=4) + "\n"
+    return dumps_json(to_plan_dict(plan, options), indent=4) + "\n"
 
 
 # ---------------------------------------------------------------------------------------
@@ -190,14 +190,13 @@ def read_plan(data: Any, where: str = "plan") -> PlanContents:
     if not isinstance(mission, Mapping):
         raise FormatError(f"{where}.mission: missing or not an object")
     home = mission.get("plannedHomePosition")
-    if (
-        not isinstance(home, list)
-        or len(home) < 2
-        or not all(isinstance(h, int | float) and not isinstance(h, bool) for h in home[:2])
-    ):
-        raise FormatError(f"{where}.mission.plannedHomePosition: missing or not [lat, lon, alt]")
-    alt = home[2] if len(home) > 2 and isinstance(home[2], int | float) else 0.0
-    _check_latlon(float(home[0]), float(home[1]), f"{where}.mission.plannedHomePosition")
+    if not isinstance(home, list) or len(home) < 2 or None in (hl := [as_finite(h) for h in home]):
+        raise FormatError(
+            f"{where}.mission.plannedHomePosition: missing or not [lat, lon, alt] (finite numbers)"
+        )
+    home_lat, home_lon = float(hl[0] or 0.0), float(hl[1] or 0.0)
+    alt = float(hl[2] or 0.0) if len(hl) > 2 else 0.0
+    _check_latlon(home_lat, home_lon, f"{where}.mission.plannedHomePosition")
     items = mission.get("items")
     if not isinstance(items, list):
         raise FormatError(f"{where}.mission.items: missing or not a list")
@@ -231,19 +230,16 @@ def read_plan(data: Any, where: str = "plan") -> PlanContents:
         params = item.get("params")
         if not isinstance(params, list) or len(params) != 7:
             raise FormatError(f"{at}.params: must be a list of 7 numbers")
-        lat, lon, z = params[4], params[5], params[6]
-        for name, v in (("latitude", lat), ("longitude", lon)):
-            if not isinstance(v, int | float) or isinstance(v, bool) or not math.isfinite(v):
-                raise FormatError(f"{at}.params: {name} is {v!r}, not a number")
-        _check_latlon(float(lat), float(lon), f"{at}.params")
-        wps.append(
-            PlacedWaypoint(
-                seq, float(lat), float(lon), float(z) if isinstance(z, int | float) else 0.0
-            )
-        )
+        lat, lon, z = (as_finite(v) for v in params[4:7])
+        for name, v, raw in (("latitude", lat, params[4]), ("longitude", lon, params[5])):
+            if v is None:
+                raise FormatError(f"{at}.params: {name} is {raw!r:.40}, not a finite number")
+        assert lat is not None and lon is not None
+        _check_latlon(lat, lon, f"{at}.params")
+        wps.append(PlacedWaypoint(seq, lat, lon, z if z is not None else 0.0))
     if not wps:
         raise FormatError(f"{where}: no NAV_WAYPOINT items, so no places to deliver")
-    return PlanContents((float(home[0]), float(home[1]), float(alt)), tuple(wps), tuple(ignored))
+    return PlanContents((home_lat, home_lon, alt), tuple(wps), tuple(ignored))
 
 
 def _check_latlon(lat: float, lon: float, at: str) -> None:
@@ -264,10 +260,7 @@ def read_sidecar(path: Path) -> list[dict[str, Any]]:
         raise FormatError(f"{path}: cannot be read ({exc})") from None
     rows: list[dict[str, Any]]
     if path.suffix.lower() == ".json":
-        try:
-            data = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise FormatError(f"{path}: not valid JSON ({exc.msg} at line {exc.lineno})") from None
+        data = parse_json(text, str(path), FormatError)
         if isinstance(data, Mapping):
             rows = []
             for key, val in data.items():
@@ -309,7 +302,7 @@ def _num(row: Mapping[str, Any], key: str, where: str, default: float | None = N
         return default
     try:
         x = float(v)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise FormatError(f"{where}.{key}: not a number: {v!r}") from None
     if not math.isfinite(x):
         raise FormatError(f"{where}.{key}: must be finite, got {v!r}")
@@ -395,10 +388,5 @@ def load_plan_file(path: Path) -> PlanContents:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise FormatError(f"{path}: cannot be read ({exc})") from None
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise FormatError(
-            f"{path}: not a QGroundControl plan (not JSON: {exc.msg} at line {exc.lineno})"
-        ) from None
+    data = parse_json(text, f"{path}: not a QGroundControl plan", FormatError)
     return read_plan(data, str(path))

@@ -6,6 +6,7 @@ path); ``load_profile(name)`` returns the whole profile (masses, battery, speed 
 
 from __future__ import annotations
 
+from uavplan.errors import ProfileError
 from uavplan.power.models import (
     KernelPowerModel,
     PowerModel,
@@ -13,7 +14,7 @@ from uavplan.power.models import (
     tabulate,
     thrust_current_model,
 )
-from uavplan.power.profiles import DroneProfile, ProfileError, load_profile, shipped_profiles
+from uavplan.power.profiles import DroneProfile, load_profile, shipped_profiles
 
 
 def load(name_or_path: str) -> KernelPowerModel:

@@ -1,13 +1,13 @@
 """``uavplan power``: show, fit, simulate and fit-logs (a typer sub-app of ``uavplan``).
 
-Bad input raises :class:`~uavplan.power.profiles.ProfileError` with one line naming the
-option or field; ``uavplan.cli.main`` prints it and exits with status 2. Output files are
+Bad input raises a :class:`~uavplan.errors.UavplanError` (mostly
+:class:`~uavplan.errors.ProfileError`) with one line naming the option or field;
+``uavplan.cli.main`` prints it and exits with status 2. Output files are
 written atomically (a temporary file, then a rename), so nothing is left half-written.
 """
 
 from __future__ import annotations
 
-import json
 import math
 import shlex
 from pathlib import Path
@@ -16,7 +16,10 @@ from typing import Annotated, Any
 import typer
 
 from uavplan._files import write_text_atomic
-from uavplan.power.profiles import ProfileError, load_profile
+from uavplan.errors import ProfileError
+from uavplan.jsonio import dumps_json, read_json
+from uavplan.power.models import _value
+from uavplan.power.profiles import load_profile
 
 power_app = typer.Typer(
     no_args_is_help=True,
@@ -95,8 +98,6 @@ def show_cmd(
     if png is not None:
         try:
             plot_profile(prof, ms, png)
-        except RuntimeError as exc:
-            raise ProfileError(f"--png: {exc}") from None
         except OSError as exc:
             raise ProfileError(f"--png: cannot write {png} ({exc.strerror})") from None
         typer.echo(f"wrote {png}")
@@ -127,7 +128,7 @@ def fit_cmd(
     """Fit thrust fraction(mass, speed) to traces and write a thrust_current profile."""
     from importlib import resources
 
-    from uavplan.power.fit import FitError, fit_profile
+    from uavplan.power.fit import fit_profile
 
     veh = vehicle or Path(str(resources.files("uavplan.power") / "data" / "vehicle-paper-1kg.json"))
     overrides: dict[str, float] = {}
@@ -147,13 +148,8 @@ def fit_cmd(
         args += ["--vehicle", vehicle.name]
     for key, val in overrides.items():
         args += [f"--{key.replace('_', '-').removesuffix('-v')}", f"{val:g}"]
-    try:
-        doc = fit_profile(
-            traces, current_curve, veh, command=_command_line(args), overrides=overrides
-        )
-    except FitError as exc:
-        raise ProfileError(str(exc)) from None
-    text = json.dumps(doc, indent=2) + "\n"
+    doc = fit_profile(traces, current_curve, veh, command=_command_line(args), overrides=overrides)
+    text = dumps_json(doc) + "\n"
     _check_profile_text(text, output)
     _write_text(output, text)
     fit = doc["calibration"]["fit"]
@@ -192,11 +188,8 @@ def simulate_cmd(
 
     if vehicle not in VEHICLES:
         raise ProfileError(f"--vehicle: unknown {vehicle!r} (known: {', '.join(VEHICLES)})")
-    try:
-        sp = parse_range(speeds, "--speeds")
-        pl = parse_range(payloads, "--payloads")
-    except ValueError as exc:
-        raise ProfileError(str(exc)) from None
+    sp = parse_range(speeds, "--speeds")
+    pl = parse_range(payloads, "--payloads")
     if any(v < 0 for v in sp) or any(m < 0 for m in pl):
         raise ProfileError("--speeds: must be >= 0 m/s, and --payloads >= 0 kg")
     console = Console(stderr=True)
@@ -205,10 +198,7 @@ def simulate_cmd(
     def bar(it: Any) -> Any:
         return track(it, total=n, description=f"simulating {vehicle}", console=console)
 
-    try:
-        traces = simulate_grid(vehicle, sp, pl, progress=bar)
-    except RuntimeError as exc:
-        raise ProfileError(str(exc)) from None
+    traces = simulate_grid(vehicle, sp, pl, progress=bar)
     _write_text(output, traces_csv(traces))
     typer.echo(f"wrote {output}: {len(traces)} traces")
 
@@ -235,7 +225,6 @@ def fit_logs_cmd(
     ] = 5.0,
 ) -> None:
     """Fit P(mass, speed) to cruise segments of flight logs; write a poly profile."""
-    from uavplan.power.fit import FitError
     from uavplan.power.logs import (
         fit_segments,
         logs_profile,
@@ -246,10 +235,7 @@ def fit_logs_cmd(
 
     veh: dict[str, Any] = {"name": name}
     if vehicle is not None:
-        try:
-            loaded = json.loads(vehicle.read_text(encoding="utf-8"))
-        except (OSError, json.JSONDecodeError) as exc:
-            raise ProfileError(f"--vehicle: cannot read {vehicle} ({exc})") from None
+        loaded = read_json(vehicle, ProfileError)
         if not isinstance(loaded, dict):
             raise ProfileError("--vehicle: must be a JSON object")
         veh.update(loaded)
@@ -261,9 +247,11 @@ def fit_logs_cmd(
         raise ProfileError("--empty-mass-kg: needed (or a --vehicle JSON with empty_mass_kg)")
     if "battery_wh" not in veh and "battery_capacity_mah" not in veh:
         raise ProfileError("--battery-wh: needed (or a --vehicle JSON with the battery)")
-    em = veh["empty_mass_kg"]
-    empty = float(em["value"] if isinstance(em, dict) else em)
-    if not (math.isfinite(empty) and empty > 0):
+    try:
+        empty = _value(veh["empty_mass_kg"], "--vehicle: empty_mass_kg")
+    except ValueError as exc:
+        raise ProfileError(str(exc)) from None
+    if not empty > 0:
         raise ProfileError(f"--empty-mass-kg: must be > 0 kg, got {empty}")
     if not logs:
         raise ProfileError("LOGS: give at least one log file")
@@ -276,28 +264,25 @@ def fit_logs_cmd(
         if not p.is_file():
             raise ProfileError(f"{p}: no such file")
     kw = {"min_duration_s": min_duration}
-    try:
-        segments = []
-        pays = ulog_payloads(ulogs, payload_kg or []) if ulogs else []
-        for p, m in zip(ulogs, pays, strict=True):
-            segments += read_ulog(p, m, empty, **kw)
-        for p in csvs:
-            segments += read_cmu_csv(p, empty, **kw)
-        fit = fit_segments(segments)
-        args = ["fit-logs", *(p.name for p in logs)]
-        for m in payload_kg or []:
-            args += ["--payload-kg", f"{m:g}"]
-        if empty_mass_kg is not None:
-            args += ["--empty-mass-kg", f"{empty_mass_kg:g}"]
-        if battery_wh is not None:
-            args += ["--battery-wh", f"{battery_wh:g}"]
-        if vehicle is not None:
-            args += ["--vehicle", vehicle.name]
-        doc = logs_profile(fit, segments, veh, command=_command_line(args))
-    except FitError as exc:
-        raise ProfileError(str(exc)) from None
+    segments = []
+    pays = ulog_payloads(ulogs, payload_kg or []) if ulogs else []
+    for p, m in zip(ulogs, pays, strict=True):
+        segments += read_ulog(p, m, empty, **kw)
+    for p in csvs:
+        segments += read_cmu_csv(p, empty, **kw)
+    fit = fit_segments(segments)
+    args = ["fit-logs", *(p.name for p in logs)]
+    for m in payload_kg or []:
+        args += ["--payload-kg", f"{m:g}"]
+    if empty_mass_kg is not None:
+        args += ["--empty-mass-kg", f"{empty_mass_kg:g}"]
+    if battery_wh is not None:
+        args += ["--battery-wh", f"{battery_wh:g}"]
+    if vehicle is not None:
+        args += ["--vehicle", vehicle.name]
+    doc = logs_profile(fit, segments, veh, command=_command_line(args))
     doc.setdefault("reserve_fraction", {"value": 0.2, "unit": "1", "source": "default"})
-    text = json.dumps(doc, indent=2) + "\n"
+    text = dumps_json(doc) + "\n"
     _check_profile_text(text, output)
     _write_text(output, text)
     typer.echo(

@@ -20,7 +20,6 @@ from __future__ import annotations
 import csv
 import hashlib
 import itertools
-import json
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -30,15 +29,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from uavplan.errors import FitError  # also importable from here, its former home
+from uavplan.jsonio import read_json
+
 HOLDOUT_EVERY = 4
 CV_FOLDS = 5
 MAX_SPEED_KNOTS = 3
 MAX_MASS_KNOTS = 1
 SIG_DIGITS = 10
-
-
-class FitError(ValueError):
-    """Input data that cannot be fitted; the message names the file and the problem."""
 
 
 def _round(x: float, digits: int = SIG_DIGITS) -> float:
@@ -389,12 +387,11 @@ def fit_profile(
     traces = read_traces(traces_path)
     curve = read_current_curve(curve_path)
     vp = Path(vehicle_path)
-    try:
-        vehicle = json.loads(vp.read_text(encoding="utf-8"))
-    except (OSError, json.JSONDecodeError) as exc:
-        raise FitError(f"--vehicle: cannot read {vp.name} ({exc})") from None
+    vehicle = read_json(vp, FitError)
     if not isinstance(vehicle, dict):
         raise FitError(f"--vehicle: {vp.name} must be a JSON object")
+    if not isinstance(vehicle.get("power_model", {}), Mapping):
+        raise FitError(f"--vehicle: {vp.name}: power_model must be an object")
     pm = dict(vehicle.get("power_model", {}))
     for k, val in (overrides or {}).items():
         pm[k] = {"value": val, "unit": "", "source": "command line"}
@@ -402,7 +399,7 @@ def fit_profile(
     try:
         m_lo = _num(vehicle["empty_mass_kg"])
         m_hi = _num(vehicle["max_takeoff_mass_kg"])
-    except (KeyError, TypeError, ValueError):
+    except (KeyError, TypeError, ValueError, OverflowError):
         raise FitError(
             f"--vehicle: {vp.name} needs empty_mass_kg and max_takeoff_mass_kg"
         ) from None

@@ -23,7 +23,6 @@ squares; every 4th point (sorted by mass, speed) is held out first for the repor
 from __future__ import annotations
 
 import csv
-import json
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -33,7 +32,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from uavplan.power.fit import FitError, _round
+from uavplan.errors import FitError, require
+from uavplan.jsonio import as_finite, read_json
+from uavplan.power.fit import _round
 
 HOLDOUT_EVERY = 4
 
@@ -119,21 +120,17 @@ def _moving_mean(x: NDArray[np.float64], width: int) -> NDArray[np.float64]:
 
 
 def _require_pyulog() -> Any:
-    try:
-        from pyulog import ULog
-    except ImportError:
-        raise FitError("reading ULog files needs pyulog: pip install 'uavplan[fit]'") from None
-    return ULog
+    return require("pyulog", "fit").ULog
 
 
 def _sidecar_payload(path: Path) -> float | None:
     for cand in (path.with_suffix(".json"), path.with_name(path.name + ".json")):
         if cand.is_file():
-            try:
-                data = json.loads(cand.read_text(encoding="utf-8"))
-                return float(data["payload_kg"])
-            except (OSError, ValueError, KeyError, TypeError):
-                raise FitError(f'{cand.name}: needs {{"payload_kg": number}}') from None
+            data = read_json(cand, FitError)
+            payload = as_finite(data.get("payload_kg")) if isinstance(data, dict) else None
+            if payload is None:
+                raise FitError(f'{cand.name}: needs {{"payload_kg": number}}')
+            return payload
     return None
 
 

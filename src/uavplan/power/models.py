@@ -9,6 +9,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from uavplan.jsonio import as_finite
 from uavplan.power import dorling, liu, physics, poly, table, thrust_current
 from uavplan.power.kernel import (
     DORLING,
@@ -66,6 +67,20 @@ class KernelPowerModel:
     name: str = "model"
     meta: Mapping[str, Any] = field(default_factory=dict, compare=False)
 
+    def with_empty_mass(self, empty_mass_kg: float) -> KernelPowerModel:
+        """The model for a vehicle of this empty mass (kg).
+
+        Only the physics family depends on it: mass above the empty mass is parcel mass,
+        whose drag it charges. Other families, and a physics model that already has this
+        empty mass, come back unchanged (the same object).
+        """
+        if self.kind != PHYSICS or float(self.params[physics.M_EMPTY]) == empty_mass_kg:
+            return self
+        vec = np.array(self.params, dtype=np.float64)
+        vec[physics.M_EMPTY] = empty_mass_kg
+        vec.setflags(write=False)
+        return KernelPowerModel(self.kind, vec, name=self.name, meta=self.meta)
+
     def power_w(self, mass_kg: ArrayLike, speed_ms: ArrayLike) -> FloatOrArray:
         """Electrical power (W) at total mass (kg) and speed (m/s); broadcasts arrays."""
         m, v = np.broadcast_arrays(
@@ -116,11 +131,16 @@ def _value(x: Any, where: str) -> float:
             raise ValueError(f"{where}: needs a 'value'")
         x = x["value"]
     if isinstance(x, bool) or not isinstance(x, int | float):
-        raise ValueError(f"{where}: must be a number, got {x!r}")
-    v = float(x)
-    if not np.isfinite(v):
-        raise ValueError(f"{where}: must be finite, got {x!r}")
+        raise ValueError(f"{where}: must be a number, got {_short(x)}")
+    v = as_finite(x)
+    if v is None:
+        raise ValueError(f"{where}: must be finite, got {_short(x)}")
     return v
+
+
+def _short(x: Any) -> str:
+    text = repr(x)
+    return text if len(text) <= 40 else f"{text[:30]}... ({len(text)} characters)"
 
 
 def physics_model(params: Mapping[str, Any], name: str = "physics") -> KernelPowerModel:
@@ -158,7 +178,7 @@ def thrust_current_model(spec: Mapping[str, Any], name: str = "thrust-current") 
         )
     except KeyError as exc:
         raise ValueError(f"power_model: missing field {exc.args[0]!r}") from None
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, OverflowError) as exc:
         raise ValueError(f"power_model: {exc}") from None
     return KernelPowerModel(THRUST_CURRENT, vec, name=name, meta=dict(spec))
 
@@ -231,7 +251,7 @@ def table_model(spec: Mapping[str, Any], name: str = "table") -> KernelPowerMode
         )
     except KeyError as exc:
         raise ValueError(f"power_model: missing field {exc.args[0]!r}") from None
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, OverflowError) as exc:
         raise ValueError(f"power_model: {exc}") from None
     return KernelPowerModel(TABLE, vec, name=name, meta=dict(spec))
 
@@ -250,6 +270,10 @@ MODEL_TYPES = (
 
 def from_spec(spec: Mapping[str, Any], name: str) -> KernelPowerModel:
     """Build a model from a profile's ``power_model`` section (``type`` picks the family)."""
+    if not isinstance(spec, Mapping):
+        raise ValueError("power_model: must be an object")
+    if not isinstance(spec.get("params", {}), Mapping):
+        raise ValueError("power_model.params: must be an object")
     kind = spec.get("type")
     if kind == "physics":
         return physics_model(spec.get("params", {}), name=name)

@@ -8,18 +8,15 @@ any other profile loads from a path.
 
 from __future__ import annotations
 
-import json
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from uavplan.errors import ProfileError  # also importable from here, its former home
+from uavplan.jsonio import parse_json
 from uavplan.power.models import KernelPowerModel, _value, from_spec
-
-
-class ProfileError(ValueError):
-    """A drone profile that cannot be found or read; the message names the field."""
 
 
 @dataclass(frozen=True)
@@ -48,23 +45,24 @@ def shipped_profiles() -> list[str]:
 
 def _read(name_or_path: str) -> tuple[dict[str, Any], str]:
     folder = resources.files("uavplan.power") / "profiles"
-    candidate = folder / f"{name_or_path}.json"
-    if candidate.is_file():
-        text = candidate.read_text(encoding="utf-8")
-        where = f"profile {name_or_path!r}"
-    else:
-        path = Path(name_or_path)
-        if not (name_or_path.endswith(".json") and path.is_file()):
-            known = ", ".join(shipped_profiles())
-            raise ProfileError(
-                f"drone.profile: unknown profile {name_or_path!r} (shipped: {known})"
-            )
-        text = path.read_text(encoding="utf-8")
-        where = str(path)
+    known = ", ".join(shipped_profiles())
+    unknown = f"drone.profile: unknown profile {name_or_path!r} (shipped: {known})"
     try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise ProfileError(f"{where}: not valid JSON ({exc.msg}, line {exc.lineno})") from None
+        candidate = folder / f"{name_or_path}.json"
+        if "/" not in name_or_path and candidate.is_file():
+            text = candidate.read_text(encoding="utf-8")
+            where = f"profile {name_or_path!r}"
+        else:
+            path = Path(name_or_path)
+            if not (name_or_path.endswith(".json") and path.is_file()):
+                raise ProfileError(unknown)
+            text = path.read_text(encoding="utf-8")
+            where = str(path)
+    except UnicodeDecodeError as exc:
+        raise ProfileError(f"drone.profile: {name_or_path!r} cannot be read ({exc})") from None
+    except OSError as exc:  # e.g. a name too long for a file
+        raise ProfileError(f"{unknown[:-1]}; {exc.strerror})") from None
+    data = parse_json(text, where, ProfileError)
     if not isinstance(data, dict):
         raise ProfileError(f"{where}: must be a JSON object")
     return data, where
@@ -115,17 +113,18 @@ def load_profile(name_or_path: str) -> DroneProfile:
         power = from_spec(data.get("power_model") or {}, name=str(data.get("name", name_or_path)))
     except ValueError as exc:
         raise ProfileError(f"{where}: {exc}") from None
+    empty_mass_kg = num("empty_mass_kg")
     return DroneProfile(
         name=str(data.get("name", name_or_path)),
         description=str(data.get("description", "")),
-        empty_mass_kg=num("empty_mass_kg"),
+        empty_mass_kg=empty_mass_kg,
         max_takeoff_mass_kg=num("max_takeoff_mass_kg"),
         battery_wh=battery_wh,
         reserve_fraction=num("reserve_fraction", 0.2),
         v_min_ms=num("v_min_ms"),
         v_max_ms=num("v_max_ms"),
         speed_step_ms=num("speed_step_ms", 0.5),
-        power=power,
+        power=power.with_empty_mass(empty_mass_kg),
         battery_nominal_voltage_v=voltage,
         raw=data,
     )

@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from uavplan.errors import require
 from uavplan.power.models import KernelPowerModel
 
 
@@ -51,13 +52,8 @@ def plot(
     ``band_ms`` shades a speed range (e.g. the profile's v_min..v_max). Needs matplotlib
     (``pip install uavplan[plot]``).
     """
-    try:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError as exc:  # pragma: no cover - depends on the environment
-        raise RuntimeError("plotting needs matplotlib: pip install 'uavplan[plot]'") from exc
+    require("matplotlib", "plot").use("Agg")
+    plt = require("matplotlib.pyplot", "plot")
     data = curves(model, masses_kg, v_max_ms)
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2))
     for c in data:

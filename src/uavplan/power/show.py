@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from uavplan._files import write_atomic
+from uavplan.errors import require
 from uavplan.power.profiles import DroneProfile
 
 
@@ -79,13 +80,8 @@ def plot_profile(
     ``v_top_ms``: right end of the speed axis (m/s); default the largest maximum speed.
     Needs matplotlib (``pip install 'uavplan[plot]'``).
     """
-    try:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError:  # pragma: no cover - depends on the environment
-        raise RuntimeError("plotting needs matplotlib: pip install 'uavplan[plot]'") from None
+    require("matplotlib", "plot").use("Agg")
+    plt = require("matplotlib.pyplot", "plot")
     model = profile.power
     rows = summarize(profile, masses_kg)
     top = v_top_ms if v_top_ms > 0 else max(r.max_speed_ms for r in rows)

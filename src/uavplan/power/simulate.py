@@ -34,6 +34,8 @@ from typing import Any
 
 import numpy as np
 
+from uavplan.errors import OptionError, require
+
 AIR_DENSITY_KGM3 = 1.225
 """ISA sea-level air density (kg/m^3)."""
 PARCEL_DENSITY_KGM3 = 167.0
@@ -191,10 +193,7 @@ class Trace:
 
 
 def _require_rotorpy() -> None:
-    try:
-        import rotorpy  # noqa: F401
-    except ImportError:
-        raise RuntimeError("simulation needs RotorPy: pip install 'uavplan[sim]'") from None
+    require("rotorpy", "sim")
 
 
 def simulate_cruise(
@@ -217,7 +216,7 @@ def simulate_cruise(
     from rotorpy.vehicles.multirotor import Multirotor
 
     if vehicle not in VEHICLES:
-        raise ValueError(f"--vehicle: unknown {vehicle!r} (known: {', '.join(VEHICLES)})")
+        raise OptionError(f"--vehicle: unknown {vehicle!r} (known: {', '.join(VEHICLES)})")
     params = VEHICLES[vehicle]()
     empty = float(params["mass"])
     mass = empty + payload_kg
@@ -286,6 +285,10 @@ def simulate_cruise(
     )
 
 
+MAX_RANGE_VALUES = 10_000
+"""Most values one ``start:stop:step`` range of :func:`parse_range` may hold."""
+
+
 def parse_range(text: str, what: str) -> list[float]:
     """Comma-separated items, each a number or ``start:stop:step`` (stop included), sorted
     and without repeats: ``"0,3:8:0.5"`` is 0, 3, 3.5, ..., 8."""
@@ -296,16 +299,29 @@ def parse_range(text: str, what: str) -> list[float]:
                 continue
             if ":" in item:
                 parts = [float(x) for x in item.split(":")]
-                if len(parts) != 3 or parts[2] <= 0 or parts[1] < parts[0]:
+                if (
+                    len(parts) != 3
+                    or not all(math.isfinite(x) for x in parts)
+                    or parts[2] <= 0
+                    or parts[1] < parts[0]
+                ):
                     raise ValueError
-                n = math.floor((parts[1] - parts[0]) / parts[2] + 1e-9) + 1
+                count = (parts[1] - parts[0]) / parts[2]
+                if count >= MAX_RANGE_VALUES:  # counted before any list is built
+                    raise OptionError(
+                        f"{what}: {item!r} has more than {MAX_RANGE_VALUES} values; use a"
+                        " coarser step"
+                    )
+                n = math.floor(count + 1e-9) + 1
                 out.update(round(parts[0] + i * parts[2], 10) for i in range(n))
             else:
                 out.add(float(item))
         if not out or not all(math.isfinite(x) for x in out):
             raise ValueError
+    except OptionError:
+        raise
     except ValueError:
-        raise ValueError(
+        raise OptionError(
             f"{what}: expected numbers or start:stop:step ranges (step > 0), comma-separated,"
             f" got {text!r}"
         ) from None

@@ -18,15 +18,17 @@ evaluated by :func:`uavplan.schedule.evaluate` and feasible.
 from __future__ import annotations
 
 import inspect
+import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
+from numbers import Integral, Real
 from types import ModuleType
 from typing import Any
 
+from uavplan.errors import OptionError, SolverError
 from uavplan.problem import Problem
 from uavplan.schedule import Plan
 from uavplan.solvers import anneal, brute, exact, greedy
-from uavplan.solvers.base import SolverError
 from uavplan.solvers.speeds import best_speeds
 
 SOLVERS: dict[str, ModuleType] = {m.name: m for m in (greedy, anneal, brute, exact)}
@@ -34,6 +36,55 @@ SOLVERS: dict[str, ModuleType] = {m.name: m for m in (greedy, anneal, brute, exa
 ``supports(problem)``."""
 
 METHODS: tuple[str, ...] = ("auto", *SOLVERS)
+
+MAX_SEED = 2**32 - 1
+"""Largest random seed (seeds are integers in [0, MAX_SEED])."""
+MAX_ITERATIONS = 2**40
+"""Most annealing iterations one may ask for (the time limit still cuts a run short)."""
+MAX_TIME_LIMIT_S = 1e7
+"""Longest time limit (s) one may give."""
+
+AUTO_OPTIONS = ("iterations",)
+"""Options ``method="auto"`` takes."""
+
+_ARGUMENT_NAMES = {
+    "time_limit_s": "time_limit_s",
+    "seed": "seed",
+    "iterations": "iterations",
+    "anneal_iterations": "anneal_iterations",
+}
+
+
+def check_arguments(
+    time_limit_s: object,
+    seed: object,
+    options: Mapping[str, object] | None = None,
+    names: Mapping[str, str] | None = None,
+) -> None:
+    """Raise :class:`~uavplan.errors.OptionError` unless the time limit is a finite number
+    of seconds in (0, :data:`MAX_TIME_LIMIT_S`], the seed an integer in [0, :data:`MAX_SEED`]
+    and any iteration count an integer in [0, :data:`MAX_ITERATIONS`].
+
+    ``names`` renames the arguments in messages (the command line says ``--seed``).
+    """
+    call = {**_ARGUMENT_NAMES, **(names or {})}
+    if (
+        isinstance(time_limit_s, bool)
+        or not isinstance(time_limit_s, Real)
+        or not math.isfinite(float(time_limit_s))
+        or not 0 < float(time_limit_s) <= MAX_TIME_LIMIT_S
+    ):
+        raise OptionError(
+            f"{call['time_limit_s']}: must be a positive number of seconds (at most"
+            f" {MAX_TIME_LIMIT_S:g}), got {time_limit_s!r}"
+        )
+    counts: list[tuple[str, object, int]] = [("seed", seed, MAX_SEED)]
+    for key in ("iterations", "anneal_iterations"):
+        if options is not None and key in options:
+            counts.append((key, options[key], MAX_ITERATIONS))
+    for key, value, top in counts:
+        if isinstance(value, bool) or not isinstance(value, Integral) or not 0 <= int(value) <= top:
+            raise OptionError(f"{call[key]}: must be an integer in [0, {top}], got {value!r}")
 
 
 def _anneal_within(problem: Problem, *, time_limit_s: float, seed: int, iterations: int) -> Plan:
@@ -57,6 +108,9 @@ def _anneal_within(problem: Problem, *, time_limit_s: float, seed: int, iteratio
 
 
 def _auto(problem: Problem, *, time_limit_s: float, seed: int, **options: Any) -> Plan:
+    for key in options:
+        if key not in AUTO_OPTIONS:
+            raise OptionError(f"auto: unknown option {key!r} (known: {', '.join(AUTO_OPTIONS)})")
     t0 = time.perf_counter()
     iterations = int(options.get("iterations", 5000))
     if exact.supports(problem):
@@ -83,23 +137,34 @@ def solve(
 ) -> Plan:
     """Plan ``problem`` with ``method`` (one of :data:`METHODS`) within ``time_limit_s``.
 
-    Options pass through to the solver (e.g. ``iterations`` for anneal).
+    Options pass through to the solver (e.g. ``iterations`` for anneal). Raises
+    :class:`~uavplan.errors.OptionError` (a ``ValueError``) for an unknown method or
+    option, and for arguments out of range (see :func:`check_arguments`).
     """
-    if time_limit_s <= 0:
-        raise ValueError("time_limit_s: must be > 0")
+    check_arguments(time_limit_s, seed, options)
     if method == "auto":
         return _auto(problem, time_limit_s=time_limit_s, seed=seed, **options)
     if method not in SOLVERS:
-        raise ValueError(f"method: unknown {method!r} (known: {', '.join(METHODS)})")
+        raise OptionError(f"method: unknown {method!r} (known: {', '.join(METHODS)})")
     mod = SOLVERS[method]
     if not mod.supports(problem):
-        raise ValueError(f"method: {method} does not support n = {problem.n} waypoints")
+        raise OptionError(f"method: {method} does not support n = {problem.n} waypoints")
     fn: Callable[..., Plan] = mod.solve
     accepted = inspect.signature(fn).parameters
     for key in options:
         if key not in accepted:
-            raise ValueError(f"{method}: unknown option {key!r}")
+            raise OptionError(f"{method}: unknown option {key!r}")
     return fn(problem, time_limit_s=time_limit_s, seed=seed, **options)
 
 
-__all__ = ["METHODS", "SOLVERS", "SolverError", "best_speeds", "solve"]
+__all__ = [
+    "MAX_ITERATIONS",
+    "MAX_SEED",
+    "MAX_TIME_LIMIT_S",
+    "METHODS",
+    "SOLVERS",
+    "SolverError",
+    "best_speeds",
+    "check_arguments",
+    "solve",
+]

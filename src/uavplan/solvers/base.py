@@ -8,12 +8,9 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
+from uavplan.errors import SolverError  # also importable from here, its former home
 from uavplan.problem import Problem
 from uavplan.schedule import Plan, evaluate
-
-
-class SolverError(RuntimeError):
-    """A solver produced a result the evaluator does not confirm (a bug, never expected)."""
 
 
 @dataclass(frozen=True)
