@@ -446,3 +446,45 @@ def test_ids_that_order_cannot_name_are_refused_at_load(
     doc["waypoints"][0]["id"] = wid
     assert main(["plan", str(write(tmp_path, doc)), "--method", "greedy"]) == 2
     assert message in one_error_line(capsys)
+
+
+# -- the other readers ----------------------------------------------------------------------
+
+
+def test_a_malformed_results_file_is_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    folder = tmp_path / "r"
+    folder.mkdir()
+    row = {"instance": "n05/M_A1", "method": "greedy", "order": ["a"], "speeds_ms": [5.0, 5.0]}
+    (folder / "results.json").write_text(json.dumps({"results": [row]}))
+    assert main(["bench", "check", str(folder)]) == 2
+    assert "results[0].feasible: missing or of the wrong type" in one_error_line(capsys)
+    (folder / "results.json").write_text('{"results": [1e999]}')
+    assert main(["bench", "report", str(folder)]) == 2
+    assert "results[0]: must be an object" in one_error_line(capsys)
+
+
+def test_profile_names_that_no_file_can_have_are_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    for name in ("x" * 5000 + ".json", "../profiles/quad-1kg", "a\x00b.json"):
+        doc = five_doc()
+        doc["drone"]["profile"] = name
+        assert main(["plan", str(write(tmp_path, doc)), "--method", "greedy"]) == 2
+        assert "drone.profile: unknown profile" in one_error_line(capsys)
+
+
+def test_mission_and_vehicle_numbers_are_checked(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    args = ["export", str(FIVE), "--origin", "52.2,0.12", "-f", "qgc"]
+    assert main([*args, "--home-alt", "nan"]) == 2
+    assert one_error_line(capsys).startswith("error: --home-alt: must be in")
+    vehicle = write(tmp_path, {"empty_mass_kg": HUGE, "battery_wh": 50}, "vehicle.json")
+    log = tmp_path / "a.csv"
+    log.write_text("t\n")
+    out = tmp_path / "p.json"
+    assert main(["power", "fit-logs", str(log), "--vehicle", str(vehicle), "-o", str(out)]) == 2
+    assert "empty_mass_kg: must be finite" in one_error_line(capsys)
+    assert not out.exists()

@@ -206,8 +206,9 @@ def test_mutated_problem_files_never_crash_the_cli(text: str, command: str) -> N
 
 HOSTILE_FILES = {
     "deep": '{"name": "x", "waypoints": ' + "[" * 100_000 + "]" * 100_000 + "}",
-    "surrogate": json.dumps({**LOCAL, "waypoints": [{**LOCAL["waypoints"][0], "id": "\ud800"}]}),
-    "huge-int": json.dumps(LOCAL).replace('"deadline_s": 120', '"deadline_s": ' + "9" * 400),
+    "surrogate-and-huge-int": json.dumps(
+        {**LOCAL, "waypoints": [{**LOCAL["waypoints"][0], "id": "\ud800"}]}
+    ).replace('"deadline_s": 120', '"deadline_s": ' + "9" * 400),
 }
 
 
@@ -225,3 +226,19 @@ def test_hostile_files_through_a_real_process() -> None:
             )
             check_outcome(res.returncode, res.stdout, res.stderr, as_json=False)
             assert res.returncode == 2, (name, res.stderr)
+
+
+@given(hostile_docs())
+@settings(max_examples=2)
+def test_mutated_problem_files_through_a_real_process(text: str) -> None:
+    with tempfile.TemporaryDirectory() as d:
+        f = Path(d) / "p.json"
+        f.write_text(text, encoding="utf-8", errors="surrogatepass")
+        res = subprocess.run(
+            [sys.executable, "-m", "uavplan", "plan", str(f), "--method", "greedy", "--json"],
+            capture_output=True,
+            text=True,
+            timeout=300,
+            check=False,
+        )
+        check_outcome(res.returncode, res.stdout, res.stderr, as_json=True)

@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from uavplan.errors import OptionError
 from uavplan.geo import to_wgs84
 
 DEPOTS: dict[str, tuple[str, float, float]] = {
@@ -125,7 +126,7 @@ def specs(suite: str) -> Iterator[Spec]:
                     depot = "AC"[(k - 1) % 2]
                     yield Spec("scaling", n, "M", depot, k, variant)
     else:
-        raise ValueError(f"suite: unknown {suite!r} (known: paper, scaling)")
+        raise OptionError(f"suite: unknown {suite!r} (known: paper, scaling)")
 
 
 def instance(spec: Spec, seed: int = DEFAULT_SEED) -> dict[str, Any]:

@@ -29,7 +29,7 @@ from typing import Any
 from uavplan._files import write_text_atomic
 from uavplan.bench import BenchError
 from uavplan.errors import ProblemError
-from uavplan.jsonio import dumps_json, parse_json, read_json
+from uavplan.jsonio import as_finite, dumps_json, parse_json, read_json
 from uavplan.problem import Problem, problem_from_dict
 from uavplan.schedule import ENERGY_TOL_WH, Plan, evaluate
 
@@ -522,9 +522,35 @@ def read_results(folder: Path) -> dict[str, Any]:
     """The results document of a run folder (``results.json``)."""
     path = folder / "results.json"
     doc = read_json(path, BenchError)
-    if not isinstance(doc, dict) or "results" not in doc:
-        raise BenchError(f"{path}: not a results file (no 'results')")
+    if not isinstance(doc, dict) or not isinstance(doc.get("results"), list):
+        raise BenchError(f"{path}: not a results file (no 'results' list)")
+    for i, row in enumerate(doc["results"]):
+        _check_row(row, f"{path}: results[{i}]")
     return doc
+
+
+_ROW_TYPES: dict[str, Callable[[Any], bool]] = {
+    "instance": lambda v: isinstance(v, str),
+    "method": lambda v: isinstance(v, str),
+    "order": lambda v: isinstance(v, list) and all(isinstance(o, str) for o in v),
+    "speeds_ms": lambda v: isinstance(v, list) and all(as_finite(s) is not None for s in v),
+    "feasible": lambda v: isinstance(v, bool),
+    "optimal": lambda v: isinstance(v, bool),
+    "met": lambda v: isinstance(v, int) and not isinstance(v, bool),
+    "missed": lambda v: isinstance(v, int) and not isinstance(v, bool),
+    "skipped": lambda v: isinstance(v, int) and not isinstance(v, bool),
+    "n": lambda v: isinstance(v, int) and not isinstance(v, bool),
+    "energy_wh": lambda v: as_finite(v) is not None,
+}
+
+
+def _check_row(row: Any, where: str) -> None:
+    """Raise :class:`BenchError` unless ``row`` has the fields the re-check reads."""
+    if not isinstance(row, dict):
+        raise BenchError(f"{where}: must be an object")
+    for key, ok in _ROW_TYPES.items():
+        if key not in row or not ok(row[key]):
+            raise BenchError(f"{where}.{key}: missing or of the wrong type")
 
 
 def _atomic(path: Path, text: str) -> None:

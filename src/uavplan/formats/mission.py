@@ -79,6 +79,10 @@ class MissionOptions:
             lat, lon = self.origin
             if not (-90 <= lat <= 90 and -180 <= lon <= 180):
                 raise FormatError(f"--origin: not a latitude,longitude in degrees: {lat},{lon}")
+        if not -1000 <= self.home_alt_m <= 10000:
+            raise FormatError(
+                f"--home-alt: must be in [-1000, 10000] m above sea level, got {self.home_alt_m:g}"
+            )
         if not 800 <= self.servo_pwm <= 2200:
             raise FormatError(f"--servo-pwm: must be in [800, 2200] us, got {self.servo_pwm}")
 
