@@ -488,3 +488,56 @@ def test_mission_and_vehicle_numbers_are_checked(
     assert main(["power", "fit-logs", str(log), "--vehicle", str(vehicle), "-o", str(out)]) == 2
     assert "empty_mass_kg: must be finite" in one_error_line(capsys)
     assert not out.exists()
+
+
+def quad_profile() -> dict[str, Any]:
+    path = Path(uavplan.__file__).parent / "power" / "profiles" / "quad-1kg.json"
+    doc: dict[str, Any] = json.loads(path.read_text())
+    return doc
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        (("power_model", "params", "parcel_density_kgm3", "value"), "power_model.params"),
+        (("empty_mass_kg", "value"), "empty_mass_kg must be in (0, 10000] kg, got 0"),
+        (("v_min_ms", "value"), "v_min_ms must be in [0.01, 1000] m/s, got 0"),
+    ],
+)
+def test_a_profile_no_drone_can_have_is_one_line(
+    change: tuple[str, ...], message: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    prof = quad_profile()
+    node: Any = prof
+    for k in change[:-1]:
+        node = node[k]
+    node[change[-1]] = 0
+    f = write(tmp_path, prof, "prof.json")
+    assert main(["power", "show", str(f)]) == 2
+    assert message in one_error_line(capsys)
+
+
+def test_odd_profile_metadata_and_huge_speed_caps_still_show(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    prof = quad_profile()
+    prof["power_model"]["params"]["v_cap_ms"]["value"] = 1e300
+    prof["power_model"]["params"]["max_thrust_n"]["value"] = 1e200  # max speed ~1e100 m/s
+    prof["calibration"] = [1, 2]
+    f = write(tmp_path, prof, "prof.json")
+    assert main(["power", "show", str(f), "--masses", "1.0"]) == 0
+    out = capsys.readouterr().out
+    assert "quad-1kg (physics)" in out
+    prof["name"] = "quad\ud800"
+    f = write(tmp_path, prof, "prof.json")
+    assert main(["power", "show", str(f)]) == 2
+    assert "name must be a string of valid Unicode" in one_error_line(capsys)
+
+
+def test_a_speed_so_slow_it_rounds_to_zero_is_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    doc = five_doc()
+    doc["drone"]["v_min_ms"] = 5e-324
+    assert main(["plan", str(write(tmp_path, doc)), "--method", "greedy"]) == 2
+    assert one_error_line(capsys).startswith("error: drone.v_min_ms: must be >= 0.01 m/s")

@@ -150,6 +150,8 @@ def hostile_docs(draw: st.DrawFn) -> str:
             parent[draw(st.sampled_from(["x_m", "lat", "extra", "id", "battery_mah"]))] = 1
         else:
             value = draw(HOSTILE_VALUE)
+            if isinstance(value, list | dict):
+                value = json.loads(json.dumps(value))  # a fresh copy: never a shared object
             if isinstance(value, Raw):
                 marker = f"@@raw{len(raws)}@@"
                 raws[f'"{marker}"'] = value.text

@@ -24,7 +24,7 @@ from uavplan.errors import (
 )
 from uavplan.jsonio import as_finite, read_json
 from uavplan.power.models import KernelPowerModel
-from uavplan.power.profiles import load_profile
+from uavplan.power.profiles import MIN_SPEED_MS, load_profile
 
 MAX_SPEED_LEVELS = 64
 """Most speed levels a drone may have (v_min to v_max by the step)."""
@@ -273,8 +273,8 @@ def validate(problem: Problem) -> None:
             f" ({d.battery_wh * d.initial_charge:.2f} Wh)"
             f" does not exceed the reserve ({d.reserve_wh:.2f} Wh); the drone cannot fly"
         )
-    if d.v_min_ms <= 0:
-        raise ProblemError(f"drone.v_min_ms: must be > 0 m/s, got {d.v_min_ms:g}")
+    if d.v_min_ms < MIN_SPEED_MS:
+        raise ProblemError(f"drone.v_min_ms: must be >= {MIN_SPEED_MS:g} m/s, got {d.v_min_ms:g}")
     if d.v_min_ms > d.v_max_ms:
         raise ProblemError(
             f"drone.v_min_ms: {d.v_min_ms:g} m/s exceeds v_max_ms {d.v_max_ms:g} m/s"

@@ -36,6 +36,11 @@ def _write_text(path: Path, text: str, what: str = "-o") -> None:
         raise ProfileError(f"{what}: cannot write {path} ({exc.strerror})") from None
 
 
+def _text(line: str) -> str:
+    """A line of profile metadata as one printable line (escapes, no line breaks)."""
+    return " ".join(line.encode("utf-8", "backslashreplace").decode("utf-8").splitlines())
+
+
 def _command_line(args: list[str]) -> str:
     return "uavplan power " + " ".join(shlex.quote(a) for a in args)
 
@@ -68,7 +73,7 @@ def show_cmd(
     ms = _floats(masses, "--masses") if masses else default_masses(prof)
     rows = summarize(prof, ms)
     budget = prof.battery_wh * (1 - prof.reserve_fraction)
-    kind = prof.raw.get("power_model", {}).get("type", "?")
+    kind = prof.raw["power_model"].get("type", "?") if "power_model" in prof.raw else "?"
     typer.echo(
         f"{prof.name} ({kind}): empty {prof.empty_mass_kg:g} kg, MTOM {prof.max_takeoff_mass_kg:g}"
         f" kg, battery {prof.battery_wh:.1f} Wh, budget {budget:.1f} Wh after"
@@ -87,13 +92,17 @@ def show_cmd(
             f" {r.best_endurance_speed_ms:9.2f} {r.min_power_w:7.2f}"
             f" {r.power_at_v_min_w:7.2f} {r.power_at_v_max_w:7.2f}"
         )
-    cal = prof.raw.get("calibration", {}).get("fit")
+    calibration = prof.raw.get("calibration")
+    cal = calibration.get("fit") if isinstance(calibration, dict) else None
     if isinstance(cal, dict):
-        held = cal.get("heldout", {})
+        held = cal.get("heldout")
+        held = held if isinstance(held, dict) else {}
         what = "traces" if "traces" in held else "segments"
         typer.echo(
-            f"fit: {cal.get('method', '')}; held-out MAPE {held.get('mape_percent', '?')} %"
-            f" on {held.get(what, '?')} held-out {what}"
+            _text(
+                f"fit: {cal.get('method', '')}; held-out MAPE {held.get('mape_percent', '?')} %"
+                f" on {held.get(what, '?')} held-out {what}"
+            )
         )
     if png is not None:
         try:

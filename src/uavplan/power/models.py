@@ -24,6 +24,9 @@ from uavplan.power.kernel import (
 
 FloatOrArray = float | NDArray[np.float64]
 
+GRID_TOP_MS = 1000.0
+"""Fastest speed (m/s) the speed grids of the best-speed searches and plots reach."""
+
 
 @runtime_checkable
 class PowerModel(Protocol):
@@ -109,7 +112,7 @@ class KernelPowerModel:
         self, mass_kg: float, v_lo: float = 0.5, v_hi: float | None = None
     ) -> float:
         """Speed (m/s) of least energy per metre at a mass, on a 0.01 m/s grid within limits."""
-        top = float(self.max_speed_ms(mass_kg)) if v_hi is None else v_hi
+        top = min(float(self.max_speed_ms(mass_kg)) if v_hi is None else v_hi, GRID_TOP_MS)
         if top <= v_lo:
             return top
         grid = np.arange(v_lo, top + 1e-9, 0.01)
@@ -118,7 +121,7 @@ class KernelPowerModel:
 
     def best_endurance_speed_ms(self, mass_kg: float, v_hi: float | None = None) -> float:
         """Speed (m/s) of least power at a mass (longest time aloft), on a 0.01 m/s grid."""
-        top = float(self.max_speed_ms(mass_kg)) if v_hi is None else v_hi
+        top = min(float(self.max_speed_ms(mass_kg)) if v_hi is None else v_hi, GRID_TOP_MS)
         grid = np.arange(0.0, top + 1e-9, 0.01)
         pw = np.asarray(self.power_w(np.full_like(grid, mass_kg), grid))
         return float(grid[int(np.argmin(pw))])

@@ -142,7 +142,11 @@ def physics_max_speed(p: NDArray[np.float64], mass_kg: float) -> float:
 def pack(params: dict[str, float]) -> NDArray[np.float64]:
     """Pack a parameter mapping (names of :data:`PARAM_NAMES`) into the kernel vector."""
     vec = np.array(named_values(params, PARAM_NAMES), dtype=np.float64)
-    if not np.all(np.isfinite(vec)) or np.any(vec[[RHO, NROT, RADIUS, CT, ETA, T_MAX]] <= 0):
-        raise ValueError("power_model.params: values must be finite and the geometry positive")
+    positive = [G, RHO, NROT, RADIUS, CT, ETA, T_MAX, CDA_BODY, RHO_PARCEL, T_USABLE, V_CAP]
+    if not np.all(np.isfinite(vec)) or np.any(vec[positive] <= 0) or np.any(vec < 0):
+        raise ValueError(
+            "power_model.params: values must be finite and >= 0, and gravity, densities,"
+            " geometry, efficiency, body drag, thrust and v_cap_ms > 0"
+        )
     vec.setflags(write=False)
     return vec

@@ -113,10 +113,15 @@ def load_profile(name_or_path: str) -> DroneProfile:
         power = from_spec(data.get("power_model") or {}, name=str(data.get("name", name_or_path)))
     except ValueError as exc:
         raise ProfileError(f"{where}: {exc}") from None
+    name = data.get("name", name_or_path)
+    description = data.get("description", "")
+    for key, text in (("name", name), ("description", description)):
+        if not isinstance(text, str) or not _printable(text):
+            raise ProfileError(f"{where}: {key} must be a string of valid Unicode")
     empty_mass_kg = num("empty_mass_kg")
-    return DroneProfile(
-        name=str(data.get("name", name_or_path)),
-        description=str(data.get("description", "")),
+    prof = DroneProfile(
+        name=name,
+        description=description,
         empty_mass_kg=empty_mass_kg,
         max_takeoff_mass_kg=num("max_takeoff_mass_kg"),
         battery_wh=battery_wh,
@@ -128,6 +133,55 @@ def load_profile(name_or_path: str) -> DroneProfile:
         battery_nominal_voltage_v=voltage,
         raw=data,
     )
+    _check_vehicle(prof, where)
+    return prof
+
+
+MAX_MASS_KG = 1e4
+"""Heaviest vehicle (kg) a profile may describe."""
+MAX_SPEED_MS = 1e3
+"""Fastest cruise speed (m/s) a profile may allow."""
+MIN_SPEED_MS = 0.01
+"""Slowest cruise speed (m/s) a profile or problem may allow (speed levels are rounded to
+1e-9 m/s, and no delivery is flown slower)."""
+MAX_BATTERY_WH = 1e7
+"""Largest battery (Wh) a profile may have."""
+
+
+def _printable(text: str) -> bool:
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:
+        return False
+    return True
+
+
+def _check_vehicle(prof: DroneProfile, where: str) -> None:
+    """Raise :class:`ProfileError` for vehicle data no drone can have (one line)."""
+    checks = (
+        ("empty_mass_kg", 0 < prof.empty_mass_kg <= MAX_MASS_KG, f"in (0, {MAX_MASS_KG:g}] kg"),
+        (
+            "max_takeoff_mass_kg",
+            prof.empty_mass_kg <= prof.max_takeoff_mass_kg <= MAX_MASS_KG,
+            f"in [empty_mass_kg, {MAX_MASS_KG:g}] kg",
+        ),
+        ("battery_wh", 0 < prof.battery_wh <= MAX_BATTERY_WH, f"in (0, {MAX_BATTERY_WH:g}] Wh"),
+        ("reserve_fraction", 0 <= prof.reserve_fraction < 1, "in [0, 1)"),
+        (
+            "v_min_ms",
+            MIN_SPEED_MS <= prof.v_min_ms <= MAX_SPEED_MS,
+            f"in [{MIN_SPEED_MS:g}, {MAX_SPEED_MS:g}] m/s",
+        ),
+        (
+            "v_max_ms",
+            prof.v_min_ms <= prof.v_max_ms <= MAX_SPEED_MS,
+            f"in [v_min_ms, {MAX_SPEED_MS:g}] m/s",
+        ),
+        ("speed_step_ms", prof.speed_step_ms > 0, "> 0 m/s"),
+    )
+    for key, ok, wanted in checks:
+        if not ok:
+            raise ProfileError(f"{where}: {key} must be {wanted}, got {getattr(prof, key):g}")
 
 
 def profile_sources(profile: DroneProfile) -> dict[str, str]:

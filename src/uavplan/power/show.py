@@ -10,6 +10,7 @@ import numpy as np
 
 from uavplan._files import write_atomic
 from uavplan.errors import require
+from uavplan.power.models import GRID_TOP_MS
 from uavplan.power.profiles import DroneProfile
 
 
@@ -84,7 +85,7 @@ def plot_profile(
     plt = require("matplotlib.pyplot", "plot")
     model = profile.power
     rows = summarize(profile, masses_kg)
-    top = v_top_ms if v_top_ms > 0 else max(r.max_speed_ms for r in rows)
+    top = min(v_top_ms if v_top_ms > 0 else max(r.max_speed_ms for r in rows), GRID_TOP_MS)
     fig, (ax1, ax2, ax3) = plt.subplots(1, 3, figsize=(15, 4.3))
     for r in rows:
         vm = min(top, r.max_speed_ms)
