@@ -541,3 +541,32 @@ def test_a_speed_so_slow_it_rounds_to_zero_is_refused(
     doc["drone"]["v_min_ms"] = 5e-324
     assert main(["plan", str(write(tmp_path, doc)), "--method", "greedy"]) == 2
     assert one_error_line(capsys).startswith("error: drone.v_min_ms: must be >= 0.01 m/s")
+
+
+def test_a_qgc_item_of_the_wrong_shape_is_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    data = Path(__file__).parent / "data"
+    doc = json.loads((data / "qgroundcontrol_sample.plan").read_text())
+    nav = next(i for i in doc["mission"]["items"] if i.get("command") == 16)
+    nav["frame"] = [3]
+    f = write(tmp_path, doc, "m.plan")
+    csv = data / "qgroundcontrol_sample_requests.csv"
+    assert main(["import-plan", str(f), "--requests", str(csv)]) == 2
+    assert "frame: NAV_WAYPOINT in frame [3]" in one_error_line(capsys)
+    nav["frame"] = 3
+    nav["params"][4] = HUGE
+    f = write(tmp_path, doc, "m.plan")
+    assert main(["import-plan", str(f), "--requests", str(csv)]) == 2
+    assert "latitude is 99999" in one_error_line(capsys)
+
+
+def test_bench_generate_refuses_bad_seeds_and_unwritable_folders(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["bench", "generate", "--out", str(tmp_path / "g"), "--seed", "-5"]) == 2
+    assert one_error_line(capsys).startswith("error: --seed: must be an integer")
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    assert main(["bench", "generate", "--out", str(blocker / "sub")]) == 2
+    assert one_error_line(capsys).startswith(f"error: --out: cannot write into {blocker}")

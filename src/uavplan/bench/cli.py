@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import contextlib
 import filecmp
 import tempfile
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Annotated
 
@@ -18,6 +20,18 @@ bench_app = typer.Typer(
 )
 """Errors are :class:`~uavplan.errors.UavplanError`; ``uavplan.cli.main`` prints them as
 one line with exit status 2."""
+
+MAX_GENERATOR_SEED = 2**63 - 1
+"""Largest seed of ``bench generate``."""
+
+
+@contextlib.contextmanager
+def _writing(option: str, folder: Path) -> Iterator[None]:
+    """Turn a failed write into one line naming the option and the folder."""
+    try:
+        yield
+    except OSError as exc:
+        raise BenchError(f"{option}: cannot write into {folder} ({exc.strerror})") from None
 
 
 @bench_app.command("generate")
@@ -37,6 +51,8 @@ def generate_cmd(
 
     if suite not in ("paper", "scaling"):
         raise OptionError(f"--suite: unknown {suite!r} (known: paper, scaling)")
+    if not 0 <= seed <= MAX_GENERATOR_SEED:
+        raise OptionError(f"--seed: must be an integer in [0, {MAX_GENERATOR_SEED}], got {seed}")
     folder = out if out is not None else Path("benchmarks") / suite
     if check:
         with tempfile.TemporaryDirectory() as tmp:
@@ -53,7 +69,8 @@ def generate_cmd(
             )
         typer.echo(f"{folder}: {len(fresh)} instances, identical to seed {seed}")
         return
-    paths = write_suite(suite, folder, seed)
+    with _writing("--out", folder):
+        paths = write_suite(suite, folder, seed)
     typer.echo(f"wrote {len(paths)} instances and suite.json to {folder}")
 
 
@@ -129,7 +146,8 @@ def run_cmd(
         progress=progress,
         suite=folder.name,
     )
-    jpath, cpath = write_results(doc, out)
+    with _writing("--out", out):
+        jpath, cpath = write_results(doc, out)
     typer.echo(
         f"{len(doc['results'])} results on {doc['meta']['instances']} instances, all re-checked"
         f" by the evaluator: {jpath}, {cpath}"
@@ -160,7 +178,8 @@ def report_cmd(
     """Write report.md and PNG figures from a results folder."""
     from uavplan.bench.report import write_report
 
-    path = write_report(results, out if out is not None else results)
+    with _writing("--out", out if out is not None else results):
+        path = write_report(results, out if out is not None else results)
     typer.echo(f"wrote {path}")
 
 

@@ -222,9 +222,9 @@ def read_plan(data: Any, where: str = "plan") -> PlanContents:
             ignored.append(f"item {seq}: {name} ({command}), not a place to deliver")
             continue
         frame = item.get("frame")
-        if frame not in GLOBAL_FRAMES:
+        if not isinstance(frame, int) or isinstance(frame, bool) or frame not in GLOBAL_FRAMES:
             raise FormatError(
-                f"{at}.frame: NAV_WAYPOINT in frame {frame!r}, which has no latitude and"
+                f"{at}.frame: NAV_WAYPOINT in frame {frame!r:.40}, which has no latitude and"
                 f" longitude (placeable frames: {', '.join(map(str, GLOBAL_FRAMES))})"
             )
         params = item.get("params")
