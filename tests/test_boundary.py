@@ -570,3 +570,27 @@ def test_bench_generate_refuses_bad_seeds_and_unwritable_folders(
     blocker.write_text("")
     assert main(["bench", "generate", "--out", str(blocker / "sub")]) == 2
     assert one_error_line(capsys).startswith(f"error: --out: cannot write into {blocker}")
+
+
+def test_a_file_name_too_long_for_the_file_system_is_one_line(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    long = "a" * 5000 + ".json"
+    for args in (
+        ["plan", long],
+        ["evaluate", long, "--order", "A", "--speeds", "5"],
+        ["bench", "run", "--suite", long],
+        [
+            "power",
+            "fit-logs",
+            long[:-5] + ".csv",
+            "--empty-mass-kg",
+            "1",
+            "--battery-wh",
+            "5",
+            "-o",
+            "x.json",
+        ],
+    ):
+        assert main(args) == 2, args[0]
+        one_error_line(capsys)

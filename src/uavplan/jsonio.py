@@ -72,14 +72,16 @@ def parse_json(text: str, where: str, error: type[UavplanError]) -> Any:
 def read_json(path: str | Path, error: type[UavplanError]) -> Any:
     """Read and parse the JSON file at ``path``, or raise ``error`` with one line."""
     p = Path(path)
-    if not p.exists():
-        raise error(f"{p}: file does not exist")
-    if not p.is_file():
-        raise error(f"{p}: not a file")
     try:
+        if not p.exists():
+            raise error(f"{p}: file does not exist")
+        if not p.is_file():
+            raise error(f"{p}: not a file")
         text = p.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
+    except UnicodeDecodeError as exc:
         raise error(f"{p}: cannot be read ({exc})") from None
+    except OSError as exc:  # unreadable, or a name too long for the file system
+        raise error(f"{p}: cannot be read ({exc.strerror})") from None
     return parse_json(text, str(p), error)
 
 

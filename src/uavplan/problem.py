@@ -336,12 +336,12 @@ def _check_text(x: str, where: str, *, blank_ok: bool = False) -> None:
     """A name that can be printed and written: valid Unicode (no lone surrogates) and, unless
     ``blank_ok``, not empty or only whitespace."""
     if not blank_ok and not x.strip():
-        raise ProblemError(f"{where}: must be a non-empty string, got {x!r}")
+        raise ProblemError(f"{where}: must be a non-empty string, got {_show(x)}")
     try:
         x.encode("utf-8")
     except UnicodeEncodeError:
         raise ProblemError(
-            f"{where}: {x!r} holds a lone surrogate, which is not a character"
+            f"{where}: {_show(x)} holds a lone surrogate, which is not a character"
         ) from None
 
 
@@ -349,9 +349,9 @@ def _check_id(x: str, where: str) -> None:
     """A waypoint id: a printable name without commas (``--order`` lists ids with commas)."""
     _check_text(x, where)
     if "," in x:
-        raise ProblemError(f"{where}: {x!r} holds a comma, which --order uses between ids")
+        raise ProblemError(f"{where}: {_show(x)} holds a comma, which --order uses between ids")
     if x != x.strip():
-        raise ProblemError(f"{where}: {x!r} begins or ends with whitespace")
+        raise ProblemError(f"{where}: {_show(x)} begins or ends with whitespace")
 
 
 # ---------------------------------------------------------------------------------------

@@ -88,11 +88,13 @@ class RunConfig:
 def suite_dir(suite: str | Path) -> Path:
     """The folder of a suite: a path to a folder, or a name under ``./benchmarks``."""
     p = Path(suite)
-    if p.is_dir():
-        return p
     q = Path("benchmarks") / str(suite)
-    if q.is_dir():
-        return q
+    for folder in (p, q):
+        try:
+            if folder.is_dir():
+                return folder
+        except OSError:  # a name too long for the file system
+            continue
     raise BenchError(f"--suite: no folder {p} or {q} (run `uavplan bench generate` first?)")
 
 

@@ -270,7 +270,11 @@ def fit_logs_cmd(
     if other:
         raise ProfileError(f"{other[0].name}: expected a .ulg or .csv file")
     for p in logs:
-        if not p.is_file():
+        try:
+            found = p.is_file()
+        except OSError:  # a name too long for the file system
+            found = False
+        if not found:
             raise ProfileError(f"{p}: no such file")
     kw = {"min_duration_s": min_duration}
     segments = []
