@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import math
+from numbers import Real
 from pathlib import Path
 from typing import Any
 
@@ -21,11 +22,11 @@ MAX_DEPTH = 64
 
 
 def as_finite(x: object) -> float | None:
-    """``x`` as a finite float when it is a JSON number (bools are not), else ``None``.
+    """``x`` as a finite float when it is a real number (bools are not), else ``None``.
 
     Integers too large for a float (a 400-digit literal) and non-finite floats give ``None``.
     """
-    if isinstance(x, bool) or not isinstance(x, int | float):
+    if isinstance(x, bool) or not isinstance(x, Real):
         return None
     try:
         v = float(x)

@@ -18,7 +18,6 @@ evaluated by :func:`uavplan.schedule.evaluate` and feasible.
 from __future__ import annotations
 
 import inspect
-import math
 import time
 from collections.abc import Callable, Mapping
 from numbers import Integral, Real
@@ -26,6 +25,7 @@ from types import ModuleType
 from typing import Any
 
 from uavplan.errors import OptionError, SolverError
+from uavplan.jsonio import as_finite
 from uavplan.problem import Problem
 from uavplan.schedule import Plan
 from uavplan.solvers import anneal, brute, exact, greedy
@@ -68,12 +68,8 @@ def check_arguments(
     ``names`` renames the arguments in messages (the command line says ``--seed``).
     """
     call = {**_ARGUMENT_NAMES, **(names or {})}
-    if (
-        isinstance(time_limit_s, bool)
-        or not isinstance(time_limit_s, Real)
-        or not math.isfinite(float(time_limit_s))
-        or not 0 < float(time_limit_s) <= MAX_TIME_LIMIT_S
-    ):
+    limit = as_finite(time_limit_s) if isinstance(time_limit_s, Real) else None
+    if limit is None or not 0 < limit <= MAX_TIME_LIMIT_S:
         raise OptionError(
             f"{call['time_limit_s']}: must be a positive number of seconds (at most"
             f" {MAX_TIME_LIMIT_S:g}), got {time_limit_s!r}"
