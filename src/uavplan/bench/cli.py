@@ -2,48 +2,39 @@
 
 from __future__ import annotations
 
+import contextlib
 import filecmp
-import functools
 import tempfile
-from collections.abc import Callable
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Annotated, ParamSpec, TypeVar
+from typing import Annotated
 
 import typer
 
 from uavplan.bench import BenchError
+from uavplan.errors import OptionError
 
 bench_app = typer.Typer(
     no_args_is_help=True,
     help="Benchmarks: generate the paper's and the scaling suite, run methods, report.",
 )
+"""Errors are :class:`~uavplan.errors.UavplanError`; ``uavplan.cli.main`` prints them as
+one line with exit status 2."""
+
+MAX_GENERATOR_SEED = 2**63 - 1
+"""Largest seed of ``bench generate``."""
 
 
-P = ParamSpec("P")
-R = TypeVar("R")
-
-
-def _user_error(msg: str) -> Exception:
-    from uavplan.cli import UserError
-
-    return UserError(msg)
-
-
-def _one_line(fn: Callable[P, R]) -> Callable[P, R]:
-    """Turn a :class:`BenchError` into the CLI's one-line user error (exit status 2)."""
-
-    @functools.wraps(fn)
-    def wrapper(*args: P.args, **kwargs: P.kwargs) -> R:
-        try:
-            return fn(*args, **kwargs)
-        except BenchError as exc:
-            raise _user_error(str(exc)) from None
-
-    return wrapper
+@contextlib.contextmanager
+def _writing(option: str, folder: Path) -> Iterator[None]:
+    """Turn a failed write into one line naming the option and the folder."""
+    try:
+        yield
+    except OSError as exc:
+        raise BenchError(f"{option}: cannot write into {folder} ({exc.strerror})") from None
 
 
 @bench_app.command("generate")
-@_one_line
 def generate_cmd(
     suite: Annotated[str, typer.Option(help="paper or scaling.")] = "paper",
     out: Annotated[
@@ -59,7 +50,9 @@ def generate_cmd(
     from uavplan.bench.generate import write_suite
 
     if suite not in ("paper", "scaling"):
-        raise _user_error(f"--suite: unknown {suite!r} (known: paper, scaling)")
+        raise OptionError(f"--suite: unknown {suite!r} (known: paper, scaling)")
+    if not 0 <= seed <= MAX_GENERATOR_SEED:
+        raise OptionError(f"--seed: must be an integer in [0, {MAX_GENERATOR_SEED}], got {seed}")
     folder = out if out is not None else Path("benchmarks") / suite
     if check:
         with tempfile.TemporaryDirectory() as tmp:
@@ -71,17 +64,17 @@ def generate_cmd(
                 or not filecmp.cmp(p, folder / p.relative_to(tmp), shallow=False)
             ]
         if diff:
-            raise _user_error(
+            raise OptionError(
                 f"--check: {len(diff)} file(s) in {folder} differ from seed {seed}, e.g. {diff[0]}"
             )
         typer.echo(f"{folder}: {len(fresh)} instances, identical to seed {seed}")
         return
-    paths = write_suite(suite, folder, seed)
+    with _writing("--out", folder):
+        paths = write_suite(suite, folder, seed)
     typer.echo(f"wrote {len(paths)} instances and suite.json to {folder}")
 
 
 @bench_app.command("run")
-@_one_line
 def run_cmd(
     suite: Annotated[str, typer.Option(help="Suite name under benchmarks/, or a folder.")] = (
         "paper"
@@ -116,19 +109,25 @@ def run_cmd(
 ) -> None:
     """Run methods on every instance of a suite; write results.json and results.csv."""
     from uavplan.bench.run import RunConfig, instance_files, run, suite_dir, write_results
+    from uavplan.solvers import check_arguments
 
-    for name, value in (("--time-limit", time_limit), ("--exact-time-limit", exact_time_limit)):
-        if value is not None and not value > 0:
-            raise _user_error(f"{name}: must be a positive number of seconds, got {value}")
+    names = {"time_limit_s": "--time-limit", "seed": "--seed", "iterations": "--iterations"}
+    check_arguments(time_limit, seed, {"iterations": iterations}, names)
+    if exact_time_limit is not None:
+        check_arguments(exact_time_limit, seed, None, {"time_limit_s": "--exact-time-limit"})
+    if not 1 <= workers <= 1024:
+        raise OptionError(f"--workers: must be in [1, 1024], got {workers}")
+    if limit is not None and limit < 0:
+        raise OptionError(f"--limit: must be >= 0, got {limit}")
     if repeats < 1:
-        raise _user_error(f"--repeats: must be >= 1, got {repeats}")
-    names = [m.strip() for m in methods.split(",") if m.strip()]
+        raise OptionError(f"--repeats: must be >= 1, got {repeats}")
+    method_names = [m.strip() for m in methods.split(",") if m.strip()]
     folder = suite_dir(suite)
     files = instance_files(folder)
     if limit is not None:
         files = files[:limit]
     if not files:
-        raise _user_error(f"--suite: no problem files in {folder}")
+        raise OptionError(f"--suite: no problem files in {folder}")
     config = RunConfig(
         time_limit_s=time_limit,
         exact_time_limit_s=exact_time_limit,
@@ -139,7 +138,7 @@ def run_cmd(
     )
     doc = run(
         files,
-        names,
+        method_names,
         config,
         workers=workers,
         engine=engine,
@@ -147,7 +146,8 @@ def run_cmd(
         progress=progress,
         suite=folder.name,
     )
-    jpath, cpath = write_results(doc, out)
+    with _writing("--out", out):
+        jpath, cpath = write_results(doc, out)
     typer.echo(
         f"{len(doc['results'])} results on {doc['meta']['instances']} instances, all re-checked"
         f" by the evaluator: {jpath}, {cpath}"
@@ -155,7 +155,6 @@ def run_cmd(
 
 
 @bench_app.command("check")
-@_one_line
 def check_cmd(
     results: Annotated[Path, typer.Argument(help="A results folder (results.json).")],
     suite: Annotated[str | None, typer.Option(help="Suite the results came from.")] = None,
@@ -170,7 +169,6 @@ def check_cmd(
 
 
 @bench_app.command("report")
-@_one_line
 def report_cmd(
     results: Annotated[Path, typer.Argument(help="A results folder (results.json).")],
     out: Annotated[
@@ -180,7 +178,8 @@ def report_cmd(
     """Write report.md and PNG figures from a results folder."""
     from uavplan.bench.report import write_report
 
-    path = write_report(results, out if out is not None else results)
+    with _writing("--out", out if out is not None else results):
+        path = write_report(results, out if out is not None else results)
     typer.echo(f"wrote {path}")
 
 

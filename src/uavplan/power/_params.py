@@ -8,6 +8,8 @@ import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+from uavplan.jsonio import as_finite
+
 SIG_DIGITS = 10
 """Significant digits kept in fitted numbers written to a profile."""
 
@@ -36,11 +38,17 @@ def param_value(x: Any, where: str) -> float:
             raise ValueError(f"{where}: needs a 'value'")
         x = x["value"]
     if isinstance(x, bool) or not isinstance(x, int | float):
-        raise ValueError(f"{where}: must be a number, got {x!r}")
-    v = float(x)
-    if not math.isfinite(v):
-        raise ValueError(f"{where}: must be finite, got {x!r}")
+        raise ValueError(f"{where}: must be a number, got {_short(x)}")
+    v = as_finite(x)
+    if v is None:
+        raise ValueError(f"{where}: must be finite, got {_short(x)}")
     return v
+
+
+def _short(x: Any) -> str:
+    """``repr(x)``, shortened past 40 characters (a 400-digit literal stays one short line)."""
+    text = repr(x)
+    return text if len(text) <= 40 else f"{text[:30]}... ({len(text)} characters)"
 
 
 def round_sig(x: float, digits: int = SIG_DIGITS) -> float:

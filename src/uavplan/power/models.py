@@ -24,6 +24,9 @@ from uavplan.power.kernel import (
 
 FloatOrArray = float | NDArray[np.float64]
 
+GRID_TOP_MS = 1000.0
+"""Fastest speed (m/s) the speed grids of the best-speed searches and plots reach."""
+
 
 @runtime_checkable
 class PowerModel(Protocol):
@@ -67,6 +70,20 @@ class KernelPowerModel:
     name: str = "model"
     meta: Mapping[str, Any] = field(default_factory=dict, compare=False)
 
+    def with_empty_mass(self, empty_mass_kg: float) -> KernelPowerModel:
+        """The model for a vehicle of this empty mass (kg).
+
+        Only the physics family depends on it: mass above the empty mass is parcel mass,
+        whose drag it charges. Other families, and a physics model that already has this
+        empty mass, come back unchanged (the same object).
+        """
+        if self.kind != PHYSICS or float(self.params[physics.M_EMPTY]) == empty_mass_kg:
+            return self
+        vec = np.array(self.params, dtype=np.float64)
+        vec[physics.M_EMPTY] = empty_mass_kg
+        vec.setflags(write=False)
+        return KernelPowerModel(self.kind, vec, name=self.name, meta=self.meta)
+
     def power_w(self, mass_kg: ArrayLike, speed_ms: ArrayLike) -> FloatOrArray:
         """Electrical power (W) at total mass (kg) and speed (m/s); broadcasts arrays."""
         m, v = np.broadcast_arrays(
@@ -95,7 +112,7 @@ class KernelPowerModel:
         self, mass_kg: float, v_lo: float = 0.5, v_hi: float | None = None
     ) -> float:
         """Speed (m/s) of least energy per metre at a mass, on a 0.01 m/s grid within limits."""
-        top = float(self.max_speed_ms(mass_kg)) if v_hi is None else v_hi
+        top = min(float(self.max_speed_ms(mass_kg)) if v_hi is None else v_hi, GRID_TOP_MS)
         if top <= v_lo:
             return top
         grid = np.arange(v_lo, top + 1e-9, 0.01)
@@ -104,7 +121,7 @@ class KernelPowerModel:
 
     def best_endurance_speed_ms(self, mass_kg: float, v_hi: float | None = None) -> float:
         """Speed (m/s) of least power at a mass (longest time aloft), on a 0.01 m/s grid."""
-        top = float(self.max_speed_ms(mass_kg)) if v_hi is None else v_hi
+        top = min(float(self.max_speed_ms(mass_kg)) if v_hi is None else v_hi, GRID_TOP_MS)
         grid = np.arange(0.0, top + 1e-9, 0.01)
         pw = np.asarray(self.power_w(np.full_like(grid, mass_kg), grid))
         return float(grid[int(np.argmin(pw))])
@@ -147,7 +164,7 @@ def thrust_current_model(spec: Mapping[str, Any], name: str = "thrust-current") 
         )
     except KeyError as exc:
         raise ValueError(f"power_model: missing field {exc.args[0]!r}") from None
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, OverflowError) as exc:
         raise ValueError(f"power_model: {exc}") from None
     return KernelPowerModel(THRUST_CURRENT, vec, name=name, meta=dict(spec))
 
@@ -220,7 +237,7 @@ def table_model(spec: Mapping[str, Any], name: str = "table") -> KernelPowerMode
         )
     except KeyError as exc:
         raise ValueError(f"power_model: missing field {exc.args[0]!r}") from None
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, OverflowError) as exc:
         raise ValueError(f"power_model: {exc}") from None
     return KernelPowerModel(TABLE, vec, name=name, meta=dict(spec))
 
@@ -247,6 +264,10 @@ MODEL_TYPES: tuple[str, ...] = tuple(SPEC_READERS)
 
 def from_spec(spec: Mapping[str, Any], name: str) -> KernelPowerModel:
     """Build a model from a profile's ``power_model`` section (``type`` picks the family)."""
+    if not isinstance(spec, Mapping):
+        raise ValueError("power_model: must be an object")
+    if not isinstance(spec.get("params", {}), Mapping):
+        raise ValueError("power_model.params: must be an object")
     kind = spec.get("type")
     reader = SPEC_READERS.get(kind) if isinstance(kind, str) else None
     if reader is None:
