@@ -29,6 +29,7 @@ try:  # typer >= 0.16 carries its own copy of click
 except ImportError:  # pragma: no cover - older typer uses click itself
     from click import exceptions as click_exc  # type: ignore[no-redef]
 from uavplan.schedule import Plan, evaluate
+from uavplan.service.cli import serve_app
 from uavplan.solvers import METHODS, solve
 
 DEFAULT_EXAMPLE = "campus_deliveries.json"
@@ -41,6 +42,7 @@ app = typer.Typer(
 )
 app.add_typer(bench_app, name="bench")
 app.add_typer(power_app, name="power")
+app.add_typer(serve_app, name="serve")
 
 
 class UserError(Exception):
