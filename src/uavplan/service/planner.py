@@ -22,6 +22,7 @@ from __future__ import annotations
 import asyncio
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -70,8 +71,9 @@ class Vehicle(Protocol):
         """Mission conventions to use: ``ardupilot`` (item 0 home) or ``px4`` (no home)."""
         ...
 
-    def fly(self, items: list[MissionItem]) -> float:
+    def fly(self, items: list[MissionItem], releases_kg: Sequence[float] = ()) -> float:
         """Upload ``items`` (acknowledged whole, or :class:`LinkError`) and start the mission.
+        ``releases_kg``: the parcel mass dropped (+) or picked up (-) at each stop, in order.
         Blocking; returns the upload time (ms)."""
         ...
 
@@ -402,7 +404,8 @@ class Service:
         )
         self.journal.event(now, "upload", sortie=sid, items=len(items), firmware=firmware)
         try:
-            upload_ms = await asyncio.to_thread(self.vehicle.fly, items)
+            releases = [s.payload_kg for s in sp.plan.stops]
+            upload_ms = await asyncio.to_thread(self.vehicle.fly, items, releases)
         except LinkError as exc:
             now = self.clock.now()
             self.journal.update_sortie(sid, status="failed", finished=now)
@@ -421,8 +424,19 @@ class Service:
         now = self.clock.now()
         self.last_upload_ms = upload_ms
         self.journal.update_sortie(sid, status="in_flight", departure=now)
-        self.journal.update_requests(
-            [r["id"] for r in sp.loaded], now, status="in_flight", sortie=sid
+        # predictions from the real take-off time (planning and upload took time too)
+        arrive = {st.id: st.arrive_s for st in sp.plan.stops}
+        for stop in stops:
+            stop.predicted = now + arrive[stop.request_id]
+        self.journal.update_each(
+            [
+                (
+                    stop.request_id,
+                    {"status": "in_flight", "sortie": sid, "predicted_arrival": stop.predicted},
+                )
+                for stop in stops
+            ],
+            now,
         )
         self.journal.event(now, "takeoff", sortie=sid, upload_ms=round(upload_ms, 3))
         self.flight = Flight(sortie=sid, stops=stops, total_items=len(items), departure=now)

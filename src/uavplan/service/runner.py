@@ -58,8 +58,34 @@ def demo_apps() -> tuple[tuple[AppEntry, ...], dict[str, str]]:
 
 
 def make_vehicle(config: Config, clock: Clock) -> Vehicle:
-    """The vehicle link of ``[autopilot] connection``."""
-    raise ConfigError(f"autopilot.connection: no vehicle link for {config.autopilot.connection!r}")
+    """The vehicle link of ``[autopilot] connection`` (with ``sim``: the simulated vehicle on
+    a loopback port, behind the same MAVLink link a real autopilot gets)."""
+    from uavplan.service.link import MavlinkLink
+
+    ap = config.autopilot
+    if ap.connection != "sim":
+        return MavlinkLink(
+            ap.connection,
+            firmware=ap.firmware,
+            timeout_s=ap.upload_timeout_s,
+            retries=ap.upload_retries,
+        )
+    from uavplan.service.sim import SimVehicle
+
+    link = MavlinkLink(
+        "udpin://127.0.0.1:0",
+        firmware=ap.firmware,
+        timeout_s=ap.upload_timeout_s,
+        retries=ap.upload_retries,
+    )
+    sim = SimVehicle(config, clock)
+    try:
+        sim.start(link.local_port())
+    except BaseException:
+        link.close()
+        raise
+    link.attach(sim)
+    return link
 
 
 async def serve_async(
