@@ -122,7 +122,7 @@ TOKENS["operator"] = "token-of-the-operator-" + "y" * 20
 def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
     """One service without a vehicle link for the API tests of a module."""
     folder = tmp_path_factory.mktemp("service")
-    cfg = write_config(folder, TOKENS, extra_service="max_queued_per_app = 60")
+    cfg = write_config(folder, TOKENS, extra_service="max_queued_per_app = 60", quiet_s=30)
     srv = start_server(cfg)
     yield srv
     srv.stop()

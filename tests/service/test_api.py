@@ -3,7 +3,8 @@ applications, bad and oversized bodies, idempotency, queue limits, concurrency."
 
 from __future__ import annotations
 
-import asyncio
+import threading
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 import httpx
@@ -170,19 +171,25 @@ def test_twenty_apps_fifty_concurrent_requests_each(server: Server) -> None:
     names += ["app03", "app05", "app06", "app07", "app08"]
     assert len(set(names)) == 20
 
-    async def burst() -> list[tuple[str, int, str]]:
-        limits = httpx.Limits(max_connections=64)
-        async with httpx.AsyncClient(base_url=server.url, timeout=60.0, limits=limits) as c:
+    local = threading.local()
+    clients: list[httpx.Client] = []
 
-            async def one(name: str, k: int) -> tuple[str, int, str]:
-                r = await c.post(
-                    "/v1/requests",
-                    json={**GOOD, "ref": f"{name}-{k}"},
-                    headers={**auth(name), "Idempotency-Key": f"burst-{k}"},
-                )
-                return name, r.status_code, r.json().get("id", "")
+    def one(job: tuple[str, int]) -> tuple[str, int, str]:
+        name, k = job
+        if not hasattr(local, "client"):
+            local.client = _client(server)
+            clients.append(local.client)
+        r = local.client.post(
+            "/v1/requests",
+            json={**GOOD, "ref": f"{name}-{k}"},
+            headers={**auth(name), "Idempotency-Key": f"burst-{k}"},
+        )
+        return name, r.status_code, r.json().get("id", "")
 
-            return await asyncio.gather(*(one(n, k) for n in names for k in range(50)))
+    def burst() -> list[tuple[str, int, str]]:
+        # all 1000 at once from 50 client threads (the server sees 50 in flight)
+        with ThreadPoolExecutor(max_workers=50) as pool:
+            return list(pool.map(one, [(n, k) for n in names for k in range(50)]))
 
     with _client(server) as c:
         before = {
@@ -194,7 +201,9 @@ def test_twenty_apps_fifty_concurrent_requests_each(server: Server) -> None:
         for n in names:
             for rid in before[n]:
                 c.delete(f"/v1/requests/{rid}", headers=auth(n))
-    results = asyncio.run(burst())
+    results = burst()
+    for client in clients:
+        client.close()
     assert [code for _, code, _ in results] == [201] * 1000
     ids = [rid for _, _, rid in results]
     assert len(set(ids)) == 1000

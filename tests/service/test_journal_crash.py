@@ -3,7 +3,6 @@ was acknowledged (201) is in the journal, with its status."""
 
 from __future__ import annotations
 
-import asyncio
 import threading
 from pathlib import Path
 
@@ -19,32 +18,33 @@ def test_kill9_mid_burst_keeps_every_acknowledged_request(tmp_path: Path) -> Non
     srv = start_server(cfg)
     acked: list[tuple[str, str]] = []
     enough = threading.Event()
+    lock = threading.Lock()
 
-    async def burst() -> None:
-        limits = httpx.Limits(max_connections=32)
-        async with httpx.AsyncClient(base_url=srv.url, timeout=5.0, limits=limits) as c:
-
-            async def one(name: str, k: int) -> None:
+    def client(i: int) -> None:
+        name = f"app{i % 10:02d}"
+        with httpx.Client(base_url=srv.url, timeout=5.0) as c:
+            for k in range(60):
                 try:
-                    r = await c.post(
-                        "/v1/requests", json={**GOOD, "ref": f"{name}-{k}"}, headers=auth(name)
+                    r = c.post(
+                        "/v1/requests", json={**GOOD, "ref": f"{name}-{i}-{k}"}, headers=auth(name)
                     )
                 except httpx.HTTPError:
-                    return
+                    return  # the server is gone
                 if r.status_code == 201:
-                    acked.append((name, r.json()["id"]))
-                    if len(acked) >= 150:
-                        enough.set()
+                    with lock:
+                        acked.append((name, r.json()["id"]))
+                        if len(acked) >= 150:
+                            enough.set()
 
-            await asyncio.gather(*(one(f"app{i:02d}", k) for k in range(60) for i in range(10)))
-
-    runner = threading.Thread(target=lambda: asyncio.run(burst()))
-    runner.start()
+    threads = [threading.Thread(target=client, args=(i,)) for i in range(20)]
+    for t in threads:
+        t.start()
     assert enough.wait(30), "the burst did not get going"
     srv.kill9()
-    runner.join(30)
-    assert not runner.is_alive()
-    assert 150 <= len(acked) < 600, len(acked)
+    for t in threads:
+        t.join(30)
+    assert not any(t.is_alive() for t in threads)
+    assert 150 <= len(acked) < 1200, len(acked)
 
     again = start_server(cfg)
     try:

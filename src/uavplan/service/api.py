@@ -8,6 +8,7 @@ requests (another's are 404). Operators may dispatch and see every request and s
 
 from __future__ import annotations
 
+import asyncio
 import math
 from collections.abc import Awaitable, Callable, MutableMapping
 from datetime import datetime, timezone
@@ -20,7 +21,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from uavplan.service.clock import iso
 from uavplan.service.config import AppEntry
-from uavplan.service.journal import IdempotencyConflict, JournalError, QueueFull
+from uavplan.service.journal import IdempotencyConflict, JournalError, NewItem, QueueFull
 from uavplan.service.page import PAGE_HTML
 from uavplan.service.planner import DispatchError, Service
 
@@ -220,7 +221,7 @@ def create_app(service: Service) -> FastAPI:
         return HTMLResponse(PAGE_HTML)
 
     @api.post("/v1/requests", status_code=201, tags=["requests"])
-    def submit(
+    async def submit(
         body: NewRequest,
         who: Caller,
         idempotency_key: Annotated[str | None, Header(max_length=200)] = None,
@@ -251,15 +252,16 @@ def create_app(service: Service) -> FastAPI:
             "service_s": body.service_s,
             "ref": body.ref,
         }
+        item = NewItem(
+            who.name,
+            {**fields, "deadline": deadline},
+            now,
+            idempotency_key,
+            cfg.service.max_queued_per_app,
+            fields,
+        )
         try:
-            row, created = service.journal.add_request(
-                who.name,
-                {**fields, "deadline": deadline},
-                now=now,
-                idem_key=idempotency_key,
-                max_waiting=cfg.service.max_queued_per_app,
-                digest_fields=fields,
-            )
+            row, created = await asyncio.wrap_future(service.intake.submit(item))
         except IdempotencyConflict as exc:
             raise HTTPException(409, str(exc)) from None
         except QueueFull as exc:
@@ -317,9 +319,9 @@ def create_app(service: Service) -> FastAPI:
         return service.plan_view(None if who.operator else who.name)
 
     @api.get("/v1/status", tags=["service"])
-    def status(_: Caller) -> dict[str, Any]:
+    def status(who: Caller) -> dict[str, Any]:
         """Mission state, position, battery, last planning latency, queue length."""
-        return service.status()
+        return {**service.status(), "you": {"app": who.name, "operator": who.operator}}
 
     @api.get("/v1/events", tags=["operator"])
     def events(_: Operator, since: int = 0) -> dict[str, Any]:

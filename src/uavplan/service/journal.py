@@ -10,11 +10,14 @@ from __future__ import annotations
 
 import hashlib
 import json
+import queue
 import secrets
 import sqlite3
 import threading
-from collections.abc import Iterable, Iterator, Mapping
+from collections.abc import Iterable, Iterator, Mapping, Sequence
+from concurrent.futures import Future
 from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -84,6 +87,18 @@ def body_digest(fields: Mapping[str, Any]) -> str:
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
+@dataclass(frozen=True)
+class NewItem:
+    """One request to store (see :meth:`Journal.add_request` for the fields)."""
+
+    app: str
+    fields: Mapping[str, Any]
+    now: float
+    idem_key: str | None
+    max_waiting: int
+    digest_fields: Mapping[str, Any] | None = None
+
+
 class Journal:
     """The SQLite journal. Thread-safe: one connection, one lock."""
 
@@ -135,53 +150,70 @@ class Journal:
         it does not (compared on ``digest_fields``, the body as sent, default ``fields``).
         Raises :class:`QueueFull` at the application's limit.
         """
-        digest = body_digest(fields if digest_fields is None else digest_fields)
+        item = NewItem(app, fields, now, idem_key, max_waiting, digest_fields)
         with self._tx() as db:
-            if idem_key is not None:
-                row = db.execute(
-                    "SELECT * FROM requests WHERE app = ? AND idem_key = ?", (app, idem_key)
-                ).fetchone()
-                if row is not None:
-                    if row["body_sha256"] != digest:
-                        raise IdempotencyConflict(
-                            "Idempotency-Key: already used for a different request"
-                        )
-                    return dict(row), False
-            marks = ",".join("?" * len(WAITING))
-            (waiting,) = db.execute(
-                f"SELECT COUNT(*) FROM requests WHERE app = ? AND status IN ({marks})",
-                (app, *WAITING),
+            return self._add(db, item)
+
+    def add_many(self, items: Sequence[NewItem]) -> list[tuple[dict[str, Any], bool] | Exception]:
+        """Store several requests in ONE transaction (one fsync): the result of each, or the
+        :class:`JournalError` that refused it (a refused one writes nothing)."""
+        out: list[tuple[dict[str, Any], bool] | Exception] = []
+        with self._tx() as db:
+            for item in items:
+                try:
+                    out.append(self._add(db, item))
+                except JournalError as exc:
+                    out.append(exc)
+        return out
+
+    def _add(self, db: sqlite3.Connection, item: NewItem) -> tuple[dict[str, Any], bool]:
+        app, fields, now, idem_key = item.app, item.fields, item.now, item.idem_key
+        digest = body_digest(fields if item.digest_fields is None else item.digest_fields)
+        if idem_key is not None:
+            row = db.execute(
+                "SELECT * FROM requests WHERE app = ? AND idem_key = ?", (app, idem_key)
             ).fetchone()
-            if waiting >= max_waiting:
-                raise QueueFull(
-                    f"queue: application {app!r} already has {waiting} requests waiting"
-                    f" (limit {max_waiting})"
-                )
-            rid = "r_" + secrets.token_hex(8)
-            db.execute(
-                "INSERT INTO requests (id, app, idem_key, body_sha256, lat, lon, payload_kg,"
-                " deadline, service_s, ref, status, created, updated)"
-                " VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, 'queued', ?, ?)",
-                (
-                    rid,
-                    app,
-                    idem_key,
-                    digest,
-                    float(fields["lat"]),
-                    float(fields["lon"]),
-                    float(fields["payload_kg"]),
-                    float(fields["deadline"]),
-                    float(fields.get("service_s", 0.0)),
-                    fields.get("ref"),
-                    now,
-                    now,
-                ),
+            if row is not None:
+                if row["body_sha256"] != digest:
+                    raise IdempotencyConflict(
+                        "Idempotency-Key: already used for a different request"
+                    )
+                return dict(row), False
+        marks = ",".join("?" * len(WAITING))
+        (waiting,) = db.execute(
+            f"SELECT COUNT(*) FROM requests WHERE app = ? AND status IN ({marks})",
+            (app, *WAITING),
+        ).fetchone()
+        if waiting >= item.max_waiting:
+            raise QueueFull(
+                f"queue: application {app!r} already has {waiting} requests waiting"
+                f" (limit {item.max_waiting})"
             )
-            row = db.execute("SELECT * FROM requests WHERE id = ?", (rid,)).fetchone()
-            db.execute(
-                "INSERT INTO events (t, kind, detail) VALUES (?, 'request', ?)",
-                (now, json.dumps({"id": rid, "app": app})),
-            )
+        rid = "r_" + secrets.token_hex(8)
+        db.execute(
+            "INSERT INTO requests (id, app, idem_key, body_sha256, lat, lon, payload_kg,"
+            " deadline, service_s, ref, status, created, updated)"
+            " VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, 'queued', ?, ?)",
+            (
+                rid,
+                app,
+                idem_key,
+                digest,
+                float(fields["lat"]),
+                float(fields["lon"]),
+                float(fields["payload_kg"]),
+                float(fields["deadline"]),
+                float(fields.get("service_s", 0.0)),
+                fields.get("ref"),
+                now,
+                now,
+            ),
+        )
+        row = db.execute("SELECT * FROM requests WHERE id = ?", (rid,)).fetchone()
+        db.execute(
+            "INSERT INTO events (t, kind, detail) VALUES (?, 'request', ?)",
+            (now, json.dumps({"id": rid, "app": app})),
+        )
         return dict(row), True
 
     def request(self, rid: str) -> dict[str, Any] | None:
@@ -323,3 +355,57 @@ class Journal:
                 "SELECT * FROM events WHERE id > ? ORDER BY id LIMIT ?", (since_id, limit)
             ).fetchall()
         return [{**dict(r), "detail": json.loads(r["detail"])} for r in rows]
+
+
+class Intake:
+    """Group commit: one writer thread stores whatever requests are waiting in one
+    transaction (one fsync) and then answers each; a request's future resolves only after
+    its transaction committed."""
+
+    def __init__(self, journal: Journal, batch: int = 256) -> None:
+        self.journal = journal
+        self.batch = batch
+        self._q: queue.Queue[tuple[NewItem, Future[tuple[dict[str, Any], bool]]] | None] = (
+            queue.Queue()
+        )
+        self._thread = threading.Thread(target=self._run, name="journal-intake", daemon=True)
+        self._thread.start()
+
+    def submit(self, item: NewItem) -> Future[tuple[dict[str, Any], bool]]:
+        """Queue ``item``; the future gives (row, created) or raises the refusal."""
+        fut: Future[tuple[dict[str, Any], bool]] = Future()
+        self._q.put((item, fut))
+        return fut
+
+    def close(self) -> None:
+        """Store what is queued, then stop the writer."""
+        self._q.put(None)
+        self._thread.join(10)
+
+    def _run(self) -> None:
+        stop = False
+        while not stop:
+            first = self._q.get()
+            if first is None:
+                return
+            work = [first]
+            while len(work) < self.batch:
+                try:
+                    nxt = self._q.get_nowait()
+                except queue.Empty:
+                    break
+                if nxt is None:
+                    stop = True
+                    break
+                work.append(nxt)
+            try:
+                results = self.journal.add_many([item for item, _ in work])
+            except Exception as exc:  # the database itself failed: every waiter hears it
+                for _, fut in work:
+                    fut.set_exception(exc)
+                continue
+            for (_, fut), res in zip(work, results, strict=True):
+                if isinstance(res, Exception):
+                    fut.set_exception(res)
+                else:
+                    fut.set_result(res)

@@ -29,7 +29,7 @@ from typing import Any, Protocol
 from uavplan.formats.mavlink_items import MAV_CMD_NAV_WAYPOINT, MissionItem, upload_items
 from uavplan.service.clock import Clock, iso
 from uavplan.service.config import Config
-from uavplan.service.journal import WAITING, Journal
+from uavplan.service.journal import WAITING, Intake, Journal
 from uavplan.service.sortie import SortiePlan, StartState, plan_sortie
 from uavplan.service.tokens import TokenBook
 
@@ -157,6 +157,7 @@ class Service:
     ) -> None:
         self.config = config
         self.journal = journal
+        self.intake = Intake(journal)
         self.clock = clock
         self.tokens = TokenBook(config.apps)
         self.vehicle = vehicle

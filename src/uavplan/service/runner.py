@@ -131,6 +131,7 @@ async def serve_async(
             await asyncio.wait_for(planner, 5)
         if vehicle is not None:
             vehicle.close()
+        service.intake.close()
         journal.close()
 
 
