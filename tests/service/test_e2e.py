@@ -57,6 +57,19 @@ def test_three_apps_eight_requests_one_sortie(tmp_path: Path) -> None:
         sortie = r.json()
         assert sortie["stops"] == 7 and sortie["deferred"] == 1
         assert sortie["firmware"] == "px4"
+        # a pickup arriving in flight: the in-flight replan is not available yet, so it waits
+        late = c.post(
+            "/v1/requests",
+            json={
+                "lat": wps[1]["lat"],
+                "lon": wps[1]["lon"],
+                "payload_kg": -0.05,
+                "deadline_in_s": 3000,
+                "ref": "late-pickup",
+            },
+            headers=_h("lab-samples"),
+        )
+        assert late.status_code == 201
         # an application sees its own stops of the flying sortie only
         mine = c.get("/v1/plan", headers=_h("pharmacy")).json()
         assert mine["status"] == "in_flight"
@@ -66,12 +79,14 @@ def test_three_apps_eight_requests_one_sortie(tmp_path: Path) -> None:
         while time.monotonic() < end:
             rows = c.get("/v1/requests", headers=_h("operator")).json()["requests"]
             status = c.get("/v1/status", headers=_h("operator")).json()
-            if all(x["status"] in FINAL for x in rows) and status["mission"] == "idle":
+            done = all(x["status"] in FINAL for x in rows if x["ref"] != "late-pickup")
+            if done and status["mission"] == "idle":
                 break
             time.sleep(0.2)
         else:
             raise AssertionError(f"not finished: {[x['status'] for x in rows]}")
         by_ref = {x["ref"]: x for x in rows}
+        assert by_ref["late-pickup"]["status"] == "queued"
         assert by_ref["heavy"]["status"] == "deferred"
         assert by_ref["heavy"]["reason"].startswith("mtow")
         for w in wps:
@@ -82,10 +97,14 @@ def test_three_apps_eight_requests_one_sortie(tmp_path: Path) -> None:
             assert x["predicted_arrival"] is not None
             assert x["sortie"] == sortie["sortie"]
         # each application reads only its own outcome
+        ids[late.json()["id"]] = "lab-samples"
         for app in ("parcels", "pharmacy", "lab-samples"):
             own = c.get("/v1/requests", headers=_h(app)).json()["requests"]
             assert {x["id"] for x in own} == {i for i, a in ids.items() if a == app}
-        kinds = [e["kind"] for e in c.get("/v1/events", headers=_h("operator")).json()["events"]]
+        events = c.get("/v1/events", headers=_h("operator")).json()["events"]
+        kinds = [e["kind"] for e in events]
+        skipped = [e for e in events if e["kind"] == "replan_skipped"]
+        assert skipped and "start state" in skipped[0]["reason"]
         assert kinds.count("delivered") == 7
         assert kinds.index("takeoff") < kinds.index("delivered") < kinds.index("landed")
         status = c.get("/v1/status", headers=_h("operator")).json()

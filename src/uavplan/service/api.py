@@ -329,7 +329,7 @@ def create_app(service: Service) -> FastAPI:
         evs = service.journal.events(since_id=since)
         return {
             "events": [
-                {"id": e["id"], "t": iso(e["t"]), "kind": e["kind"], **e["detail"]} for e in evs
+                {**e["detail"], "id": e["id"], "t": iso(e["t"]), "kind": e["kind"]} for e in evs
             ]
         }
 

@@ -44,14 +44,16 @@ def serve_cmd(ctx: typer.Context, config: ConfigOpt = None) -> None:
         raise _fail(f"{need}: {exc}") from None
     from uavplan.service.runner import demo_apps, serve
 
+    demo_token: str | None = None
     if config is None:
         apps, tokens = demo_apps()
         cfg = cfg.with_apps(apps)
         for name, token in tokens.items():
             typer.echo(f"demo token {name}: {token}")
+        demo_token = tokens["operator"]
     elif not cfg.apps:
         raise _fail(f"apps: {config} lists no application; add one with 'uavplan serve add-app'")
-    serve(cfg)
+    serve(cfg, demo_token=demo_token)
 
 
 @serve_app.command("add-app")

@@ -212,7 +212,7 @@ class Journal:
         row = db.execute("SELECT * FROM requests WHERE id = ?", (rid,)).fetchone()
         db.execute(
             "INSERT INTO events (t, kind, detail) VALUES (?, 'request', ?)",
-            (now, json.dumps({"id": rid, "app": app})),
+            (now, json.dumps({"request": rid, "app": app})),
         )
         return dict(row), True
 
@@ -270,7 +270,8 @@ class Journal:
             if row["status"] in FINAL:
                 raise JournalError(f"id: request {rid} is already {row['status']}")
             reason = (
-                "cancelled in flight; its parcel, if on board, stays on board and comes back"
+                "cancelled in flight; in-flight replanning is not available yet, so the"
+                " uploaded mission still visits this stop"
                 if row["status"] == "in_flight"
                 else "cancelled by the application"
             )
@@ -280,7 +281,7 @@ class Journal:
             )
             db.execute(
                 "INSERT INTO events (t, kind, detail) VALUES (?, 'cancel', ?)",
-                (now, json.dumps({"id": rid, "app": app})),
+                (now, json.dumps({"request": rid, "app": app})),
             )
             out = db.execute("SELECT * FROM requests WHERE id = ?", (rid,)).fetchone()
         return dict(out)

@@ -30,7 +30,12 @@ from uavplan.formats.mavlink_items import MAV_CMD_NAV_WAYPOINT, MissionItem, upl
 from uavplan.service.clock import Clock, iso
 from uavplan.service.config import Config
 from uavplan.service.journal import WAITING, Intake, Journal
-from uavplan.service.sortie import SortiePlan, StartState, plan_sortie
+from uavplan.service.sortie import (
+    InFlightReplanUnsupported,
+    SortiePlan,
+    StartState,
+    plan_sortie,
+)
 from uavplan.service.tokens import TokenBook
 
 
@@ -291,7 +296,11 @@ class Service:
             if self._stopping:
                 break
             if self.flight is not None:
-                self._track()
+                if self._changed_mono is not None:
+                    self._changed_mono = None
+                    self._replan_in_flight()
+                if self.flight is not None:
+                    self._track()
                 for fut in self._waiters:
                     if not fut.done():
                         fut.set_exception(
@@ -455,6 +464,36 @@ class Service:
             }
         )
 
+    def _replan_in_flight(self) -> None:
+        """A request arrived or was cancelled during the flight: plan the remainder from
+        where the drone is, with what is on board and the energy left.
+
+        This is the one place an in-flight replan happens. It asks
+        :func:`~uavplan.service.sortie.plan_sortie` for a plan from the current start state;
+        the planning core cannot plan from a start other than the depot yet, so today the
+        refusal is recorded and the new requests wait for the next sortie (the uploaded
+        mission flies on unchanged)."""
+        f = self.flight
+        assert f is not None
+        vs = self.vehicle.state() if self.vehicle is not None else VehicleState()
+        position = (vs.lat, vs.lon) if vs.lat is not None and vs.lon is not None else None
+        on_board = tuple(s.request_id for s in f.stops if not s.done)
+        charge = vs.charge if vs.charge is not None else 1.0
+        start = StartState(
+            time_s=self.clock.now(), charge=charge, position=position, on_board=on_board
+        )
+        waiting = self.journal.requests(statuses=WAITING)
+        try:
+            plan_sortie(waiting, self.config, start)
+        except InFlightReplanUnsupported as exc:
+            self.journal.event(
+                self.clock.now(),
+                "replan_skipped",
+                sortie=f.sortie,
+                reason=f"{exc}; new requests wait for the next sortie",
+                waiting=len(waiting),
+            )
+
     def _track(self) -> None:
         f = self.flight
         assert f is not None and self.vehicle is not None
@@ -486,7 +525,9 @@ class Service:
                 self.journal.update_requests(
                     [s.request_id], now, status="delivered", arrived_at=arrived, met=int(met)
                 )
-                self.journal.event(now, "delivered", id=s.request_id, app=s.app, seq=s.seq, met=met)
+                self.journal.event(
+                    now, "delivered", request=s.request_id, app=s.app, seq=s.seq, met=met
+                )
         if landed or time.monotonic() - f.started_mono > 3600:
             self.journal.update_sortie(f.sortie, status="done", finished=now)
             self.journal.event(now, "landed", sortie=f.sortie)

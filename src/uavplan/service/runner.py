@@ -21,7 +21,7 @@ from uavplan.service.config import (
     load_config,
     parse_toml,
 )
-from uavplan.service.planner import Vehicle
+from uavplan.service.planner import Service, Vehicle
 from uavplan.service.tokens import new_token, token_sha256
 
 DEMO_APPS = ("parcels", "pharmacy", "lab-samples")
@@ -88,15 +88,45 @@ def make_vehicle(config: Config, clock: Clock) -> Vehicle:
     return link
 
 
+def demo_requests(service: Service) -> int:
+    """Queue the shipped campus example's requests as the demo's applications (deadlines
+    from now). Returns how many were queued."""
+    import json
+    from importlib import resources
+
+    from uavplan.service.journal import NewItem
+
+    text = (resources.files("uavplan") / "examples" / "campus_deliveries.json").read_text()
+    now = service.clock.now()
+    n = 0
+    for w in json.loads(text)["waypoints"]:
+        fields = {
+            "lat": w["lat"],
+            "lon": w["lon"],
+            "payload_kg": w["payload_kg"],
+            "deadline": now + float(w["deadline_s"]) + 60.0,
+            "service_s": float(w.get("service_s", 0.0)),
+            "ref": w["id"],
+        }
+        item = NewItem(w["app"], fields, now, f"demo-{w['id']}", 1000)
+        row, _ = service.intake.submit(item).result(10)
+        service.submitted(row)
+        n += 1
+    return n
+
+
 async def serve_async(
-    config: Config, announce: Callable[[str], None], with_vehicle: bool = True
+    config: Config,
+    announce: Callable[[str], None],
+    with_vehicle: bool = True,
+    demo_token: str | None = None,
 ) -> None:
-    """Run until SIGINT/SIGTERM: planner loop, vehicle link and HTTP server."""
+    """Run until SIGINT/SIGTERM: planner loop, vehicle link and HTTP server. With
+    ``demo_token`` (the operator's), queue the demo's requests and print the page's address."""
     import uvicorn
 
     from uavplan.service.api import create_app
     from uavplan.service.journal import Journal
-    from uavplan.service.planner import Service
 
     sim = config.autopilot.connection == "sim"
     clock = Clock(config.autopilot.sim_speedup if sim else 1.0)
@@ -123,6 +153,10 @@ async def serve_async(
     if server.started:
         host, port = server.servers[0].sockets[0].getsockname()[:2]
         announce(f"listening on http://{host}:{port}")
+        if demo_token is not None:
+            n = await asyncio.to_thread(demo_requests, service)
+            announce(f"demo: {n} requests queued; open http://{host}:{port}/#token={demo_token}")
+            announce("demo: press Dispatch on the page (or POST /v1/dispatch) to fly the sortie")
     try:
         await serving
     finally:
@@ -135,11 +169,11 @@ async def serve_async(
         journal.close()
 
 
-def serve(config: Config, with_vehicle: bool = True) -> None:
+def serve(config: Config, with_vehicle: bool = True, demo_token: str | None = None) -> None:
     """Blocking :func:`serve_async`; prints the address on standard output."""
 
     def announce(line: str) -> None:
         print(line, flush=True)
 
-    asyncio.run(serve_async(config, announce, with_vehicle))
+    asyncio.run(serve_async(config, announce, with_vehicle, demo_token))
     sys.stdout.flush()
