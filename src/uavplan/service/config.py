@@ -56,6 +56,7 @@ class ServiceSection:
     max_body_bytes: largest accepted request body (bytes); larger ones get 413.
     max_stops: most stops in one sortie (the rest wait for the next).
     method: the solver (``uavplan.solve`` method).
+    energy_margin_wh: in flight, replan when the energy used exceeds the plan's by more (Wh).
     """
 
     host: str = "127.0.0.1"
@@ -68,6 +69,7 @@ class ServiceSection:
     max_stops: int = 12
     method: str = "auto"
     seed: int = 0
+    energy_margin_wh: float = 3.0
 
 
 @dataclass(frozen=True)
@@ -190,6 +192,7 @@ _SERVICE_KEYS = {
     "max_stops",
     "method",
     "seed",
+    "energy_margin_wh",
 }
 _DRONE_KEYS = {"depot", "drone"}
 _AUTOPILOT_KEYS = {
@@ -232,6 +235,7 @@ def config_from_dict(doc: Mapping[str, Any], path: Path | None = None) -> Config
         max_stops=_int(s, "service", "max_stops", 12),
         method=method,
         seed=_int(s, "service", "seed", 0, least=0),
+        energy_margin_wh=_num(s, "service", "energy_margin_wh", 3.0),
     )
 
     d = _table(doc, "drone", _DRONE_KEYS)

@@ -107,6 +107,9 @@ class Stop:
     predicted: float
     lat: float
     lon: float
+    payload_kg: float = 0.0
+    energy_wh: float = 0.0
+    """Planned energy (Wh) used from take-off until leaving this stop."""
     done: bool = False
 
 
@@ -118,8 +121,19 @@ class Flight:
     stops: list[Stop]
     total_items: int
     departure: float
+    charge0: float | None = None
+    energy0_wh: float | None = None
     seen_armed: bool = False
     started_mono: float = field(default_factory=time.monotonic)
+
+    def energy_used_wh(self, vs: VehicleState, battery_wh: float) -> float | None:
+        """Energy (Wh) used since take-off as the vehicle reports it (energy counter, else
+        the change of charge), or None without a reading."""
+        if vs.energy_used_wh is not None and self.energy0_wh is not None:
+            return vs.energy_used_wh - self.energy0_wh
+        if vs.charge is not None and self.charge0 is not None:
+            return (self.charge0 - vs.charge) * battery_wh
+        return None
 
 
 def stops_of(sp: SortiePlan, items: list[MissionItem], min_hold_s: float) -> list[Stop]:
@@ -132,6 +146,11 @@ def stops_of(sp: SortiePlan, items: list[MissionItem], min_hold_s: float) -> lis
     rows = {r["id"]: r for r in sp.loaded}
     nav = [it.seq for it in items if it.command == MAV_CMD_NAV_WAYPOINT and it.frame != 0]
     predicted = sp.predicted_arrivals()
+    cumulative: dict[str, float] = {}
+    used = 0.0
+    for leg in sp.plan.legs:
+        used += leg.energy_wh + leg.hover_energy_wh
+        cumulative[leg.to_id] = used
     out = []
     for stop, seq in zip(sp.plan.stops, nav, strict=True):
         r = rows[stop.id]
@@ -145,6 +164,8 @@ def stops_of(sp: SortiePlan, items: list[MissionItem], min_hold_s: float) -> lis
                 predicted=predicted[stop.id],
                 lat=float(r["lat"]),
                 lon=float(r["lon"]),
+                payload_kg=stop.payload_kg,
+                energy_wh=cumulative[stop.id],
             )
         )
     return out
@@ -449,7 +470,15 @@ class Service:
             now,
         )
         self.journal.event(now, "takeoff", sortie=sid, upload_ms=round(upload_ms, 3))
-        self.flight = Flight(sortie=sid, stops=stops, total_items=len(items), departure=now)
+        vs0 = self.vehicle.state()
+        self.flight = Flight(
+            sortie=sid,
+            stops=stops,
+            total_items=len(items),
+            departure=now,
+            charge0=vs0.charge,
+            energy0_wh=vs0.energy_used_wh,
+        )
         self.preview, self.preview_sortie = None, None
         answer(
             {
@@ -465,8 +494,9 @@ class Service:
         )
 
     def _replan_in_flight(self) -> None:
-        """A request arrived or was cancelled during the flight: plan the remainder from
-        where the drone is, with what is on board and the energy left.
+        """A request arrived or was cancelled during the flight, or the energy used drifted
+        from the plan: plan the remainder from where the drone is, with what is on board and
+        the energy left.
 
         This is the one place an in-flight replan happens. It asks
         :func:`~uavplan.service.sortie.plan_sortie` for a plan from the current start state;
@@ -477,7 +507,7 @@ class Service:
         assert f is not None
         vs = self.vehicle.state() if self.vehicle is not None else VehicleState()
         position = (vs.lat, vs.lon) if vs.lat is not None and vs.lon is not None else None
-        on_board = tuple(s.request_id for s in f.stops if not s.done)
+        on_board = tuple(s.request_id for s in f.stops if not s.done and s.payload_kg > 0)
         charge = vs.charge if vs.charge is not None else 1.0
         start = StartState(
             time_s=self.clock.now(), charge=charge, position=position, on_board=on_board
@@ -493,6 +523,25 @@ class Service:
                 reason=f"{exc}; new requests wait for the next sortie",
                 waiting=len(waiting),
             )
+
+    def _check_energy(self, stop: Stop, vs: VehicleState) -> None:
+        """Replan when the energy used so far exceeds the plan's by more than the margin."""
+        f = self.flight
+        assert f is not None
+        used = f.energy_used_wh(vs, self.config.drone.battery_wh)
+        if used is None:
+            return
+        drift = used - stop.energy_wh
+        if drift > self.config.service.energy_margin_wh:
+            self.journal.event(
+                self.clock.now(),
+                "energy_drift",
+                sortie=f.sortie,
+                request=stop.request_id,
+                used_wh=round(used, 3),
+                planned_wh=round(stop.energy_wh, 3),
+            )
+            self._replan_in_flight()
 
     def _track(self) -> None:
         f = self.flight
@@ -528,6 +577,7 @@ class Service:
                 self.journal.event(
                     now, "delivered", request=s.request_id, app=s.app, seq=s.seq, met=met
                 )
+                self._check_energy(s, vs)
         if landed or time.monotonic() - f.started_mono > 3600:
             self.journal.update_sortie(f.sortie, status="done", finished=now)
             self.journal.event(now, "landed", sortie=f.sortie)
