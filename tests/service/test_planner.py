@@ -227,3 +227,20 @@ def test_restart_recovers_planned_and_flying_requests(tmp_path: Path) -> None:
     assert got[ids[0]]["status"] == "queued" and got[ids[0]]["predicted_arrival"] is None
     assert got[ids[1]]["status"] == "failed" and "restarted" in got[ids[1]]["reason"]
     assert got[ids[2]]["status"] == "queued"
+
+
+def test_a_cancel_is_never_overwritten_by_the_planner(tmp_path: Path) -> None:
+    j = Journal(tmp_path / "j.sqlite3")
+    row, _ = j.add_request(
+        "a",
+        {"lat": 1, "lon": 2, "payload_kg": 0.1, "deadline": 2000, "service_s": 0},
+        now=1.0,
+        idem_key=None,
+        max_waiting=10,
+    )
+    j.cancel("a", row["id"], 2.0)
+    # a plan computed before the cancel arrives later: it must not resurrect the request
+    j.update_each([(row["id"], {"status": "planned", "sortie": 3})], 3.0, only_if=("queued",))
+    got = j.request(row["id"])
+    assert got is not None and got["status"] == "cancelled" and got["sortie"] is None
+    assert j.cancel("b", row["id"], 4.0) is None  # another application's: not found

@@ -243,20 +243,34 @@ class Journal:
             rows = self._db.execute(sql, args).fetchall()
         return [dict(r) for r in rows]
 
-    def update_requests(self, ids: Iterable[str], now: float, **fields: Any) -> None:
-        """Set columns (status, sortie, predicted_arrival, arrived_at, met, reason) of requests."""
-        self.update_each(((rid, fields) for rid in ids), now)
+    def update_requests(
+        self, ids: Iterable[str], now: float, only_if: Iterable[str] | None = None, **fields: Any
+    ) -> None:
+        """Set columns (status, sortie, predicted_arrival, arrived_at, met, reason) of requests;
+        with ``only_if``, only of those whose status is one of these."""
+        self.update_each(((rid, fields) for rid in ids), now, only_if)
 
-    def update_each(self, rows: Iterable[tuple[str, Mapping[str, Any]]], now: float) -> None:
-        """Set columns per request (each its own), all in one transaction."""
+    def update_each(
+        self,
+        rows: Iterable[tuple[str, Mapping[str, Any]]],
+        now: float,
+        only_if: Iterable[str] | None = None,
+    ) -> None:
+        """Set columns per request (each its own), all in one transaction; with ``only_if``,
+        a request whose status is not one of these is left as it is (e.g. cancelled)."""
         allowed = {"status", "sortie", "predicted_arrival", "arrived_at", "met", "reason"}
+        guard = tuple(only_if) if only_if is not None else ()
+        cond = f" AND status IN ({','.join('?' * len(guard))})" if guard else ""
         with self._tx() as db:
             for rid, fields in rows:
                 bad = set(fields) - allowed
                 if bad:
                     raise ValueError(f"update_requests: unknown column {sorted(bad)[0]!r}")
                 sets = "".join(f"{k} = ?, " for k in fields) + "updated = ?"
-                db.execute(f"UPDATE requests SET {sets} WHERE id = ?", (*fields.values(), now, rid))
+                db.execute(
+                    f"UPDATE requests SET {sets} WHERE id = ?{cond}",
+                    (*fields.values(), now, rid, *guard),
+                )
 
     def cancel(self, app: str, rid: str, now: float) -> dict[str, Any] | None:
         """Cancel a request of ``app`` not yet flown; None if it is not this app's.

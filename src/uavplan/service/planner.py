@@ -385,7 +385,7 @@ class Service:
             )
             for r, why in sp.deferred
         ]
-        self.journal.update_each(updates, now)
+        self.journal.update_each(updates, now, only_if=WAITING)
         self.journal.event(
             now,
             "plan",
@@ -423,7 +423,7 @@ class Service:
             answer(DispatchError(409, "dispatch: no request can be flown now"))
             return
         sid = self.preview_sortie
-        firmware = self.vehicle.firmware()
+        firmware = await asyncio.to_thread(self.vehicle.firmware)
         options = self.config.autopilot.mission_options(firmware)
         items = upload_items(sp.plan, options)
         stops = stops_of(sp, items, options.min_hold_s)
@@ -443,6 +443,7 @@ class Service:
             self.journal.update_requests(
                 [r["id"] for r in sp.loaded],
                 now,
+                only_if=WAITING,
                 status="queued",
                 sortie=None,
                 predicted_arrival=None,
@@ -468,6 +469,7 @@ class Service:
                 for stop in stops
             ],
             now,
+            only_if=WAITING,
         )
         self.journal.event(now, "takeoff", sortie=sid, upload_ms=round(upload_ms, 3))
         vs0 = self.vehicle.state()
@@ -565,6 +567,7 @@ class Service:
                     self.journal.update_requests(
                         [s.request_id],
                         now,
+                        only_if=("in_flight",),
                         status="failed",
                         reason="the sortie ended before this stop was reached",
                     )
@@ -572,7 +575,12 @@ class Service:
                 arrived = now - s.hold_s
                 met = arrived <= s.deadline + 1e-6
                 self.journal.update_requests(
-                    [s.request_id], now, status="delivered", arrived_at=arrived, met=int(met)
+                    [s.request_id],
+                    now,
+                    only_if=("in_flight",),
+                    status="delivered",
+                    arrived_at=arrived,
+                    met=int(met),
                 )
                 self.journal.event(
                     now, "delivered", request=s.request_id, app=s.app, seq=s.seq, met=met
