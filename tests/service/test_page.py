@@ -114,3 +114,20 @@ def test_application_sees_only_its_own(browser: Any, planned: Server) -> None:
     assert page.locator("tr.request td").first.inner_text() == "parcel-2"
     assert errors == [] and blocked == []
     page.close()
+
+
+def test_page_follows_changes_live(browser: Any, planned: Server) -> None:
+    page, errors, _ = _open(browser, planned, "app01")
+    with httpx.Client(base_url=planned.url, timeout=10) as c:
+        rows = c.get("/v1/requests", headers=auth("app01")).json()["requests"]
+        rid = rows[0]["id"]
+        assert c.delete(f"/v1/requests/{rid}", headers=auth("app01")).status_code == 200
+    page.wait_for_function(
+        f"""(() => {{
+            const tr = document.querySelector('tr.request[data-id="{rid}"]');
+            return tr !== null && tr.children[1].textContent === 'cancelled';
+        }})()""",
+        timeout=5000,
+    )
+    assert errors == []
+    page.close()
