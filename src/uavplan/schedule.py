@@ -7,7 +7,9 @@ Semantics (every solver, report and export reads the :class:`Plan` this module b
   its parcel (positive ``payload_kg``) or picks one up (negative). A skipped delivery's parcel
   stays on board and comes back; a skipped pickup is never picked up.
 - The mass on a leg is the empty mass plus parcels not yet dropped plus parcels already
-  picked up: it depends only on the set of waypoints visited so far.
+  picked up: it depends only on the set of waypoints visited so far, and is computed by
+  :mod:`uavplan.carried_mass` as one correctly rounded sum, so that it is the same bit for
+  bit whatever the order of the visits (the solvers' kernels compute it the same way).
 - Leg i -> j at speed v (m/s) over distance l (m) takes ``l / v`` seconds and
   ``P(mass, v) * l / v`` joules. At a waypoint with ``service_s`` the drone hovers that long
   at the mass it arrived with (``hover_power_w(mass) * service_s`` joules), then departs.
@@ -29,13 +31,10 @@ from typing import Any
 
 import numpy as np
 
+from uavplan.carried_mass import mass_add, mass_begin, mass_value, new_accumulator
 from uavplan.power.kernel import max_speed_at, power_at
 from uavplan.problem import Problem
-
-ENERGY_TOL_WH = 1e-9
-"""Tolerance (Wh) on the energy budget, for floating-point sums."""
-SPEED_TOL_MS = 1e-9
-"""Tolerance (m/s) on speed limits."""
+from uavplan.tolerances import ENERGY_TOL_WH, MASS_TOL_KG, SPEED_TOL_MS
 
 
 @dataclass(frozen=True)
@@ -237,7 +236,9 @@ def evaluate(
     d = problem.drone
     kind, params = d.power.kind, d.power.params
     dist = problem.distances_m
-    mass = problem.takeoff_mass_kg
+    acc = new_accumulator()
+    n_terms = mass_begin(acc, problem.takeoff_mass_kg)
+    mass = mass_value(acc, n_terms)
     t = 0.0
     energy = 0.0
     legs: list[Leg] = []
@@ -264,7 +265,7 @@ def evaluate(
                 f"leg {prev_id}->{to_id}: speed {v:g} m/s above the thrust limit {vmax:.2f} m/s"
                 f" at {mass:.3f} kg"
             )
-        if mass > d.max_takeoff_mass_kg + 1e-12:
+        if mass > d.max_takeoff_mass_kg + MASS_TOL_KG:
             violations.append(
                 f"leg {prev_id}->{to_id}: mass {mass:.3f} kg above the maximum take-off mass"
             )
@@ -284,7 +285,8 @@ def evaluate(
         legs.append(Leg(prev_id, to_id, length, v, depart, t, mass, pw, e_leg, e_hover))
         if i >= 0:
             t = t + wps[i].service_s
-            mass = mass - wps[i].payload_kg
+            n_terms = mass_add(acc, n_terms, -wps[i].payload_kg)
+            mass = mass_value(acc, n_terms)
         prev, prev_id = node, to_id
 
     budget = d.energy_budget_wh

@@ -30,7 +30,8 @@ from typing import Any
 from uavplan._files import write_text_atomic
 from uavplan.bench import BenchError
 from uavplan.problem import Problem, problem_from_dict
-from uavplan.schedule import ENERGY_TOL_WH, Plan, evaluate
+from uavplan.schedule import Plan, evaluate
+from uavplan.tolerances import ENERGY_TOL_WH
 
 METHODS: tuple[str, ...] = ("greedy", "anneal", "exact", "ortools", "pyvrp")
 """Methods the runner knows, in the order rows are written."""

@@ -45,7 +45,7 @@ def _anneal_within(problem: Problem, *, time_limit_s: float, seed: int, iteratio
     """
     t0 = time.perf_counter()
     first = anneal.solve(problem, seed=seed, iterations=iterations, time_limit_s=time_limit_s)
-    per_iteration_s = max(first.stats["wall_ms"] / 1e3 / max(iterations, 1), 1e-9)
+    per_iteration_s = max(first.stats["wall_ms"] / 1e3 / max(first.stats["iterations"], 1), 1e-9)
     remaining = time_limit_s - (time.perf_counter() - t0)
     more = int(0.8 * remaining / per_iteration_s)
     if more <= iterations:
@@ -59,15 +59,19 @@ def _anneal_within(problem: Problem, *, time_limit_s: float, seed: int, iteratio
 def _auto(problem: Problem, *, time_limit_s: float, seed: int, **options: Any) -> Plan:
     t0 = time.perf_counter()
     iterations = int(options.get("iterations", 5000))
+    status = None
     if exact.supports(problem):
         inc = anneal.solve(problem, seed=seed, iterations=iterations, time_limit_s=time_limit_s / 4)
         remaining = max(time_limit_s - (time.perf_counter() - t0), 1e-3)
         plan = exact.solve(problem, time_limit_s=remaining, seed=seed, incumbent=inc)
+        status = plan.stats["status"]
         if not plan.optimal and inc.objective <= plan.objective:
             plan = inc
     else:
         plan = _anneal_within(problem, time_limit_s=time_limit_s, seed=seed, iterations=iterations)
     stats = dict(plan.stats)
+    if status is not None:
+        stats["status"] = status
     stats["wall_ms"] = (time.perf_counter() - t0) * 1e3
     stats["auto_chose"] = plan.method
     return plan.with_meta(f"auto/{plan.method}", plan.optimal, stats)

@@ -9,8 +9,12 @@ Conventions shared by every kernel:
 - a leg's energy is ``P(mass, v) * l / v / 3600`` Wh and a service hover
   ``P(mass, 0) * s / 3600`` Wh, computed with the same expressions, in the same order, as
   :func:`uavplan.schedule.evaluate`, so a kernel's figures equal the evaluator's.
+- the carried mass after a set of stops comes from :mod:`uavplan.carried_mass` (one
+  correctly rounded sum), so it is the same bit for bit in every kernel and the evaluator;
 - labels are (misses, time, energy): a label dominates another at the same state when it is
-  no worse in all three.
+  no worse in all three;
+- a ``time_limit`` (s) of 0 or less means none; a kernel cut by its limit returns the best
+  result found so far and says so.
 """
 
 from __future__ import annotations
@@ -21,11 +25,21 @@ import numpy as np
 from numpy.typing import NDArray
 
 from uavplan._jit import HAVE_NUMBA, jit
+from uavplan.carried_mass import (
+    TERMS,
+    mass_add,
+    mass_after,
+    mass_begin,
+    mass_copy,
+    mass_value,
+    set_mass,
+)
 from uavplan.power.kernel import max_speed_at, power_at
+from uavplan.tolerances import ENERGY_TIE_WH, ENERGY_TOL_WH, MASS_TOL_KG, SPEED_TOL_MS
 
 INF = np.inf
-E_TOL = 1e-9
-"""Energy tolerance (Wh), the same as the evaluator's."""
+CHECK_EVERY = 2048
+"""Units of work (labels or candidates handled) between two readings of the clock."""
 
 if HAVE_NUMBA:  # pragma: no cover - depends on the environment
     from numba import objmode
@@ -53,12 +67,12 @@ def top_level(
     kind: int, p: NDArray[np.float64], mass: float, levels: NDArray[np.float64], mtom: float
 ) -> int:
     """Index of the fastest level allowed at ``mass`` (kg); -1 if none is."""
-    if mass > mtom + 1e-12:
+    if mass > mtom + MASS_TOL_KG:
         return -1
     vmax = max_speed_at(kind, p, mass)
     k = -1
     for i in range(levels.size):
-        if levels[i] <= vmax + 1e-9:
+        if levels[i] <= vmax + SPEED_TOL_MS:
             k = i
     return k
 
@@ -104,7 +118,14 @@ def better(m1: int, s1: int, e1: float, m2: int, s2: int, e2: float) -> bool:
         return m1 < m2
     if s1 != s2:
         return s1 < s2
-    return e1 < e2 - 1e-12
+    return e1 < e2 - ENERGY_TIE_WH
+
+
+@jit
+def out_of_time(t0: float, time_limit: float) -> bool:
+    """Whether more than ``time_limit`` s have passed since ``t0`` (never if the limit is 0
+    or less)."""
+    return time_limit > 0 and now() - t0 > time_limit
 
 
 # ---------------------------------------------------------------------------------------
@@ -127,11 +148,14 @@ def tour_eval(
     lvl: NDArray[np.int64],
     used: NDArray[np.int64],
     mean_dl: float,
+    acc: NDArray[np.float64],
 ) -> tuple[int, float, float, bool]:
     """Fly ``perm[:nv]`` (waypoint indices) at levels ``lvl`` (clipped to what each leg's
-    mass allows, written to ``used``). Returns (misses among visited, lateness: the sum of
-    min(1, delay / mean_dl) over late stops, energy Wh, every leg flyable)."""
-    mass = m0
+    mass allows, written to ``used``); ``acc`` is scratch for the carried mass. Returns
+    (misses among visited, lateness: the sum of min(1, delay / mean_dl) over late stops,
+    energy Wh, every leg flyable)."""
+    nm = mass_begin(acc, m0)
+    mass = mass_value(acc, nm)
     t = 0.0
     e = 0.0
     late = 0.0
@@ -158,7 +182,8 @@ def tour_eval(
             if sv[node] > 0:
                 e = e + power_at(kind, p, mass, 0.0) * sv[node] / 3600.0
             t = t + sv[node]
-            mass = mass - pay[node]
+            nm = mass_add(acc, nm, -pay[node])
+            mass = mass_value(acc, nm)
         prev = node
     return miss, late, e, ok
 
@@ -179,12 +204,17 @@ def greedy_kernel(
     mtom: float,
     m0: float,
     budget: float,
-) -> tuple[NDArray[np.int64], int, NDArray[np.int64], int, int, float, int]:
+    time_limit: float,
+) -> tuple[NDArray[np.int64], int, NDArray[np.int64], int, int, float, int, bool]:
     """For each speed level L: fly to the nearest unvisited waypoint at L (or the fastest
     level the mass allows below it) as long as the drone can still get home; skip a waypoint
     that does not fit; fly home at the level of least energy. Keep the best of all L.
 
-    Returns (order, visited count, levels per leg, misses, skipped, energy Wh, best L).
+    When ``time_limit`` (s) runs out, the tour being built flies home from where it is (every
+    stop so far kept a way home) and competes with the finished ones.
+
+    Returns (order, visited count, levels per leg, misses, skipped, energy Wh, best L,
+    cut by the time limit).
     """
     n = dist.shape[0] - 1
     nlev = levels.size
@@ -201,9 +231,18 @@ def greedy_kernel(
     visited = np.zeros(n + 1, dtype=np.bool_)
     cand = np.empty(n, dtype=np.int64)
     cd = np.empty(n)
+    acc = np.zeros(TERMS)
+    scratch = np.zeros(TERMS)
+    t0 = now()
+    work = 0
+    next_check = CHECK_EVERY
+    cut = False
     for base in range(nlev):
+        if cut:
+            break
         visited[:] = False
-        mass = m0
+        nm = mass_begin(acc, m0)
+        mass = mass_value(acc, nm)
         t = 0.0
         e = 0.0
         miss = 0
@@ -218,6 +257,12 @@ def greedy_kernel(
                     nc += 1
             if nc == 0:
                 break
+            work += nc
+            if work >= next_check:
+                next_check = work + CHECK_EVERY
+                if out_of_time(t0, time_limit):
+                    cut = True
+                    break
             idx = np.argsort(cd[:nc], kind="mergesort")
             chosen = -1
             top = top_level(kind, p, mass, levels, mtom)
@@ -232,19 +277,20 @@ def greedy_kernel(
                     e2 = e + pw * length / v / 3600.0
                     if sv[j] > 0:
                         e2 = e2 + ph * sv[j] / 3600.0
-                    m2 = mass - pay[j]
+                    m2 = mass_after(acc, nm, -pay[j], scratch)
                     kr = power_row(kind, p, m2, levels, mtom, row, False)
                     if kr < 0:
                         continue
                     back = dist[j, 0]
                     e_home = row[kr] * back / levels[kr] / 3600.0
-                    if e2 + e_home <= budget + E_TOL:
+                    if e2 + e_home <= budget + ENERGY_TOL_WH:
                         chosen = j
                         t = t + length / v
                         if t > dl[j]:
                             miss += 1
                         t = t + sv[j]
                         e = e2
+                        nm = mass_add(acc, nm, -pay[j])
                         mass = m2
                         order[nv] = j - 1
                         lvl[nv] = k
@@ -261,7 +307,7 @@ def greedy_kernel(
         lvl[nv] = kr
         skipped = n - nv
         total_m = miss + skipped
-        if e <= budget + E_TOL and better(total_m, skipped, e, best_m, best_s, best_e):
+        if e <= budget + ENERGY_TOL_WH and better(total_m, skipped, e, best_m, best_s, best_e):
             best_m = total_m
             best_s = skipped
             best_e = e
@@ -269,7 +315,7 @@ def greedy_kernel(
             best_level = base
             best_order[:] = order
             best_lvl[:] = lvl
-    return best_order, best_nv, best_lvl, best_m, best_s, best_e, best_level
+    return best_order, best_nv, best_lvl, best_m, best_s, best_e, best_level, cut
 
 
 # ---------------------------------------------------------------------------------------
@@ -337,7 +383,7 @@ def extend(
             if service > 0:
                 e2 = e2 + hover_w * service / 3600.0
             t2 = t2 + service
-            if e2 + lb_home_wh > budget + E_TOL:
+            if e2 + lb_home_wh > budget + ENERGY_TOL_WH:
                 continue
             cand[nc, M] = m2
             cand[nc, T] = t2
@@ -459,14 +505,16 @@ def speeds_kernel(
     budget: float,
     order: NDArray[np.int64],
     nv: int,
-) -> tuple[bool, int, float, NDArray[np.int64], int]:
+    time_limit: float,
+) -> tuple[bool, int, float, NDArray[np.int64], int, bool]:
     """Levels for the legs of ``order[:nv]`` that minimize (misses, energy) within budget.
 
     Labels (misses, time, energy) after each stop are kept Pareto-optimal; speeds slower
     than a level that is faster and no more costly per metre are never tried. A label is
     dropped when even flying straight home from it at the least energy per metre of the
     lightest mass still to come breaks the budget. Returns (found, misses among visited,
-    energy Wh, levels per leg, labels created).
+    energy Wh, levels per leg, labels created, cut by ``time_limit``); a cut run has found
+    nothing.
     """
     n = dist.shape[0] - 1
     nlev = levels.size
@@ -478,18 +526,32 @@ def speeds_kernel(
     off[1] = 1
     used = 1
     created = 1
-    mass = m0
+    acc = np.zeros(TERMS)
+    scratch = np.zeros(TERMS)
+    nm = mass_begin(acc, m0)
+    mass = mass_value(acc, nm)
     prev = 0
     out = np.zeros(nv + 1, dtype=np.int64)
+    t0 = now()
+    work = 0
+    next_check = CHECK_EVERY
     for s in range(nv):
+        work += 1 + off[s + 1] - off[s] + nv - s
+        if work >= next_check:
+            next_check = work + CHECK_EVERY
+            if out_of_time(t0, time_limit):
+                return False, 0, INF, out, created, True
         node = order[s] + 1
         power_row(kind, p, mass, levels, mtom, row, True)
         ph = power_at(kind, p, mass, 0.0)
-        m_next = mass - pay[node]
-        m_lb = m_next  # the rest of the flight may drop more parcels: the lightest mass ahead
+        nm = mass_add(acc, nm, -pay[node])
+        m_next = mass_value(acc, nm)
+        # the rest of the flight may drop more parcels: the lightest mass ahead
+        nl = mass_copy(acc, nm, scratch)
         for q in range(s + 1, nv):
             if pay[order[q] + 1] > 0:
-                m_lb = m_lb - pay[order[q] + 1]
+                nl = mass_add(scratch, nl, -pay[order[q] + 1])
+        m_lb = mass_value(scratch, nl)
         lb_home, kb = home_bound_wh(kind, p, m_lb, levels, mtom, dist[node, 0], scratch)
         if kb < 0:
             lb_home, kb = home_bound_wh(kind, p, m_next, levels, mtom, dist[node, 0], scratch)
@@ -512,7 +574,7 @@ def speeds_kernel(
         created += nc
         keep = pareto_keep(cand, nc, n)
         if keep.size == 0:
-            return False, 0, INF, out, created
+            return False, 0, INF, out, created, False
         pool, used = store(pool, used, cand, keep, order[s])
         off[s + 2] = used
         mass = m_next
@@ -524,15 +586,15 @@ def speeds_kernel(
     for a in range(off[nv], off[nv + 1]):
         e_tot = pool[a, E] + e_home
         m = int(pool[a, M])
-        if e_tot <= budget + E_TOL and (m < bm or (m == bm and e_tot < be)):
+        if e_tot <= budget + ENERGY_TOL_WH and (m < bm or (m == bm and e_tot < be)):
             best = a
             bm = m
             be = e_tot
     if best < 0:
-        return False, 0, INF, out, created
+        return False, 0, INF, out, created, False
     trace_back(pool, best, np.empty(nv, dtype=np.int64), out)
     out[nv] = kr
-    return True, bm, be, out, created
+    return True, bm, be, out, created, False
 
 
 # ---------------------------------------------------------------------------------------
@@ -557,7 +619,7 @@ def _randint(state: NDArray[np.int64], n: int) -> int:
 def _cost(miss: int, late: float, e: float, ok: bool, n: int, nv: int, budget: float) -> float:
     """The annealer's guiding cost (see :func:`anneal_kernel`)."""
     c = miss + 0.5 * (n - nv) + 0.3 * late + 1.0 * e / budget
-    if not ok or e > budget + E_TOL:
+    if not ok or e > budget + ENERGY_TOL_WH:
         c += 10.0 + 10.0 * max(e - budget, 0.0) / budget
     return c
 
@@ -610,8 +672,9 @@ def anneal_kernel(
     tperm = perm.copy()
     tlvl = lvl.copy()
 
+    acc = np.zeros(TERMS)
     miss, late, e, ok = tour_eval(
-        kind, p, dist, pay, dl, sv, levels, mtom, m0, perm, nv, lvl, used, mean_dl
+        kind, p, dist, pay, dl, sv, levels, mtom, m0, perm, nv, lvl, used, mean_dl, acc
     )
     lvl[: nv + 1] = used[: nv + 1]
 
@@ -622,7 +685,7 @@ def anneal_kernel(
     best_m = n + 1
     best_s = n + 1
     best_e = INF
-    if ok and e <= budget + E_TOL:
+    if ok and e <= budget + ENERGY_TOL_WH:
         best_m = miss + n - nv
         best_s = n - nv
         best_e = e
@@ -692,7 +755,21 @@ def anneal_kernel(
                 tperm[b] = x
                 tlvl[b] = nlev - 1
                 tm, tl, te, tok = tour_eval(
-                    kind, p, dist, pay, dl, sv, levels, mtom, m0, tperm, cnv, tlvl, used, mean_dl
+                    kind,
+                    p,
+                    dist,
+                    pay,
+                    dl,
+                    sv,
+                    levels,
+                    mtom,
+                    m0,
+                    tperm,
+                    cnv,
+                    tlvl,
+                    used,
+                    mean_dl,
+                    acc,
                 )
                 tc = _cost(tm, tl, te, tok, n, cnv, budget)
                 if tc < best_c:
@@ -716,11 +793,11 @@ def anneal_kernel(
             else:
                 clvl[a] = max(clvl[a] - 1, 0)
         cm, cl, ce, cok = tour_eval(
-            kind, p, dist, pay, dl, sv, levels, mtom, m0, cperm, cnv, clvl, used, mean_dl
+            kind, p, dist, pay, dl, sv, levels, mtom, m0, cperm, cnv, clvl, used, mean_dl, acc
         )
         clvl[: cnv + 1] = used[: cnv + 1]
         ccost = _cost(cm, cl, ce, cok, n, cnv, budget)
-        feas = cok and ce <= budget + E_TOL
+        feas = cok and ce <= budget + ENERGY_TOL_WH
         delta = ccost - cost
         if delta <= 0 or _rand(state) < np.exp(-delta / temp):
             perm[:] = cperm
@@ -775,8 +852,11 @@ def brute_kernel(
     path = np.zeros(n + 1, dtype=np.int64)  # path[d]: node at depth d (path[0] = depot)
     nxt = np.zeros(n + 2, dtype=np.int64)  # next node to try at each depth
     massd = np.zeros(n + 2)
+    accs = np.zeros((n + 2, TERMS))  # the carried mass at each depth, as exact partials
+    nterms = np.zeros(n + 2, dtype=np.int64)
     inpath = np.zeros(n + 1, dtype=np.bool_)
-    massd[0] = m0
+    nterms[0] = mass_begin(accs[0], m0)
+    massd[0] = mass_value(accs[0], nterms[0])
     best_m = n
     best_s = n
     best_e = 0.0
@@ -789,9 +869,11 @@ def brute_kernel(
     depth = 0
     nxt[0] = 1
     t0 = now()
+    steps = 0
     completed = True
     while depth >= 0:
-        if (closed & 1023) == 0 and time_limit > 0 and now() - t0 > time_limit:
+        steps += 1
+        if (steps & 255) == 0 and out_of_time(t0, time_limit):
             completed = False
             break
         j = nxt[depth]
@@ -819,7 +901,9 @@ def brute_kernel(
         depth += 1
         path[depth] = j
         inpath[j] = True
-        massd[depth] = mass - pay[j]
+        c = mass_copy(accs[depth - 1], nterms[depth - 1], accs[depth])
+        nterms[depth] = mass_add(accs[depth], c, -pay[j])
+        massd[depth] = mass_value(accs[depth], nterms[depth])
         off[depth + 1] = used
         nxt[depth] = 1
         closed += 1
@@ -828,7 +912,9 @@ def brute_kernel(
         for a in range(a1, used):
             e_tot = pool[a, E] + e_home
             m = int(pool[a, M]) + skipped
-            if e_tot <= budget + E_TOL and better(m, skipped, e_tot, best_m, best_s, best_e):
+            if e_tot <= budget + ENERGY_TOL_WH and better(
+                m, skipped, e_tot, best_m, best_s, best_e
+            ):
                 best_m = m
                 best_s = skipped
                 best_e = e_tot
@@ -839,6 +925,87 @@ def brute_kernel(
 
 # ---------------------------------------------------------------------------------------
 # Exact: label-setting dynamic programming over (visited set, last waypoint).
+
+
+@jit
+def binomials(n: int) -> NDArray[np.int64]:
+    """Table ``c[a, b]`` = C(a, b) for 0 <= a, b <= n + 1 (0 when b > a)."""
+    c = np.zeros((n + 2, n + 2), dtype=np.int64)
+    for a in range(n + 2):
+        c[a, 0] = 1
+        for b in range(1, a + 1):
+            c[a, b] = c[a - 1, b - 1] + c[a - 1, b]
+    return c
+
+
+@jit
+def next_subset(s: int) -> int:
+    """The next larger bitmask with as many bits set as ``s`` > 0 (Gosper's hack)."""
+    low = s & -s
+    r = s + low
+    return (((r ^ s) >> 2) // low) | r
+
+
+@jit
+def subset_rank(s: int, binom: NDArray[np.int64]) -> int:
+    """Position of bitmask ``s`` among the bitmasks with as many bits, in increasing order
+    (its rank in the combinatorial number system)."""
+    r = 0
+    i = 1
+    b = 0
+    x = s
+    while x:
+        if x & 1:
+            r += binom[b, i]
+            i += 1
+        x >>= 1
+        b += 1
+    return r
+
+
+@jit
+def layer_tables(
+    kind: int,
+    p: NDArray[np.float64],
+    pay: NDArray[np.float64],
+    levels: NDArray[np.float64],
+    mtom: float,
+    m0: float,
+    n: int,
+    k: int,
+    count: int,
+    drops: int,
+    have_pickups: bool,
+    lb_epm_all: float,
+    mass: NDArray[np.float64],
+    ret_p: NDArray[np.float64],
+    ret_v: NDArray[np.float64],
+    lb_epm: NDArray[np.float64],
+    t0: float,
+    time_limit: float,
+) -> bool:
+    """Fill, for each of the ``count`` visited sets of size ``k`` (by rank): the carried
+    mass (kg), the power (W) and speed (m/s) of the least-energy way home, and the least
+    energy per metre (J/m) at the lightest mass any completion can reach (every parcel of the
+    bitmask ``drops`` dropped, no further pickup). Returns False if the time ran out."""
+    row = np.empty(levels.size)
+    acc = np.zeros(TERMS)
+    s = (1 << k) - 1
+    for r in range(count):
+        if (r & 127) == 127 and out_of_time(t0, time_limit):
+            return False
+        mass[r] = set_mass(m0, pay, s, acc)
+        kr = power_row(kind, p, mass[r], levels, mtom, row, True)
+        ret_p[r] = row[kr] if kr >= 0 else INF
+        ret_v[r] = levels[kr] if kr >= 0 else 1.0
+        if have_pickups:
+            kb = power_row(kind, p, set_mass(m0, pay, s | drops, acc), levels, mtom, row, False)
+            lb_epm[r] = row[kb] / levels[kb] if kb >= 0 else 0.0
+        else:
+            lb_epm[r] = lb_epm_all
+        if r + 1 < count:
+            s = next_subset(s)
+    return True
 
 
 @jit
@@ -863,57 +1030,36 @@ def exact_kernel(
     recurrence. ``(ub_m, ub_s, ub_e)`` is the objective of a known feasible plan (the
     incumbent) used for pruning.
 
+    The visited sets are handled layer by layer (by size), so that only two layers' tables
+    are held at a time: for the sets of the layer before (the predecessors), where their
+    labels start in the pool and how many there are per last waypoint, and their carried
+    mass; for the current layer, the same plus the way home and the energy bound. Each
+    predecessor set extends its labels to every waypoint it has not visited.
+
     Returns (status, order, visited count, levels per leg, misses, skipped, energy Wh,
     labels stored, labels created). Status: 0 proven and improved on the incumbent,
     1 proven and the incumbent is optimal, 2 stopped by the time limit, 3 stopped by the
     label limit. With status 2 or 3 the plan returned (if any) is the best found.
     """
+    t0 = now()
     n = dist.shape[0] - 1
-    ns = 1 << n
     nlev = levels.size
     vtop = levels[nlev - 1]
-    mass = np.empty(ns)  # carried mass after visiting set S (kg)
-    drem = np.empty(ns)  # parcels still to deliver after visiting S (kg)
-    mass[0] = m0
-    drem[0] = 0.0
-    for j in range(1, n + 1):
-        if pay[j] > 0:
-            drem[0] += pay[j]
+    binom = binomials(n)
+    acc = np.zeros(TERMS)
+    row = np.empty(nlev)
+    drops = 0
     have_pickups = False
     for j in range(1, n + 1):
+        if pay[j] > 0:
+            drops |= 1 << (j - 1)
         if pay[j] < 0:
             have_pickups = True
-    for s in range(1, ns):
-        low = s & (-s)
-        b = 0
-        while (1 << b) != low:
-            b += 1
-        mass[s] = mass[s ^ low] - pay[b + 1]
-        drem[s] = drem[s ^ low] - (pay[b + 1] if pay[b + 1] > 0 else 0.0)
-    # per visited set: power at each useful level, hover power, the least-energy way home,
-    # and the least energy per metre at the lightest mass any completion can reach (J/m)
-    pw = np.empty((ns, nlev))
-    hov = np.empty(ns)
-    ret_p = np.empty(ns)
-    ret_v = np.empty(ns)
-    lb_epm = np.empty(ns)
-    row = np.empty(nlev)
-    for s in range(ns):
-        kr = power_row(kind, p, mass[s], levels, mtom, row, True)
-        pw[s, :] = row
-        hov[s] = power_at(kind, p, mass[s], 0.0)
-        ret_p[s] = row[kr] if kr >= 0 else INF
-        ret_v[s] = levels[kr] if kr >= 0 else 1.0
-        if have_pickups or s == 0:
-            kb = power_row(kind, p, mass[s] - drem[s], levels, mtom, row, False)
-            lb_epm[s] = row[kb] / levels[kb] if kb >= 0 else 0.0
-        else:
-            lb_epm[s] = lb_epm[0]
+    kb = power_row(kind, p, set_mass(m0, pay, drops, acc), levels, mtom, row, False)
+    lb_epm_all = row[kb] / levels[kb] if kb >= 0 else 0.0
     pool = new_pool(1 << 12)
     used = 1
     cand = np.empty((4 * nlev, NCOL))
-    start = np.zeros(ns * n, dtype=np.int64)
-    cnt = np.zeros(ns * n, dtype=np.int64)
     created = 0
     best_m = ub_m
     best_s = ub_s
@@ -925,102 +1071,141 @@ def exact_kernel(
         best_e = 0.0
         best_label = -1
     status = 0
-    t0 = now()
-    for s in range(1, ns):
-        if (s & 127) == 0 and time_limit > 0 and now() - t0 > time_limit:
+    work = 0
+    next_check = CHECK_EVERY
+    # layer 0: the empty set, whose one label (the start, pool row 0) is at the depot
+    prev_mass = np.full(1, m0)
+    prev_start = np.zeros(n, dtype=np.int32)
+    prev_cnt = np.zeros(n, dtype=np.int32)
+    prev_cnt[0] = 1
+    for k in range(1, n + 1):
+        count = binom[n, k]
+        mass = np.empty(count)
+        ret_p = np.empty(count)
+        ret_v = np.empty(count)
+        lb_epm = np.empty(count)
+        filled = layer_tables(
+            kind,
+            p,
+            pay,
+            levels,
+            mtom,
+            m0,
+            n,
+            k,
+            count,
+            drops,
+            have_pickups,
+            lb_epm_all,
+            mass,
+            ret_p,
+            ret_v,
+            lb_epm,
+            t0,
+            time_limit,
+        )
+        if not filled:
             status = 2
             break
-        pop = 0
-        x = s
-        while x:
-            x &= x - 1
-            pop += 1
-        skipped = n - pop
-        for j in range(n):
-            if not (s >> j) & 1:
+        start = np.zeros(count * n, dtype=np.int32)
+        cnt = np.zeros(count * n, dtype=np.int32)
+        skipped = n - k
+        sp = (1 << (k - 1)) - 1
+        for rp in range(binom[n, k - 1]):
+            if rp > 0:
+                sp = next_subset(sp)
+            npred = 0
+            for i in range(n):
+                npred += prev_cnt[rp * n + i]
+            work += 1
+            if work >= next_check:
+                next_check = work + CHECK_EVERY
+                if out_of_time(t0, time_limit):
+                    status = 2
+                    break
+            if npred == 0:
                 continue
-            sp = s ^ (1 << j)
-            node = j + 1
-            lbhome = dist[node, 0] * lb_epm[s] / 3600.0
-            nc = 0
-            if sp == 0:
-                cand = grow(cand, 0, nlev)
-                nc = extend(
-                    pool,
-                    0,
-                    1,
-                    pw[0],
-                    levels,
-                    dist[0, node],
-                    dl[node],
-                    sv[node],
-                    hov[0],
-                    lbhome,
-                    budget,
-                    cand,
-                    0,
-                )
-            else:
-                npred = 0
-                for i in range(n):
-                    if (sp >> i) & 1:
-                        npred += cnt[sp * n + i]
+            mp = prev_mass[rp]
+            power_row(kind, p, mp, levels, mtom, row, True)
+            ph = power_at(kind, p, mp, 0.0)
+            for j in range(n):
+                if (sp >> j) & 1:
+                    continue
+                s = sp | (1 << j)
+                rs = subset_rank(s, binom)
+                node = j + 1
+                lbhome = dist[node, 0] * lb_epm[rs] / 3600.0
                 cand = grow(cand, 0, npred * nlev)
+                nc = 0
                 for i in range(n):
-                    if (sp >> i) & 1 and cnt[sp * n + i] > 0:
-                        a0 = start[sp * n + i]
+                    c = prev_cnt[rp * n + i]
+                    if c > 0:
+                        a0 = prev_start[rp * n + i]
+                        here = 0 if k == 1 else i + 1
                         nc = extend(
                             pool,
                             a0,
-                            a0 + cnt[sp * n + i],
-                            pw[sp],
+                            a0 + c,
+                            row,
                             levels,
-                            dist[i + 1, node],
+                            dist[here, node],
                             dl[node],
                             sv[node],
-                            hov[sp],
+                            ph,
                             lbhome,
                             budget,
                             cand,
                             nc,
                         )
-            created += nc
-            # misses no completion can avoid: unvisited waypoints out of reach in time
-            w = 0
-            for c in range(nc):
-                t2 = cand[c, T]
-                mlb = int(cand[c, M])
-                for q in range(n):
-                    if not (s >> q) & 1 and t2 + dist[node, q + 1] / vtop > dl[q + 1]:
-                        mlb += 1
-                if mlb > best_m:
+                created += nc
+                work += nc
+                # misses no completion can avoid: unvisited waypoints out of reach in time
+                w = 0
+                for c in range(nc):
+                    t2 = cand[c, T]
+                    mlb = int(cand[c, M])
+                    for q in range(n):
+                        if not (s >> q) & 1 and t2 + dist[node, q + 1] / vtop > dl[q + 1]:
+                            mlb += 1
+                    if mlb > best_m:
+                        continue
+                    if (
+                        mlb == best_m
+                        and best_s == 0
+                        and cand[c, E] + lbhome >= best_e - ENERGY_TIE_WH
+                    ):
+                        continue
+                    if w != c:
+                        cand[w, :] = cand[c, :]
+                    w += 1
+                if w == 0:
                     continue
-                if mlb == best_m and best_s == 0 and cand[c, E] + lbhome >= best_e - 1e-12:
-                    continue
-                if w != c:
-                    cand[w, :] = cand[c, :]
-                w += 1
-            if w == 0:
-                continue
-            keep = pareto_keep(cand, w, n)
-            if used + keep.size > max_labels:
-                status = 3
+                keep = pareto_keep(cand, w, n)
+                if used + keep.size > max_labels:
+                    status = 3
+                    break
+                first = used
+                pool, used = store(pool, used, cand, keep, j)
+                start[rs * n + j] = first
+                cnt[rs * n + j] = keep.size
+                e_home = ret_p[rs] * dist[node, 0] / ret_v[rs] / 3600.0
+                for a in range(first, used):
+                    e_tot = pool[a, E] + e_home
+                    m = int(pool[a, M]) + skipped
+                    if e_tot <= budget + ENERGY_TOL_WH and better(
+                        m, skipped, e_tot, best_m, best_s, best_e
+                    ):
+                        best_m = m
+                        best_s = skipped
+                        best_e = e_tot
+                        best_label = a
+            if status != 0:
                 break
-            first = used
-            pool, used = store(pool, used, cand, keep, j)
-            start[s * n + j] = first
-            cnt[s * n + j] = keep.size
-            e_home = ret_p[s] * dist[node, 0] / ret_v[s] / 3600.0
-            for a in range(first, used):
-                e_tot = pool[a, E] + e_home
-                m = int(pool[a, M]) + skipped
-                if e_tot <= budget + E_TOL and better(m, skipped, e_tot, best_m, best_s, best_e):
-                    best_m = m
-                    best_s = skipped
-                    best_e = e_tot
-                    best_label = a
-        if status == 3:
+        if status != 0:
             break
+        prev_mass = mass
+        prev_start = start
+        prev_cnt = cnt
     order = np.zeros(n, dtype=np.int64)
     lvls = np.zeros(n + 1, dtype=np.int64)
     nv = 0
@@ -1029,7 +1214,7 @@ def exact_kernel(
         sfin = 0
         for d in range(nv):
             sfin |= 1 << order[d]
-        lvls[nv] = power_row(kind, p, mass[sfin], levels, mtom, row, False)
+        lvls[nv] = power_row(kind, p, set_mass(m0, pay, sfin, acc), levels, mtom, row, False)
     elif best_label == -1:
         kr = power_row(kind, p, m0, levels, mtom, row, False)
         lvls[0] = kr if kr >= 0 else 0

@@ -7,6 +7,9 @@ energy, a large penalty over budget); the best plan is kept by the true objectiv
 feasible ones. Geometric cooling from ``t_start`` to ``t_end`` over ``iterations``; the
 random stream is a Park-Miller generator seeded by ``seed``, so the same seed gives the same
 plan. The best order then gets its exact best speeds (:mod:`.speeds`).
+
+Time: the greedy seed gets at most half of ``time_limit_s``, the annealing loop what is left
+less a margin for judging the result; a run the limit cut says ``status: time_limit``.
 """
 
 from __future__ import annotations
@@ -19,10 +22,12 @@ from uavplan.problem import Problem
 from uavplan.schedule import Plan
 from uavplan.solvers import greedy
 from uavplan.solvers._kernels import anneal_kernel
-from uavplan.solvers.base import arrays, plan_from_levels
-from uavplan.solvers.speeds import best_speeds
+from uavplan.solvers.base import arrays, plan_from_levels, status_of
+from uavplan.solvers.speeds import best_speeds_within
 
 name = "anneal"
+FINISH_FRACTION = 0.1
+"""Share of the time left after seeding that is kept for polishing and judging the result."""
 
 
 def supports(problem: Problem) -> bool:
@@ -46,20 +51,29 @@ def solve(
     if not 0 < t_end <= t_start:
         raise ValueError("t_start, t_end: need 0 < t_end <= t_start")
     t0 = time.perf_counter()
-    start = seed_plan if seed_plan is not None else greedy.solve(problem)
+    start = (
+        seed_plan if seed_plan is not None else greedy.solve(problem, time_limit_s=time_limit_s / 2)
+    )
     a = arrays(problem)
     ids = {w.id: i for i, w in enumerate(problem.waypoints)}
     visited = [ids[o] for o in start.order]
-    rest = [i for i in range(problem.n) if i not in set(visited)]
+    seen = set(visited)
+    rest = [i for i in range(problem.n) if i not in seen]
     perm0 = np.array(visited + rest, dtype=np.int64)
     lvl0 = np.zeros(problem.n + 1, dtype=np.int64)
     for pos, v in enumerate(start.speeds_ms):
         lvl0[pos] = int(np.argmin(np.abs(a.levels - v)))
-    remaining = max(time_limit_s - (time.perf_counter() - t0), 1e-3)
+    remaining = max((time_limit_s - (time.perf_counter() - t0)) * (1 - FINISH_FRACTION), 1e-3)
     perm, nv, lvl, m, s, e, iters, accepted = anneal_kernel(
         *a.args(), a.budget, perm0, len(visited), lvl0, iterations, t_start, t_end, seed, remaining
     )
-    stats: dict[str, object] = {"iterations": int(iters), "accepted": int(accepted), "seed": seed}
+    cut = int(iters) < iterations or start.stats.get("status") == "time_limit"
+    stats: dict[str, object] = {
+        "status": status_of(cut=cut),
+        "iterations": int(iters),
+        "accepted": int(accepted),
+        "seed": seed,
+    }
     if np.isfinite(e):
         plan = plan_from_levels(
             problem,
@@ -72,7 +86,10 @@ def solve(
             stats=stats,
             claimed=(int(m), int(s), float(e)),
         )
-        polished = best_speeds(problem, [int(i) for i in perm[:nv]])
+        left = max(time_limit_s - (time.perf_counter() - t0), 1e-3)
+        polished, polish_cut = best_speeds_within(problem, [int(i) for i in perm[:nv]], left)
+        if polish_cut:
+            stats["status"] = status_of(cut=True)
         if polished is not None and polished.objective < plan.objective:
             plan = polished
         if start.objective < plan.objective:

@@ -10,6 +10,21 @@ from numpy.typing import NDArray
 
 from uavplan.problem import Problem
 from uavplan.schedule import Plan, evaluate
+from uavplan.tolerances import KERNEL_AGREE_REL
+
+COMPLETE = "complete"
+"""``stats["status"]`` of a heuristic that ran to its end."""
+OPTIMAL = "optimal"
+"""``stats["status"]`` of a proven optimum."""
+TIME_LIMIT = "time_limit"
+"""``stats["status"]`` of a run the time limit cut: its plan is the best found so far."""
+LABEL_LIMIT = "label_limit"
+"""``stats["status"]`` of an exact run stopped by its label (memory) limit."""
+
+
+def status_of(*, cut: bool) -> str:
+    """``stats["status"]`` of a heuristic run: ``time_limit`` if the limit cut it."""
+    return TIME_LIMIT if cut else COMPLETE
 
 
 class SolverError(RuntimeError):
@@ -100,9 +115,9 @@ def plan_from_levels(
         raise SolverError(f"{method}: returned an infeasible plan ({'; '.join(plan.violations)})")
     if claimed is not None:
         m, s, e = claimed
-        if (m, s) != (plan.missed, len(plan.skipped)) or abs(e - plan.energy_wh) > 1e-9 * max(
-            1.0, e
-        ):
+        if (m, s) != (plan.missed, len(plan.skipped)) or abs(
+            e - plan.energy_wh
+        ) > KERNEL_AGREE_REL * max(1.0, e):
             raise SolverError(
                 f"{method}: kernel figures (missed {m}, skipped {s}, {e:.12f} Wh) differ from the"
                 f" evaluator's ({plan.missed}, {len(plan.skipped)}, {plan.energy_wh:.12f} Wh)"

@@ -13,7 +13,7 @@ import time
 from uavplan.problem import Problem
 from uavplan.schedule import Plan
 from uavplan.solvers._kernels import brute_kernel
-from uavplan.solvers.base import arrays, plan_from_levels
+from uavplan.solvers.base import arrays, plan_from_levels, status_of
 
 name = "brute"
 MAX_N = 9
@@ -28,11 +28,17 @@ def solve(problem: Problem, *, time_limit_s: float = 60.0, seed: int = 0) -> Pla
     """Optimum by enumeration; ``optimal`` is False if the time limit cut it short."""
     if not supports(problem):
         raise ValueError(f"brute: supports n <= {MAX_N} waypoints, got {problem.n}")
-    a = arrays(problem)
     t0 = time.perf_counter()
-    done, order, nv, lvl, m, s, e, closed = brute_kernel(*a.args(), a.budget, time_limit_s)
+    a = arrays(problem)
+    remaining = max(time_limit_s - (time.perf_counter() - t0), 1e-3)
+    done, order, nv, lvl, m, s, e, closed = brute_kernel(*a.args(), a.budget, remaining)
     wall = (time.perf_counter() - t0) * 1e3
-    stats = {"wall_ms": wall, "sequences": int(closed), "completed": bool(done)}
+    stats = {
+        "status": "optimal" if done else status_of(cut=True),
+        "wall_ms": wall,
+        "sequences": int(closed),
+        "completed": bool(done),
+    }
     return plan_from_levels(
         problem,
         a,

@@ -30,9 +30,13 @@ Pruning, all safe for optimality:
   possible, too);
 - speed levels: a level is never tried where a faster one costs no more energy per metre.
 
-The incumbent comes from annealing. Sets are bitmasks enumerated in increasing order, so
-every subset of S is finished before S. Memory is O(2^n n) for the state index plus the
-labels stored; ``supports`` keeps it to n <= 20 (about 0.4 GB at n = 20).
+The incumbent comes from annealing. Sets are bitmasks handled layer by layer, by size, so
+every subset of S is finished before S, and only two layers are held at a time: the
+predecessors' label index and carried mass, and the current layer's index, mass, way home
+and bound, built when the layer starts and counted against the time limit. Memory is
+about ``2 C(n, n/2) (8 n + 32)`` bytes for the layers (about 56 MB at n = 20, whatever the
+number of speed levels) plus 48 bytes per label stored, at most ``max_labels`` of them
+(200 MB at the default); ``supports`` keeps n <= 20.
 """
 
 from __future__ import annotations
@@ -43,20 +47,25 @@ from uavplan.problem import Problem
 from uavplan.schedule import Plan
 from uavplan.solvers import anneal
 from uavplan.solvers._kernels import exact_kernel
-from uavplan.solvers.base import arrays, plan_from_levels
+from uavplan.solvers.base import LABEL_LIMIT, OPTIMAL, TIME_LIMIT, arrays, plan_from_levels
 
 name = "exact"
 MAX_N = 20
-STATUS = {
+MAX_LABELS = 1 << 22
+"""Default cap on the labels stored (48 bytes each: 200 MB)."""
+STATUS = {0: OPTIMAL, 1: OPTIMAL, 2: TIME_LIMIT, 3: LABEL_LIMIT}
+"""Kernel status -> ``stats["status"]``."""
+DETAIL = {
     0: "proven optimal",
     1: "proven optimal (the incumbent)",
     2: "stopped by the time limit",
     3: "stopped by the label limit",
 }
+"""Kernel status -> ``stats["detail"]``."""
 
 
 def supports(problem: Problem) -> bool:
-    """The DP's state index grows as 2^n n: up to n = 20."""
+    """The DP's layers grow as C(n, n/2) n: up to n = 20."""
     return problem.n <= MAX_N
 
 
@@ -66,7 +75,7 @@ def solve(
     time_limit_s: float = 10.0,
     seed: int = 0,
     incumbent: Plan | None = None,
-    max_labels: int = 1 << 26,
+    max_labels: int = MAX_LABELS,
     anneal_iterations: int = 1500,
 ) -> Plan:
     """Proven optimum over the speed levels, or the best found when a limit stops it.
@@ -91,6 +100,7 @@ def solve(
     status = int(status)
     stats = {
         "status": STATUS[status],
+        "detail": DETAIL[status],
         "labels_stored": int(stored),
         "labels_created": int(created),
         "incumbent": inc.method,

@@ -3,7 +3,9 @@
 For each speed level L the drone flies to the nearest unvisited waypoint at L (or at the
 fastest level its current mass allows, if slower), skipping a waypoint when going there would
 leave too little energy to get home, and flies home at the level of least energy. The best
-of these plans (fewest misses, then skips, then energy) is kept. O(K n^2) for K levels.
+of these plans (fewest misses, then skips, then energy) is kept. O(K n^2 log n) for K levels.
+When the time limit runs out, the tour being built flies home from where it is and the best
+plan so far is returned with ``status: time_limit``.
 """
 
 from __future__ import annotations
@@ -13,7 +15,7 @@ import time
 from uavplan.problem import Problem
 from uavplan.schedule import Plan
 from uavplan.solvers._kernels import greedy_kernel
-from uavplan.solvers.base import arrays, plan_from_levels
+from uavplan.solvers.base import arrays, plan_from_levels, status_of
 
 name = "greedy"
 
@@ -24,12 +26,15 @@ def supports(problem: Problem) -> bool:
 
 
 def solve(problem: Problem, *, time_limit_s: float = 1.0, seed: int = 0) -> Plan:
-    """Best nearest-first plan over all speed levels (``time_limit_s``, ``seed`` unused)."""
-    a = arrays(problem)
+    """Best nearest-first plan over all speed levels within ``time_limit_s`` (s; ``seed``
+    unused)."""
     t0 = time.perf_counter()
-    order, nv, lvl, m, s, e, base = greedy_kernel(*a.args(), a.budget)
+    a = arrays(problem)
+    remaining = max(time_limit_s - (time.perf_counter() - t0), 1e-3)
+    order, nv, lvl, m, s, e, base, cut = greedy_kernel(*a.args(), a.budget, remaining)
     wall = (time.perf_counter() - t0) * 1e3
     stats = {
+        "status": status_of(cut=bool(cut)),
         "wall_ms": wall,
         "speed_level_ms": float(a.levels[base]),
         "levels_tried": int(a.levels.size),

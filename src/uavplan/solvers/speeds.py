@@ -17,24 +17,37 @@ import numpy as np
 from uavplan.problem import Problem
 from uavplan.schedule import Plan
 from uavplan.solvers._kernels import speeds_kernel
-from uavplan.solvers.base import arrays, plan_from_levels
+from uavplan.solvers.base import arrays, plan_from_levels, status_of
 
 name = "speeds"
 
 
-def best_speeds(problem: Problem, order: Sequence[int] | Sequence[str]) -> Plan | None:
+def best_speeds(
+    problem: Problem, order: Sequence[int] | Sequence[str], *, time_limit_s: float | None = None
+) -> Plan | None:
     """The plan with the best speed levels for ``order`` (indices or ids), or None if no
-    choice of levels fits the energy budget."""
+    choice of levels fits the energy budget, or if ``time_limit_s`` (s; None: no limit) ran
+    out first."""
+    return best_speeds_within(problem, order, time_limit_s)[0]
+
+
+def best_speeds_within(
+    problem: Problem, order: Sequence[int] | Sequence[str], time_limit_s: float | None
+) -> tuple[Plan | None, bool]:
+    """:func:`best_speeds`, and whether ``time_limit_s`` (s; None: no limit) cut it."""
+    t0 = time.perf_counter()
     ids = {w.id: i for i, w in enumerate(problem.waypoints)}
     idx = np.array([ids[o] if isinstance(o, str) else int(o) for o in order], dtype=np.int64)
     a = arrays(problem)
-    t0 = time.perf_counter()
-    found, m, e, lvl, created = speeds_kernel(*a.args(), a.budget, idx, idx.size)
+    remaining = 0.0
+    if time_limit_s is not None:
+        remaining = max(time_limit_s - (time.perf_counter() - t0), 1e-3)
+    found, m, e, lvl, created, cut = speeds_kernel(*a.args(), a.budget, idx, idx.size, remaining)
     wall = (time.perf_counter() - t0) * 1e3
     if not found:
-        return None
+        return None, bool(cut)
     skipped = problem.n - idx.size
-    return plan_from_levels(
+    plan = plan_from_levels(
         problem,
         a,
         idx,
@@ -42,6 +55,7 @@ def best_speeds(problem: Problem, order: Sequence[int] | Sequence[str]) -> Plan 
         lvl,
         method=name,
         optimal=False,
-        stats={"wall_ms": wall, "labels": int(created)},
+        stats={"status": status_of(cut=bool(cut)), "wall_ms": wall, "labels": int(created)},
         claimed=(int(m) + skipped, skipped, float(e)),
     )
+    return plan, False
