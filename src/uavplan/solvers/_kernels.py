@@ -337,13 +337,13 @@ def new_pool(cap: int) -> NDArray[np.float64]:
 
 @jit
 def grow(pool: NDArray[np.float64], used: int, need: int) -> NDArray[np.float64]:
-    """``pool`` with room for ``need`` more rows after ``used`` (doubled when full)."""
+    """``pool`` with room for ``need`` more rows after ``used`` (grown by half when full)."""
     cap = pool.shape[0]
     if used + need <= cap:
         return pool
     while used + need > cap:
-        cap *= 2
-    out = np.empty((cap, NCOL))
+        cap += cap // 2 + 1
+    out = np.empty((cap, pool.shape[1]))
     out[:used] = pool[:used]
     return out
 
@@ -693,10 +693,16 @@ def anneal_kernel(
     alpha = (t_end / t_start) ** (1.0 / max(iterations, 1))
     accepted = 0
     start_clock = now()
+    work = 0
+    next_check = 0
     it = 0
-    for it in range(iterations):
-        if (it & 255) == 0 and time_limit > 0 and now() - start_clock > time_limit:
-            break
+    for step in range(iterations):
+        it = step
+        work += nv + 1
+        if work >= next_check:
+            next_check = work + CHECK_EVERY
+            if out_of_time(start_clock, time_limit):
+                break
         cperm[:] = perm
         clvl[:] = lvl
         cnv = nv
@@ -927,6 +933,35 @@ def brute_kernel(
 # Exact: label-setting dynamic programming over (visited set, last waypoint).
 
 
+LIVE = 3
+"""Columns of a layer's live labels in the exact DP: (misses, time s, energy Wh), as the
+first three of a full label, so that :func:`extend` reads them alike."""
+
+
+@jit
+def trail_back(
+    par: NDArray[np.int32],
+    lvl: NDArray[np.int8],
+    node: NDArray[np.int8],
+    g: int,
+    order: NDArray[np.int64],
+    lvls: NDArray[np.int64],
+) -> int:
+    """Fill ``order`` and ``lvls`` with the waypoints and leg levels that led to trail entry
+    ``g`` (entry 0 is the start); returns how many waypoints."""
+    nv = 0
+    x = g
+    while x > 0:
+        nv += 1
+        x = par[x]
+    x = g
+    for d in range(nv - 1, -1, -1):
+        order[d] = node[x]
+        lvls[d] = lvl[x]
+        x = par[x]
+    return nv
+
+
 @jit
 def binomials(n: int) -> NDArray[np.int64]:
     """Table ``c[a, b]`` = C(a, b) for 0 <= a, b <= n + 1 (0 when b > a)."""
@@ -1032,9 +1067,12 @@ def exact_kernel(
 
     The visited sets are handled layer by layer (by size), so that only two layers' tables
     are held at a time: for the sets of the layer before (the predecessors), where their
-    labels start in the pool and how many there are per last waypoint, and their carried
-    mass; for the current layer, the same plus the way home and the energy bound. Each
-    predecessor set extends its labels to every waypoint it has not visited.
+    labels start in that layer's pool and how many there are per last waypoint, and their
+    carried mass; for the current layer, the same plus the way home and the energy bound.
+    Each predecessor set extends its labels to every waypoint it has not visited. Only the
+    two layers' labels are kept whole (misses, time, energy); every label stored leaves a
+    trail entry (parent entry, leg level, waypoint: 6 bytes) from which the best plan is
+    traced back.
 
     Returns (status, order, visited count, levels per leg, misses, skipped, energy Wh,
     labels stored, labels created). Status: 0 proven and improved on the incumbent,
@@ -1057,14 +1095,21 @@ def exact_kernel(
             have_pickups = True
     kb = power_row(kind, p, set_mass(m0, pay, drops, acc), levels, mtom, row, False)
     lb_epm_all = row[kb] / levels[kb] if kb >= 0 else 0.0
-    pool = new_pool(1 << 12)
-    used = 1
+    # room for every label allowed: memory pages are only taken up as entries are written
+    cap = max(max_labels, 1) + 1
+    par = np.empty(cap, dtype=np.int32)
+    tlvl = np.empty(cap, dtype=np.int8)
+    tnode = np.empty(cap, dtype=np.int8)
+    par[0] = -1
+    tlvl[0] = 0
+    tnode[0] = -1
+    used = 1  # trail entries
     cand = np.empty((4 * nlev, NCOL))
     created = 0
     best_m = ub_m
     best_s = ub_s
     best_e = ub_e
-    best_label = -2  # -2: the incumbent stands; -1: fly nowhere; > 0: a label of the pool
+    best_label = -2  # -2: the incumbent stands; -1: fly nowhere; > 0: a trail entry
     if better(n, n, 0.0, best_m, best_s, best_e):
         best_m = n
         best_s = n
@@ -1073,7 +1118,9 @@ def exact_kernel(
     status = 0
     work = 0
     next_check = CHECK_EVERY
-    # layer 0: the empty set, whose one label (the start, pool row 0) is at the depot
+    # layer 0: the empty set, whose one label (the start, trail entry 0) is at the depot
+    prev_pool = np.zeros((1, LIVE))
+    prev_base = 0  # trail entry of the layer pool's first row
     prev_mass = np.full(1, m0)
     prev_start = np.zeros(n, dtype=np.int32)
     prev_cnt = np.zeros(n, dtype=np.int32)
@@ -1109,6 +1156,8 @@ def exact_kernel(
             break
         start = np.zeros(count * n, dtype=np.int32)
         cnt = np.zeros(count * n, dtype=np.int32)
+        pool = np.empty((cap - used, LIVE))  # pages taken up only as labels are written
+        base = used
         skipped = n - k
         sp = (1 << (k - 1)) - 1
         for rp in range(binom[n, k - 1]):
@@ -1143,7 +1192,7 @@ def exact_kernel(
                         a0 = prev_start[rp * n + i]
                         here = 0 if k == 1 else i + 1
                         nc = extend(
-                            pool,
+                            prev_pool,
                             a0,
                             a0 + c,
                             row,
@@ -1184,12 +1233,19 @@ def exact_kernel(
                 if used + keep.size > max_labels:
                     status = 3
                     break
-                first = used
-                pool, used = store(pool, used, cand, keep, j)
+                first = used - base
+                for x in keep:
+                    pool[used - base, M] = cand[x, M]
+                    pool[used - base, T] = cand[x, T]
+                    pool[used - base, E] = cand[x, E]
+                    par[used] = prev_base + int(cand[x, PAR])
+                    tlvl[used] = int(cand[x, LVL])
+                    tnode[used] = j
+                    used += 1
                 start[rs * n + j] = first
                 cnt[rs * n + j] = keep.size
                 e_home = ret_p[rs] * dist[node, 0] / ret_v[rs] / 3600.0
-                for a in range(first, used):
+                for a in range(first, used - base):
                     e_tot = pool[a, E] + e_home
                     m = int(pool[a, M]) + skipped
                     if e_tot <= budget + ENERGY_TOL_WH and better(
@@ -1198,11 +1254,13 @@ def exact_kernel(
                         best_m = m
                         best_s = skipped
                         best_e = e_tot
-                        best_label = a
+                        best_label = base + a
             if status != 0:
                 break
         if status != 0:
             break
+        prev_pool = pool
+        prev_base = base
         prev_mass = mass
         prev_start = start
         prev_cnt = cnt
@@ -1210,7 +1268,7 @@ def exact_kernel(
     lvls = np.zeros(n + 1, dtype=np.int64)
     nv = 0
     if best_label > 0:
-        nv = trace_back(pool, best_label, order, lvls)
+        nv = trail_back(par, tlvl, tnode, best_label, order, lvls)
         sfin = 0
         for d in range(nv):
             sfin |= 1 << order[d]

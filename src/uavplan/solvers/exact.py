@@ -33,10 +33,13 @@ Pruning, all safe for optimality:
 The incumbent comes from annealing. Sets are bitmasks handled layer by layer, by size, so
 every subset of S is finished before S, and only two layers are held at a time: the
 predecessors' label index and carried mass, and the current layer's index, mass, way home
-and bound, built when the layer starts and counted against the time limit. Memory is
-about ``2 C(n, n/2) (8 n + 32)`` bytes for the layers (about 56 MB at n = 20, whatever the
-number of speed levels) plus 48 bytes per label stored, at most ``max_labels`` of them
-(200 MB at the default); ``supports`` keeps n <= 20.
+and bound, built when the layer starts and counted against the time limit. Only the two
+layers' labels are kept whole (24 bytes each); every label stored leaves a 6-byte trail
+entry to trace the best plan back. Memory is about ``2 C(n, n/2) (8 n + 32)`` bytes for the
+layers (about 60 MB at n = 20, whatever the number of speed levels), plus 6 bytes per label
+stored and 24 per label of the two live layers; ``max_labels`` (default 8.4 million) caps
+the labels stored, so at most about 60 + 8.4e6 x 30 B = 310 MB above the interpreter's own
+(measured figures in docs/performance.md). ``supports`` keeps n <= 20.
 """
 
 from __future__ import annotations
@@ -51,8 +54,8 @@ from uavplan.solvers.base import LABEL_LIMIT, OPTIMAL, TIME_LIMIT, arrays, plan_
 
 name = "exact"
 MAX_N = 20
-MAX_LABELS = 1 << 22
-"""Default cap on the labels stored (48 bytes each: 200 MB)."""
+MAX_LABELS = 1 << 23
+"""Default cap on the labels stored (8.4 million), which bounds the memory (see above)."""
 STATUS = {0: OPTIMAL, 1: OPTIMAL, 2: TIME_LIMIT, 3: LABEL_LIMIT}
 """Kernel status -> ``stats["status"]``."""
 DETAIL = {
