@@ -132,7 +132,7 @@ def cases(args: argparse.Namespace) -> list[tuple[bool, int, str, float, int]]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--sizes", default="10,20,100,1000,3000,5000")
+    ap.add_argument("--sizes", default="9,20,100,1000,3000,5000")
     ap.add_argument("--methods", default="greedy,anneal,exact,brute,auto")
     ap.add_argument("--limits", default="0.5,1")
     ap.add_argument("--levels", default="11,61", help="speed level counts (11, 61)")

@@ -272,6 +272,12 @@ def greedy_kernel(
                 pw = power_at(kind, p, mass, v)
                 ph = power_at(kind, p, mass, 0.0)
                 for a in range(nc):
+                    work += nlev
+                    if work >= next_check:
+                        next_check = work + CHECK_EVERY
+                        if out_of_time(t0, time_limit):
+                            cut = True
+                            break
                     j = cand[idx[a]]
                     length = dist[cur, j]
                     e2 = e + pw * length / v / 3600.0
@@ -298,7 +304,7 @@ def greedy_kernel(
                         visited[j] = True
                         cur = j
                         break
-            if chosen < 0:
+            if chosen < 0 or cut:
                 break
         kr = power_row(kind, p, mass, levels, mtom, row, False)
         if kr < 0:
