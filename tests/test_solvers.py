@@ -15,6 +15,7 @@ from tests.conftest import EXAMPLES, local_problem, problems
 from uavplan.problem import Problem
 from uavplan.schedule import Plan, evaluate
 from uavplan.solvers import best_speeds, solve
+from uavplan.tolerances import ENERGY_TOL_WH
 
 METHODS = ["greedy", "anneal", "exact", "brute", "auto"]
 
@@ -22,7 +23,7 @@ METHODS = ["greedy", "anneal", "exact", "brute", "auto"]
 def assert_consistent(problem: Problem, plan: Plan) -> None:
     """The plan is feasible, on the speed levels, and equal to a fresh evaluation."""
     assert plan.feasible, plan.violations
-    assert plan.energy_wh <= problem.drone.energy_budget_wh + 1e-9
+    assert plan.energy_wh <= problem.drone.energy_budget_wh + ENERGY_TOL_WH
     levels = set(problem.drone.speed_levels_ms.tolist())
     assert all(v in levels for v in plan.speeds_ms)
     fresh = evaluate(problem, list(plan.order), list(plan.speeds_ms))
