@@ -114,3 +114,24 @@ def test_knife_edge_plan_json_round_trip() -> None:
     plan = uavplan.solve(problem, "auto")
     again = evaluate(problem, list(plan.order), list(plan.speeds_ms))
     assert again.feasible and again.energy_wh == plan.energy_wh
+
+
+@given(problems(max_n=7))
+def test_kernel_energies_equal_the_evaluator_bit_for_bit(problem: Problem) -> None:
+    """Each kernel's own energy figure for its plan is exactly the evaluator's."""
+    from uavplan.solvers._kernels import brute_kernel, exact_kernel, greedy_kernel
+    from uavplan.solvers.base import arrays
+
+    a = arrays(problem)
+    n = problem.n
+    results = [
+        greedy_kernel(*a.args(), a.budget, 0.0)[:6],
+        brute_kernel(*a.args(), a.budget, 0.0)[1:7],
+        exact_kernel(*a.args(), a.budget, n + 1, n + 1, np.inf, 0.0, 1 << 20)[1:7],
+    ]
+    for order, nv, lvl, _m, _s, e in results:
+        if not np.isfinite(e) or nv == 0:
+            continue
+        visit = [int(i) for i in order[:nv]]
+        speeds = [float(a.levels[int(k)]) for k in lvl[: nv + 1]]
+        assert evaluate(problem, visit, speeds).energy_wh == e
