@@ -4,6 +4,7 @@ and a budget at the knife-edge between two summation orders never yields an infe
 from __future__ import annotations
 
 import math
+import random
 
 import numpy as np
 import pytest
@@ -30,11 +31,11 @@ payloads = st.lists(
 
 @given(st.floats(0.01, 10.0), payloads, st.randoms())
 def test_mass_is_the_correctly_rounded_sum_in_any_order(
-    m0: float, pays: list[float], rnd: object
+    m0: float, pays: list[float], rnd: random.Random
 ) -> None:
     expected = math.fsum([m0, *(-x for x in pays)])
     shuffled = list(pays)
-    rnd.shuffle(shuffled)  # type: ignore[attr-defined]
+    rnd.shuffle(shuffled)
     for order in (pays, shuffled, sorted(pays)):
         acc = new_accumulator()
         c = mass_begin(acc, m0)
@@ -52,10 +53,10 @@ def test_set_mass_matches_the_sum(m0: float, pays: list[float]) -> None:
 
 
 @given(problems(max_n=7), st.randoms())
-def test_leg_mass_depends_only_on_the_visited_set(problem: Problem, rnd: object) -> None:
+def test_leg_mass_depends_only_on_the_visited_set(problem: Problem, rnd: random.Random) -> None:
     """Two orders that share a visited prefix set fly the next leg at the same mass."""
     idx = list(range(problem.n))
-    rnd.shuffle(idx)  # type: ignore[attr-defined]
+    rnd.shuffle(idx)
     other = list(idx)
     k = len(idx) - 1
     other[:k] = reversed(idx[:k])

@@ -87,6 +87,8 @@ def solve(
     """
     if not supports(problem):
         raise ValueError(f"exact: supports n <= {MAX_N} waypoints, got {problem.n}")
+    if not 1 <= max_labels < 2**31 - 1:
+        raise ValueError(f"max_labels: must be in [1, 2^31 - 1), got {max_labels}")
     t0 = time.perf_counter()
     inc = (
         incumbent
