@@ -20,6 +20,7 @@ Conventions shared by every kernel:
 from __future__ import annotations
 
 import time
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -375,15 +376,54 @@ def extend(
     ``deadline`` (s), hovering ``service`` s at ``hover_w`` W. Candidates whose energy plus
     ``lb_home_wh`` exceeds the budget are dropped. ``cand`` must have room. Returns the new
     candidate count."""
+    return extend_cols(
+        pool[:, T],
+        pool[:, E],
+        pool[:, M],
+        a0,
+        a1,
+        row,
+        levels,
+        length,
+        deadline,
+        service,
+        hover_w,
+        lb_home_wh,
+        budget,
+        cand,
+        nc,
+    )
+
+
+@jit
+def extend_cols(
+    ts: NDArray[np.float64],
+    es: NDArray[np.float64],
+    ms: NDArray[Any],
+    a0: int,
+    a1: int,
+    row: NDArray[np.float64],
+    levels: NDArray[np.float64],
+    length: float,
+    deadline: float,
+    service: float,
+    hover_w: float,
+    lb_home_wh: float,
+    budget: float,
+    cand: NDArray[np.float64],
+    nc: int,
+) -> int:
+    """:func:`extend` for labels held as columns: times ``ts`` (s), energies ``es`` (Wh) and
+    misses ``ms`` (any number type)."""
     for a in range(a0, a1):
         for k in range(levels.size):
             pw = row[k]
             if pw == INF:
                 continue
             v = levels[k]
-            t2 = pool[a, T] + length / v
-            e2 = pool[a, E] + pw * length / v / 3600.0
-            m2 = pool[a, M]
+            t2 = ts[a] + length / v
+            e2 = es[a] + pw * length / v / 3600.0
+            m2 = float(ms[a])
             if t2 > deadline:
                 m2 += 1.0
             if service > 0:
@@ -939,9 +979,9 @@ def brute_kernel(
 # Exact: label-setting dynamic programming over (visited set, last waypoint).
 
 
-LIVE = 3
-"""Columns of a layer's live labels in the exact DP: (misses, time s, energy Wh), as the
-first three of a full label, so that :func:`extend` reads them alike."""
+LIVE = 2
+"""Columns of a layer's live labels in the exact DP: (time s, energy Wh); their misses are
+held apart, one byte each."""
 
 
 @jit
@@ -1126,6 +1166,7 @@ def exact_kernel(
     next_check = CHECK_EVERY
     # layer 0: the empty set, whose one label (the start, trail entry 0) is at the depot
     prev_pool = np.zeros((1, LIVE))
+    prev_miss = np.zeros(1, dtype=np.int8)
     prev_base = 0  # trail entry of the layer pool's first row
     prev_mass = np.full(1, m0)
     prev_start = np.zeros(n, dtype=np.int32)
@@ -1163,6 +1204,7 @@ def exact_kernel(
         start = np.zeros(count * n, dtype=np.int32)
         cnt = np.zeros(count * n, dtype=np.int32)
         pool = np.empty((cap - used, LIVE))  # pages taken up only as labels are written
+        miss = np.empty(cap - used, dtype=np.int8)
         base = used
         skipped = n - k
         sp = (1 << (k - 1)) - 1
@@ -1197,8 +1239,10 @@ def exact_kernel(
                     if c > 0:
                         a0 = prev_start[rp * n + i]
                         here = 0 if k == 1 else i + 1
-                        nc = extend(
-                            prev_pool,
+                        nc = extend_cols(
+                            prev_pool[:, 0],
+                            prev_pool[:, 1],
+                            prev_miss,
                             a0,
                             a0 + c,
                             row,
@@ -1241,9 +1285,9 @@ def exact_kernel(
                     break
                 first = used - base
                 for x in keep:
-                    pool[used - base, M] = cand[x, M]
-                    pool[used - base, T] = cand[x, T]
-                    pool[used - base, E] = cand[x, E]
+                    pool[used - base, 0] = cand[x, T]
+                    pool[used - base, 1] = cand[x, E]
+                    miss[used - base] = int(cand[x, M])
                     par[used] = prev_base + int(cand[x, PAR])
                     tlvl[used] = int(cand[x, LVL])
                     tnode[used] = j
@@ -1252,8 +1296,8 @@ def exact_kernel(
                 cnt[rs * n + j] = keep.size
                 e_home = ret_p[rs] * dist[node, 0] / ret_v[rs] / 3600.0
                 for a in range(first, used - base):
-                    e_tot = pool[a, E] + e_home
-                    m = int(pool[a, M]) + skipped
+                    e_tot = pool[a, 1] + e_home
+                    m = int(miss[a]) + skipped
                     if e_tot <= budget + ENERGY_TOL_WH and better(
                         m, skipped, e_tot, best_m, best_s, best_e
                     ):
@@ -1266,6 +1310,7 @@ def exact_kernel(
         if status != 0:
             break
         prev_pool = pool
+        prev_miss = miss
         prev_base = base
         prev_mass = mass
         prev_start = start

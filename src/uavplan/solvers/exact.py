@@ -34,11 +34,11 @@ The incumbent comes from annealing. Sets are bitmasks handled layer by layer, by
 every subset of S is finished before S, and only two layers are held at a time: the
 predecessors' label index and carried mass, and the current layer's index, mass, way home
 and bound, built when the layer starts and counted against the time limit. Only the two
-layers' labels are kept whole (24 bytes each); every label stored leaves a 6-byte trail
+layers' labels are kept whole (17 bytes each); every label stored leaves a 6-byte trail
 entry to trace the best plan back. Memory is about ``2 C(n, n/2) (8 n + 32)`` bytes for the
 layers (about 60 MB at n = 20, whatever the number of speed levels), plus 6 bytes per label
-stored and 24 per label of the two live layers; ``max_labels`` (default 8.4 million) caps
-the labels stored, so at most about 60 + 8.4e6 x 30 B = 310 MB above the interpreter's own
+stored and 17 per label of the two live layers; ``max_labels`` (default 8.4 million) caps
+the labels stored, so at most about 60 + 8.4e6 x 23 B = 250 MB above the interpreter's own
 (measured figures in docs/performance.md). ``supports`` keeps n <= 20.
 """
 
