@@ -18,7 +18,8 @@ from uavplan._files import write_text_atomic
 from uavplan.bench import BenchError
 from uavplan.jsonio import as_finite, dumps_json, read_json
 from uavplan.problem import Problem
-from uavplan.schedule import ENERGY_TOL_WH, evaluate
+from uavplan.schedule import evaluate
+from uavplan.tolerances import ENERGY_TOL_WH
 
 COLUMNS: tuple[str, ...] = (
     "instance",

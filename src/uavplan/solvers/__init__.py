@@ -93,10 +93,12 @@ def _auto(problem: Problem, *, time_limit_s: float, seed: int, **options: Any) -
             raise OptionError(f"auto: unknown option {key!r} (known: {', '.join(AUTO_OPTIONS)})")
     t0 = time.perf_counter()
     iterations = int(options.get("iterations", 5000))
+    status = None
     if exact.supports(problem):
         inc = anneal.solve(problem, seed=seed, iterations=iterations, time_limit_s=time_limit_s / 4)
         remaining = max(time_limit_s - (time.perf_counter() - t0), 1e-3)
         plan = exact.solve(problem, time_limit_s=remaining, seed=seed, incumbent=inc)
+        status = plan.stats["status"]
         if not plan.optimal and inc.objective <= plan.objective:
             plan = inc
     else:
@@ -108,6 +110,8 @@ def _auto(problem: Problem, *, time_limit_s: float, seed: int, **options: Any) -
             evaluations=None if evaluations is None else int(evaluations),
         )
     stats = dict(plan.stats)
+    if status is not None:
+        stats["status"] = status
     stats["wall_ms"] = (time.perf_counter() - t0) * 1e3
     stats["auto_chose"] = plan.method
     return plan.with_meta(f"auto/{plan.method}", plan.optimal, stats)

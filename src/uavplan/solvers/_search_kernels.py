@@ -28,8 +28,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from uavplan._jit import HAVE_NUMBA, jit
+from uavplan.carried_mass import TERMS, mass_add, mass_begin, mass_value
 from uavplan.power.kernel import power_at
-from uavplan.solvers._kernels import E_TOL, INF, better, now, power_row, speeds_kernel, top_level
+from uavplan.solvers._kernels import INF, better, now, power_row, speeds_kernel, top_level
+from uavplan.tolerances import ENERGY_TOL_WH
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -320,7 +322,9 @@ def exact_eval(
     evaluator's order of operations; the levels flown go to ``used``. Returns (misses
     among visited, energy Wh, every leg flyable)."""
     row = np.empty(levels.size)
-    mass = m0
+    acc = np.zeros(TERMS)
+    n_terms = mass_begin(acc, m0)
+    mass = mass_value(acc, n_terms)
     t = 0.0
     e = 0.0
     miss = 0
@@ -351,7 +355,8 @@ def exact_eval(
             if sv[node] > 0:
                 e = e + power_at(kind, p, mass, 0.0) * sv[node] / 3600.0
             t = t + sv[node]
-            mass = mass - pay[node]
+            n_terms = mass_add(acc, n_terms, -pay[node])
+            mass = mass_value(acc, n_terms)
         prev = node
     return miss, e, ok
 
@@ -760,7 +765,7 @@ def ils_kernel(
     m_ex, e_ex, ok_ex = exact_eval(
         kind, p, dist, pay, dl, sv, levels, mtom, m0, perm, nv, nlv, best_lvl
     )
-    if ok_ex and e_ex <= budget + E_TOL:
+    if ok_ex and e_ex <= budget + ENERGY_TOL_WH:
         best_m, best_s, best_e = m_ex + n - nv, n - nv, e_ex
     # the walk
     walk_perm = perm.copy()
@@ -835,8 +840,21 @@ def ils_kernel(
                     break
         # ---- a local optimum: may it beat the best? Judge it exactly, with its best speeds
         if better(cur_m, n - nv, cur_e, best_m, best_s, best_e + 1e-9 * best_e):
-            found, _, _, slv, _ = speeds_kernel(
-                kind, p, dist, pay, dl, sv, levels, mtom, m0, budget, perm, nv
+            remaining = time_limit - (now() - clock) if time_limit > 0 else 0.0
+            found, _, _, slv, _, _ = speeds_kernel(
+                kind,
+                p,
+                dist,
+                pay,
+                dl,
+                sv,
+                levels,
+                mtom,
+                m0,
+                budget,
+                perm,
+                nv,
+                max(remaining, 1e-6) if time_limit > 0 else 0.0,
             )
             if found:
                 for pos in range(nv):
@@ -846,7 +864,7 @@ def ils_kernel(
             )
             if (
                 ok_ex
-                and e_ex <= budget + E_TOL
+                and e_ex <= budget + ENERGY_TOL_WH
                 and better(m_ex + n - nv, n - nv, e_ex, best_m, best_s, best_e)
             ):
                 best_m, best_s, best_e = m_ex + n - nv, n - nv, e_ex
