@@ -1,0 +1,116 @@
+"""Energy (J) of the phases of :mod:`uavplan.flight.phases` with a profile's power model.
+
+Assumptions, stated once:
+
+- **cruise, acceleration and braking**: the power model's level-flight power at the speed
+  actually flown at each instant, ``P(m, v(t))``, integrated over the jerk-limited profile
+  (Simpson's rule, 32 panels per ramp); the kinetic energy ``m v^2 / 2`` (under 0.02 Wh for
+  2 kg at 8 m/s) is not added;
+- **climb**: hover power plus the power that lifts the weight, ``P(m, 0) + m g v_z``; the
+  lift term integrates to ``m g h`` whatever the climb profile, and is taken without
+  conversion losses (it is the mechanical minimum);
+- **descent and landing**: hover power until touchdown, nothing after;
+- **stops**: hover power for the settling and the hold, at the mass after the release (the
+  mission releases on arrival, then hovers).
+
+Every function is compiled like :mod:`uavplan.flight.phases`; ``kind`` and ``pp`` are the
+power model's family code and parameter vector (:mod:`uavplan.power.kernel`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from uavplan._jit import jit
+from uavplan.flight.params import ACCEL, JERK, LIFTOFF_ALT, START_DELAY
+from uavplan.flight.phases import descent_s, flown_speed_ms, stop_s, takeoff_s
+from uavplan.flight.profile import (
+    peak_speed_ms,
+    ramp_distance_m,
+    ramp_speed_ms,
+    ramp_time_s,
+)
+from uavplan.power.kernel import power_at
+
+G_MS2 = 9.80665
+"""Standard gravity (m/s^2)."""
+_PANELS = 32
+
+
+@jit
+def ramp_energy_j(
+    kind: int, pp: NDArray[np.float64], mass_kg: float, speed_ms: float, accel: float, jerk: float
+) -> float:
+    """Energy (J) of one jerk-limited ramp between rest and ``speed_ms`` (m/s)."""
+    total = ramp_time_s(speed_ms, accel, jerk)
+    if total <= 0.0:
+        return 0.0
+    h = total / _PANELS
+    acc = power_at(kind, pp, mass_kg, 0.0) + power_at(kind, pp, mass_kg, speed_ms)
+    for i in range(1, _PANELS):
+        v = ramp_speed_ms(i * h, speed_ms, accel, jerk)
+        w = 4.0 if i % 2 == 1 else 2.0
+        acc += w * power_at(kind, pp, mass_kg, v)
+    return acc * h / 3.0
+
+
+@jit
+def leg_energy_j(
+    fp: NDArray[np.float64],
+    kind: int,
+    pp: NDArray[np.float64],
+    mass_kg: float,
+    distance_m: float,
+    speed_ms: float,
+) -> float:
+    """Energy (J) of a leg from the end of the previous hold to rest on the next stop,
+    carrying total mass ``mass_kg`` (kg): the start delay in hover, two ramps and the
+    cruise, as timed by :func:`uavplan.flight.phases.leg_s`."""
+    v = flown_speed_ms(fp, speed_ms)
+    a, j = fp[ACCEL], fp[JERK]
+    hover = power_at(kind, pp, mass_kg, 0.0)
+    e = hover * fp[START_DELAY]
+    if distance_m <= 0.0:
+        return e
+    vp = peak_speed_ms(distance_m, v, a, j)
+    e += 2.0 * ramp_energy_j(kind, pp, mass_kg, vp, a, j)
+    cruise = max(distance_m - 2.0 * ramp_distance_m(vp, a, j), 0.0)
+    if cruise > 0.0:
+        e += power_at(kind, pp, mass_kg, vp) * cruise / vp
+    return e
+
+
+@jit
+def stop_energy_j(
+    fp: NDArray[np.float64], kind: int, pp: NDArray[np.float64], mass_kg: float, hold_s: float
+) -> float:
+    """Energy (J) of a stop: hover at ``mass_kg`` (kg, after the release) for
+    :func:`uavplan.flight.phases.stop_s`."""
+    return power_at(kind, pp, mass_kg, 0.0) * stop_s(fp, hold_s)
+
+
+@jit
+def takeoff_energy_j(
+    fp: NDArray[np.float64], kind: int, pp: NDArray[np.float64], mass_kg: float, altitude_m: float
+) -> float:
+    """Energy (J) of the take-off at ``mass_kg`` (kg): hover power for the climb's duration
+    plus the weight lifted from lift-off to ``altitude_m`` (m), ``m g h``."""
+    t = takeoff_s(fp, altitude_m)
+    lift = mass_kg * G_MS2 * max(altitude_m - fp[LIFTOFF_ALT], 0.0)
+    return power_at(kind, pp, mass_kg, 0.0) * t + lift
+
+
+@jit
+def landing_energy_j(
+    fp: NDArray[np.float64],
+    kind: int,
+    pp: NDArray[np.float64],
+    mass_kg: float,
+    altitude_m: float,
+    loiter_s: float,
+) -> float:
+    """Energy (J) from rest over home to touchdown at ``mass_kg`` (kg): settling, the
+    loiter and the descent from ``altitude_m`` (m) in hover power."""
+    t = stop_s(fp, 0.0) + max(loiter_s, 0.0) + descent_s(fp, altitude_m)
+    return power_at(kind, pp, mass_kg, 0.0) * t
