@@ -9,7 +9,16 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from uavplan.flight import FlightParamsError, ardupilot, default_params, energy, phases, px4, vector
+from uavplan.flight import (
+    FlightParamsError,
+    ardupilot,
+    default_params,
+    energy,
+    params,
+    phases,
+    px4,
+    vector,
+)
 from uavplan.flight.profile import (
     arrival_time_s,
     move_time_s,
@@ -133,15 +142,17 @@ def test_leg_energy_integrates_power_over_the_profile(m: float, length: float, v
     fp = default_params("ardupilot").packed()
     e = energy.leg_energy_j(fp, QUAD.kind, QUAD.params, m, length, v)
     # brute force: sample the speed profile finely and integrate P(m, v(t))
-    a, j = fp[0], fp[1]
-    vp = peak_speed_ms(length, v, a, j)
+    a, j = fp[params.ACCEL], fp[params.JERK]
+    vp = peak_speed_ms(length, v * fp[params.SPEED_RATIO], a, j)
     tr = ramp_time_s(vp, a, j)
     ts = np.linspace(0.0, tr, 4001)
     vs = np.array([ramp_speed_ms(t, vp, a, j) for t in ts])
     ramp = float(np.trapezoid(np.asarray(QUAD.power_w(np.full_like(vs, m), vs)), ts))
     cruise = (length - 2 * ramp_distance_m(vp, a, j)) / vp
     hover = float(QUAD.hover_power_w(m))
-    expect = 2 * ramp + float(QUAD.power_w(m, vp)) * max(cruise, 0.0) + hover * fp[4]
+    # hover: the start delay, and settling before the hold (ArduCopter: after the move)
+    still = fp[params.START_DELAY] + fp[params.SETTLE]
+    expect = 2 * ramp + float(QUAD.power_w(m, vp)) * max(cruise, 0.0) + hover * still
     assert e == pytest.approx(expect, rel=1e-4)
 
 

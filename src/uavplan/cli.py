@@ -19,6 +19,8 @@ from rich.table import Table
 
 from uavplan._files import write_text_atomic
 from uavplan.bench.cli import bench_app
+from uavplan.flight.cli import flight_app
+from uavplan.flight.errors import FlightError
 from uavplan.formats import FormatError
 from uavplan.power.cli import power_app
 from uavplan.power.profiles import ProfileError
@@ -41,6 +43,7 @@ app = typer.Typer(
 )
 app.add_typer(bench_app, name="bench")
 app.add_typer(power_app, name="power")
+app.add_typer(flight_app, name="flight")
 
 
 class UserError(Exception):
@@ -368,7 +371,7 @@ def main(argv: list[str] | None = None) -> int:
     args = sys.argv[1:] if argv is None else argv
     try:
         app(args=args, prog_name="uavplan", standalone_mode=False)
-    except (ProblemError, UserError, FormatError, ProfileError) as exc:
+    except (ProblemError, UserError, FormatError, ProfileError, FlightError) as exc:
         typer.echo(f"error: {exc}", err=True)
         return 2
     except click_exc.NoArgsIsHelpError:

@@ -18,6 +18,7 @@ from collections.abc import Mapping
 
 from uavplan.flight.firmware import FirmwareParam
 from uavplan.flight.params import FlightParams, FlightParamsError
+from uavplan.flight.shipped import shipped_fit
 
 _DOC = "https://ardupilot.org/copter/docs/parameters.html"
 _WPNAV = f"{_DOC} (WPNAV_ group, libraries/AC_WPNav/AC_WPNav.cpp)"
@@ -64,8 +65,10 @@ FITTED_DEFAULTS: dict[str, float] = {
     "landing_extra_s": 3.5,
     "speed_ratio": 1.0,
     "corner_accel_m2s2": 3.4,
+    "corner_jerk_ms3": 2.0,
 }
-"""Quantities no parameter states, until :mod:`uavplan.flight.fit` estimates them."""
+"""Starting values of the quantities no parameter states; the shipped fit
+(:mod:`uavplan.flight.shipped`) overrides them."""
 
 
 def flight_params(
@@ -82,6 +85,7 @@ def flight_params(
         if k in fw:
             fw[k] = float(v)
     fit = dict(FITTED_DEFAULTS)
+    fit.update(shipped_fit("ardupilot"))
     for k, v in (fitted or {}).items():
         if k not in fit:
             raise FlightParamsError(f"flight.fitted.{k}: not a fitted quantity of ardupilot")
@@ -112,8 +116,10 @@ def flight_params(
         "return_loiter_s": fw["RTL_LOIT_TIME"] / 1000.0,
         "return_speed_ms": fw["RTL_SPEED"] / 100.0,
         "default_speed_ms": fw["WPNAV_SPEED"] / 100.0,
+        "hold_from_radius": 0.0,
         "hold_whole_s": 1.0,
         "corner_accel_m2s2": fit["corner_accel_m2s2"],
+        "corner_jerk_ms3": fit["corner_jerk_ms3"],
     }
     src = {p.name: p.source for p in PARAMETERS}
     src.update(sources or {})

@@ -10,8 +10,9 @@ Assumptions, stated once:
   lift term integrates to ``m g h`` whatever the climb profile, and is taken without
   conversion losses (it is the mechanical minimum);
 - **descent and landing**: hover power until touchdown, nothing after;
-- **stops**: hover power for the settling and the hold, at the mass after the release (the
-  mission releases on arrival, then hovers).
+- **stops**: the settling is counted with the leg at the carried mass (about a second);
+  the hold in hover power at the mass after the release (the mission releases on arrival,
+  then hovers).
 
 Every function is compiled like :mod:`uavplan.flight.phases`; ``kind`` and ``pp`` are the
 power model's family code and parameter vector (:mod:`uavplan.power.kernel`).
@@ -24,7 +25,14 @@ from numpy.typing import NDArray
 
 from uavplan._jit import jit
 from uavplan.flight.params import ACCEL, JERK, LIFTOFF_ALT, START_DELAY
-from uavplan.flight.phases import descent_s, flown_speed_ms, stop_s, takeoff_s
+from uavplan.flight.phases import (
+    descent_s,
+    effective_hold_s,
+    flown_speed_ms,
+    leg_s,
+    move_s,
+    takeoff_s,
+)
 from uavplan.flight.profile import (
     peak_speed_ms,
     ramp_distance_m,
@@ -64,13 +72,16 @@ def leg_energy_j(
     distance_m: float,
     speed_ms: float,
 ) -> float:
-    """Energy (J) of a leg from the end of the previous hold to rest on the next stop,
-    carrying total mass ``mass_kg`` (kg): the start delay in hover, two ramps and the
-    cruise, as timed by :func:`uavplan.flight.phases.leg_s`."""
+    """Energy (J) of a leg carrying total mass ``mass_kg`` (kg), from the end of the
+    previous hold until the next hold starts counting (:func:`uavplan.flight.phases.leg_s`):
+    the start delay in hover, two ramps and the cruise, then hover until the hold starts."""
     v = flown_speed_ms(fp, speed_ms)
     a, j = fp[ACCEL], fp[JERK]
     hover = power_at(kind, pp, mass_kg, 0.0)
-    e = hover * fp[START_DELAY]
+    e = hover * (
+        fp[START_DELAY]
+        + max(leg_s(fp, distance_m, speed_ms) - move_s(fp, distance_m, speed_ms), 0.0)
+    )
     if distance_m <= 0.0:
         return e
     vp = peak_speed_ms(distance_m, v, a, j)
@@ -85,9 +96,9 @@ def leg_energy_j(
 def stop_energy_j(
     fp: NDArray[np.float64], kind: int, pp: NDArray[np.float64], mass_kg: float, hold_s: float
 ) -> float:
-    """Energy (J) of a stop: hover at ``mass_kg`` (kg, after the release) for
-    :func:`uavplan.flight.phases.stop_s`."""
-    return power_at(kind, pp, mass_kg, 0.0) * stop_s(fp, hold_s)
+    """Energy (J) of a stop's hold: hover at ``mass_kg`` (kg, after the release) for
+    :func:`uavplan.flight.phases.effective_hold_s`."""
+    return power_at(kind, pp, mass_kg, 0.0) * effective_hold_s(fp, hold_s)
 
 
 @jit
@@ -110,7 +121,7 @@ def landing_energy_j(
     altitude_m: float,
     loiter_s: float,
 ) -> float:
-    """Energy (J) from rest over home to touchdown at ``mass_kg`` (kg): settling, the
+    """Energy (J) from the end of the return leg to touchdown at ``mass_kg`` (kg): the
     loiter and the descent from ``altitude_m`` (m) in hover power."""
-    t = stop_s(fp, 0.0) + max(loiter_s, 0.0) + descent_s(fp, altitude_m)
+    t = max(loiter_s, 0.0) + descent_s(fp, altitude_m)
     return power_at(kind, pp, mass_kg, 0.0) * t

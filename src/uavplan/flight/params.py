@@ -18,13 +18,15 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from uavplan.flight.errors import FlightError
+
 FLIGHT_PARAMS: dict[str, tuple[str, str]] = {
     "accel_ms2": ("m/s^2", "horizontal acceleration limit of the jerk-limited profile"),
     "jerk_ms3": ("m/s^3", "horizontal jerk limit of the profile"),
     "radius_m": ("m", "waypoint acceptance radius: a stop counts as reached inside it"),
     "speed_ratio": ("1", "flown over commanded ground speed in cruise"),
     "start_delay_s": ("s", "from the end of a hold until the next leg starts to move"),
-    "settle_s": ("s", "at a stop, from reaching the point until the hold starts counting"),
+    "settle_s": ("s", "at a stop, from reaching it until the hold starts counting"),
     "altitude_m": ("m", "cruise altitude above home"),
     "liftoff_alt_m": ("m", "altitude at which the flight clock starts (lift-off)"),
     "climb_speed_ms": ("m/s", "climb speed in the take-off"),
@@ -43,7 +45,9 @@ FLIGHT_PARAMS: dict[str, tuple[str, str]] = {
     "return_speed_ms": ("m/s", "speed of a return-to-launch leg; 0: the last commanded"),
     "default_speed_ms": ("m/s", "the firmware's mission speed when none is commanded"),
     "hold_whole_s": ("1", "1 when the firmware stores a hold as whole seconds (truncated)"),
+    "hold_from_radius": ("1", "1 when a hold counts from entering the radius, 0 from rest"),
     "corner_accel_m2s2": ("m^2/s^2", "corner speed^2 x (1/sin(half interior angle) - 1)"),
+    "corner_jerk_ms3": ("m/s^3", "jerk of the speed changes into and out of a corner"),
 }
 """Name -> (unit, meaning) of every flight-model quantity, in packing order."""
 
@@ -73,7 +77,9 @@ NAMES: tuple[str, ...] = tuple(FLIGHT_PARAMS)
     RETURN_SPEED,
     DEFAULT_SPEED,
     HOLD_WHOLE,
+    HOLD_FROM_RADIUS,
     CORNER_ACCEL,
+    CORNER_JERK,
 ) = range(len(NAMES))
 
 _POSITIVE = (
@@ -88,12 +94,21 @@ _POSITIVE = (
     "descent_speed_ms",
     "land_speed_ms",
     "corner_accel_m2s2",
+    "corner_jerk_ms3",
 )
-FITTED = ("start_delay_s", "settle_s", "takeoff_extra_s", "landing_extra_s", "speed_ratio")
+FITTED = (
+    "start_delay_s",
+    "settle_s",
+    "takeoff_extra_s",
+    "landing_extra_s",
+    "speed_ratio",
+    "corner_accel_m2s2",
+    "corner_jerk_ms3",
+)
 """Quantities no firmware parameter states; :func:`uavplan.flight.fit.fit` estimates them."""
 
 
-class FlightParamsError(ValueError):
+class FlightParamsError(FlightError):
     """Flight parameters that cannot be used; the message names the field."""
 
 

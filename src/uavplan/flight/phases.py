@@ -10,14 +10,16 @@ A delivery flight, phase by phase:
    ``tko_speed_ms`` up to ``tko_alt_low_m``, a speed rising linearly with altitude to
    ``climb_speed_ms`` at ``tko_alt_high_m``, then that speed and a jerk-limited stop at the
    top (without a graded band: a jerk-limited rest-to-rest climb), plus a fitted overhead;
-2. **leg** from rest to rest (:func:`leg_s`, :func:`arrival_s`): ``start_delay_s``, then the
+2. **leg** from rest to rest (:func:`arrival_s`, :func:`leg_s`): ``start_delay_s``, then the
    jerk-limited move of :mod:`uavplan.flight.profile` at the flown speed
    ``speed_ratio * v``; the stop counts as reached (the plan's arrival) when the vehicle
-   comes within ``radius_m``, and the vehicle is at the point when the move ends;
-3. **stop** (:func:`stop_s`): ``settle_s`` then the hold (truncated to whole seconds where
-   the firmware stores it so);
-4. **landing** (:func:`landing_s`): after the return leg's move ends at home, ``settle_s``,
-   an optional hover (``loiter_s``), then the descent: ``descent_speed_ms`` down to
+   comes within ``radius_m``; the hold starts counting ``settle_s`` after the vehicle is at
+   rest on the point (ArduCopter) or ``settle_s`` after the arrival (PX4, whose hold timer
+   starts inside the acceptance radius; ``hold_from_radius``);
+3. **stop** (:func:`effective_hold_s`): the hold, truncated to whole seconds where the
+   firmware stores it so; then the next leg starts;
+4. **landing** (:func:`landing_s`): from the end of the return leg (as :func:`leg_s`), an
+   optional hover (``loiter_s``), then the descent: ``descent_speed_ms`` down to
    ``land_alt_high_m``, a speed falling linearly with altitude to ``land_speed_ms`` at
    ``land_alt_low_m``, that speed to the ground, plus a fitted overhead (land detection and
    disarm).
@@ -40,6 +42,7 @@ from uavplan.flight.params import (
     CLIMB_JERK,
     CLIMB_SPEED,
     DESCENT_SPEED,
+    HOLD_FROM_RADIUS,
     HOLD_WHOLE,
     JERK,
     LAND_ALT_HIGH,
@@ -124,11 +127,21 @@ def arrival_s(fp: NDArray[np.float64], distance_m: float, speed_ms: float) -> fl
 
 
 @jit
-def leg_s(fp: NDArray[np.float64], distance_m: float, speed_ms: float) -> float:
+def move_s(fp: NDArray[np.float64], distance_m: float, speed_ms: float) -> float:
     """Seconds from the end of the previous hold until the vehicle is at rest on the next
     stop: the start delay and the whole rest-to-rest move."""
     v = flown_speed_ms(fp, speed_ms)
     return fp[START_DELAY] + move_time_s(distance_m, v, fp[ACCEL], fp[JERK])
+
+
+@jit
+def leg_s(fp: NDArray[np.float64], distance_m: float, speed_ms: float) -> float:
+    """Seconds from the end of the previous hold until the hold at the next stop starts
+    counting: ``settle_s`` after :func:`move_s` or, with ``hold_from_radius``, after
+    :func:`arrival_s`. The next departure is ``leg_s + effective_hold_s`` later."""
+    if fp[HOLD_FROM_RADIUS] > 0.5:
+        return arrival_s(fp, distance_m, speed_ms) + fp[SETTLE]
+    return move_s(fp, distance_m, speed_ms) + fp[SETTLE]
 
 
 @jit
@@ -139,12 +152,6 @@ def effective_hold_s(fp: NDArray[np.float64], hold_s: float) -> float:
     if fp[HOLD_WHOLE] > 0.5:
         return math.floor(h + 1e-9)
     return h
-
-
-@jit
-def stop_s(fp: NDArray[np.float64], hold_s: float) -> float:
-    """Seconds at rest on a stop: settling, then the hold (:func:`effective_hold_s`)."""
-    return fp[SETTLE] + effective_hold_s(fp, hold_s)
 
 
 @jit
@@ -162,9 +169,9 @@ def descent_s(fp: NDArray[np.float64], altitude_m: float) -> float:
 
 @jit
 def landing_s(fp: NDArray[np.float64], altitude_m: float, loiter_s: float) -> float:
-    """Seconds from the end of the return move (at rest over home) until disarm: settling,
+    """Seconds from the end of the return leg (:func:`leg_s` to home) until disarm:
     ``loiter_s`` of hover, the descent from ``altitude_m`` (m), the landing overhead."""
-    return fp[SETTLE] + max(loiter_s, 0.0) + descent_s(fp, altitude_m) + fp[LANDING_EXTRA]
+    return max(loiter_s, 0.0) + descent_s(fp, altitude_m) + fp[LANDING_EXTRA]
 
 
 @jit

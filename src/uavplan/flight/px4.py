@@ -21,6 +21,7 @@ from collections.abc import Mapping
 
 from uavplan.flight.firmware import FirmwareParam
 from uavplan.flight.params import FlightParams, FlightParamsError
+from uavplan.flight.shipped import shipped_fit
 
 _REF = "https://docs.px4.io/main/en/advanced_config/parameter_reference.html"
 _JERK = "https://docs.px4.io/main/en/config_mc/mc_jerk_limited_type_trajectory.html"
@@ -88,8 +89,10 @@ FITTED_DEFAULTS: dict[str, float] = {
     "landing_extra_s": 10.0,
     "speed_ratio": 0.99,
     "corner_accel_m2s2": 3.0,
+    "corner_jerk_ms3": 8.0,
 }
-"""Quantities no parameter states, until :mod:`uavplan.flight.fit` estimates them."""
+"""Starting values of the quantities no parameter states; the shipped fit
+(:mod:`uavplan.flight.shipped`) overrides them."""
 
 
 def flight_params(
@@ -106,6 +109,7 @@ def flight_params(
         if k in fw and v is not None:
             fw[k] = float(v)
     fit = dict(FITTED_DEFAULTS)
+    fit.update(shipped_fit("px4"))
     for k, v in (fitted or {}).items():
         if k not in fit:
             raise FlightParamsError(f"flight.fitted.{k}: not a fitted quantity of px4")
@@ -134,8 +138,10 @@ def flight_params(
         "return_loiter_s": max(fw["RTL_LAND_DELAY"], 0.0),
         "return_speed_ms": fw["MPC_XY_CRUISE"],
         "default_speed_ms": fw["MPC_XY_CRUISE"],
+        "hold_from_radius": 1.0,
         "hold_whole_s": 0.0,
         "corner_accel_m2s2": fit["corner_accel_m2s2"],
+        "corner_jerk_ms3": fit["corner_jerk_ms3"],
     }
     src = {p.name: p.source for p in PARAMETERS}
     src.update(sources or {})

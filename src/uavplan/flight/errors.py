@@ -1,0 +1,8 @@
+"""The one error type of the flight package: bad input, reported as one line naming the file
+or field (the command line prints it and exits with status 2)."""
+
+from __future__ import annotations
+
+
+class FlightError(ValueError):
+    """Bad flight-model input: parameters, missions, traces or fits."""
