@@ -42,6 +42,7 @@ BOUNDS: dict[str, tuple[float, float]] = {
     "speed_ratio": (0.9, 1.1),
     "corner_accel_m2s2": (0.3, 30.0),
     "corner_jerk_ms3": (0.2, 20.0),
+    "speed_carry_s": (0.0, 30.0),
 }
 """Search interval of each fitted quantity (units as in ``FLIGHT_PARAMS``)."""
 SWEEPS = 4
@@ -190,6 +191,18 @@ def residuals(pred: Events, flown: Events) -> list[float]:
     return out
 
 
+def _has_carried_speed(f: Flight) -> bool:
+    """Whether a speed changes between two waypoints (a leg planned at the old speed)."""
+    prev = None
+    for a, b in zip(f.steps, f.steps[1:], strict=False):
+        if a.kind == "waypoint" and b.kind == "waypoint" and prev is not None:
+            if b.speed_ms != a.speed_ms:
+                return True
+        if a.kind == "waypoint":
+            prev = a
+    return False
+
+
 def _has_corner(f: Flight) -> bool:
     return any(not s.stop for s in f.flown.steps)
 
@@ -275,6 +288,8 @@ def fit(flights: Sequence[Flight], start: Mapping[str, float] | None = None) -> 
         current["corner_accel_m2s2"] = corner_c
     if not any(_has_corner(f) for f in flights):
         names = [k for k in names if not k.startswith("corner_")]
+    if fw != "ardupilot" or not any(_has_carried_speed(f) for f in flights):
+        names = [k for k in names if k != "speed_carry_s"]
 
     def cost(values: Mapping[str, float]) -> float:
         total = 0.0

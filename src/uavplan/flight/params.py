@@ -48,6 +48,7 @@ FLIGHT_PARAMS: dict[str, tuple[str, str]] = {
     "hold_from_radius": ("1", "1 when a hold counts from entering the radius, 0 from rest"),
     "corner_accel_m2s2": ("m^2/s^2", "corner speed^2 x (1/sin(half interior angle) - 1)"),
     "corner_jerk_ms3": ("m/s^3", "jerk of the speed changes into and out of a corner"),
+    "speed_carry_s": ("s", "a new speed takes hold this long into a leg planned ahead; 0: at once"),
 }
 """Name -> (unit, meaning) of every flight-model quantity, in packing order."""
 
@@ -80,6 +81,7 @@ NAMES: tuple[str, ...] = tuple(FLIGHT_PARAMS)
     HOLD_FROM_RADIUS,
     CORNER_ACCEL,
     CORNER_JERK,
+    SPEED_CARRY,
 ) = range(len(NAMES))
 
 _POSITIVE = (
@@ -104,6 +106,7 @@ FITTED = (
     "speed_ratio",
     "corner_accel_m2s2",
     "corner_jerk_ms3",
+    "speed_carry_s",
 )
 """Quantities no firmware parameter states; :func:`uavplan.flight.fit.fit` estimates them."""
 

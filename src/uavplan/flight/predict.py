@@ -16,6 +16,12 @@ Speeds follow the firmware: a leg flies the last ``DO_CHANGE_SPEED`` before its 
 commanded by a ``DO_CHANGE_SPEED`` directly before it, else ``WPNAV_SPEED``, then hovers
 ``RTL_LOIT_TIME``; a PX4 Return flies ``MPC_XY_CRUISE`` and hovers ``RTL_LAND_DELAY``; a
 ``NAV_LAND`` lands where it is without a hover.
+
+ArduCopter plans the leg to a waypoint while the waypoint before it is still active, at the
+speed then in effect; a ``DO_CHANGE_SPEED`` between two waypoints takes hold only
+``speed_carry_s`` (fitted) after the new leg starts (:func:`carried_transit_s`). A loiter
+between them (the release-then-hover missions ``uavplan export`` writes) avoids this: the
+leg after a loiter is planned at the new speed.
 """
 
 from __future__ import annotations
@@ -83,6 +89,34 @@ def transit_s(
     return total, max(arrive, 0.0)
 
 
+def carried_transit_s(
+    length_m: float,
+    u: float,
+    v_prev: float,
+    v: float,
+    w: float,
+    a: float,
+    j: float,
+    j_corner: float,
+    radius_m: float,
+    carry_s: float,
+) -> tuple[float, float] | None:
+    """(duration, arrival) in seconds of a leg that the firmware planned at the previous
+    leg's speed ``v_prev`` (m/s) and that takes the new speed ``v`` only ``carry_s`` seconds
+    after it starts: entered at ``u``, toward ``v_prev``, then from ``v_prev`` to ``v``, left
+    at ``w``. None when the leg is too short for that (then :func:`transit_s` applies)."""
+    j_in = j_corner if u > 0 else j
+    t_a = ramp_time_s(abs(v_prev - u), a, j_in)
+    if carry_s <= t_a:
+        return None
+    d_a = _ramp_dist(u, v_prev, a, j_in) + v_prev * (carry_s - t_a)
+    rest = length_m - d_a
+    if rest <= _ramp_dist(v_prev, v, a, j) + _ramp_dist(v, w, a, j_corner if w > 0 else j):
+        return None
+    dur, arr = transit_s(rest, v_prev, v, w, a, j, radius_m, j_corner)
+    return carry_s + dur, carry_s + arr
+
+
 def corner_speed_ms(
     fp: FlightParams,
     pin: tuple[float, float],
@@ -138,6 +172,7 @@ def predict(steps: Sequence[Step], fp: FlightParams) -> Events:
     out: list[StopEvent] = []
     home = landed = math.nan
     alt = st[0].alt_m
+    prev_speed: float | None = None
     for k, s in enumerate(st[1:], start=1):
         here = (s.x_m, s.y_m)
         alt = s.alt_m if s.alt_m > 0 else alt
@@ -155,11 +190,17 @@ def predict(steps: Sequence[Step], fp: FlightParams) -> Events:
         stop = is_stop(st, k)
         v = _leg_speed(fp, s)
         hold = phases.effective_hold_s(p, s.hold_s)
+        carried = (
+            vals["speed_carry_s"] > 0
+            and st[k - 1].kind == "waypoint"
+            and prev_speed is not None
+            and abs(prev_speed - v) > 1e-9
+        )
         if length < SAME_PLACE_M:
             arrive = t
             depart = t + hold
             exit_speed = 0.0
-        elif at_rest and stop:
+        elif at_rest and stop and not carried:
             arrive = t + phases.arrival_s(p, length, v)
             depart = t + phases.leg_s(p, length, v) + hold
             exit_speed = 0.0
@@ -171,9 +212,23 @@ def predict(steps: Sequence[Step], fp: FlightParams) -> Events:
                 exit_speed = corner_speed_ms(
                     fp, pos, here, (n.x_m, n.y_m), v * ratio, _leg_speed(fp, n) * ratio
                 )
-            dur, arr = transit_s(
-                length, entry, v * ratio, exit_speed, a, j, r, vals["corner_jerk_ms3"]
-            )
+            jc = vals["corner_jerk_ms3"]
+            timing = None
+            if carried:
+                assert prev_speed is not None
+                timing = carried_transit_s(
+                    length,
+                    entry,
+                    prev_speed * ratio,
+                    v * ratio,
+                    exit_speed,
+                    a,
+                    j,
+                    jc,
+                    r,
+                    vals["speed_carry_s"],
+                )
+            dur, arr = timing or transit_s(length, entry, v * ratio, exit_speed, a, j, r, jc)
             arrive = start + arr
             if not stop:
                 depart = start + dur
@@ -182,6 +237,8 @@ def predict(steps: Sequence[Step], fp: FlightParams) -> Events:
             else:
                 depart = start + dur + vals["settle_s"] + hold
         out.append(StopEvent(s.seq, s.kind, arrive, depart, stop))
+        if length >= SAME_PLACE_M:
+            prev_speed = v
         t, pos, at_rest, entry = depart, here, stop, exit_speed
     return Events(takeoff, tuple(out), home, landed)
 

@@ -90,6 +90,7 @@ FITTED_DEFAULTS: dict[str, float] = {
     "speed_ratio": 0.99,
     "corner_accel_m2s2": 3.0,
     "corner_jerk_ms3": 8.0,
+    "speed_carry_s": 0.0,
 }
 """Starting values of the quantities no parameter states; the shipped fit
 (:mod:`uavplan.flight.shipped`) overrides them."""
@@ -142,6 +143,7 @@ def flight_params(
         "hold_whole_s": 0.0,
         "corner_accel_m2s2": fit["corner_accel_m2s2"],
         "corner_jerk_ms3": fit["corner_jerk_ms3"],
+        "speed_carry_s": fit["speed_carry_s"],
     }
     src = {p.name: p.source for p in PARAMETERS}
     src.update(sources or {})
