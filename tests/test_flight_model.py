@@ -159,7 +159,7 @@ def test_leg_energy_integrates_power_over_the_profile(m: float, length: float, v
 def test_leg_energy_tends_to_cruise_energy_with_instant_acceleration() -> None:
     fp = (
         default_params("ardupilot")
-        .with_values(accel_ms2=1e4, jerk_ms3=1e6, start_delay_s=0.0)
+        .with_values(accel_ms2=1e4, jerk_ms3=1e6, start_delay_s=0.0, settle_s=0.0, speed_ratio=1.0)
         .packed()
     )
     e = energy.leg_energy_j(fp, QUAD.kind, QUAD.params, 1.5, 1000.0, 8.0)
