@@ -51,7 +51,7 @@ def test_import_then_export_keeps_the_positions(tmp_path: Path) -> None:
     assert main(["import-plan", str(SAMPLE), "--requests", str(REQUESTS), "-o", str(out)]) == 0
     problem = uavplan.load_problem(out)
     plan = uavplan.solve(problem, "exact")
-    again = qgc.read_plan(qgc.to_plan_dict(plan, MissionOptions()))
+    again = qgc.read_plan(qgc.to_plan_dict(plan, MissionOptions(release="none")))
     sample = qgc.load_plan_file(SAMPLE)
     assert again.home[:2] == sample.home[:2]
     placed = {(round(w.lat, 7), round(w.lon, 7)) for w in sample.waypoints}

@@ -3,6 +3,7 @@ readers: MAVSDK 4's QGroundControl importer and pymavlink's waypoint loader."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import time
@@ -135,28 +136,68 @@ def test_mission_items_follow_the_plan(campus: Problem) -> None:
     assert [it.seq for it in items] == list(range(len(items)))
     assert items[0].command == mi.MAV_CMD_NAV_TAKEOFF and items[0].current == 1
     assert all(it.current == 0 for it in items[1:])
-    assert items[-1].command == mi.MAV_CMD_NAV_RETURN_TO_LAUNCH
-    wps = [it for it in items if it.command == mi.MAV_CMD_NAV_WAYPOINT]
+    # the return: a mission leg to the depot at the planned speed, then a landing there
+    assert [it.command for it in items[-3:]] == [
+        mi.MAV_CMD_DO_CHANGE_SPEED,
+        mi.MAV_CMD_NAV_WAYPOINT,
+        mi.MAV_CMD_NAV_LAND,
+    ]
+    assert items[-3].param2 == plan.legs[-1].speed_ms
+    depot = (round(campus.depot.lat * 1e7), round(campus.depot.lon * 1e7))  # type: ignore[operator]
+    assert (items[-2].x, items[-2].y) == depot == (items[-1].x, items[-1].y)
+    assert items[-1].z == 0.0 and items[-2].param1 == 0.0
+    assert not any(it.command == mi.MAV_CMD_NAV_RETURN_TO_LAUNCH for it in items)
+    wps = [it for it in items if it.command == mi.MAV_CMD_NAV_WAYPOINT][:-1]
     assert len(wps) == len(plan.stops)
     by_id = {w.id: w for w in campus.waypoints}
+    bays = {b.id: b for b in campus.payload_bays}
     for it, stop in zip(wps, plan.stops, strict=True):
         w = by_id[stop.id]
         assert w.lat is not None and w.lon is not None
         assert (it.x, it.y) == (round(w.lat * 1e7), round(w.lon * 1e7))
         assert it.frame == mi.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT and it.z == 40.0
-        assert it.param1 == max(stop.service_s, 2.0)
+        # arrive with a zero hold, release, then hover at the same place
+        assert it.param1 == 0.0
+        k = items.index(it)
+        action, loiter = items[k + 1], items[k + 2]
+        assert loiter.command == mi.MAV_CMD_NAV_LOITER_TIME
+        assert (loiter.x, loiter.y, loiter.z) == (it.x, it.y, it.z)
+        assert loiter.param1 == max(stop.service_s, 2.0)
+        if stop.payload_kg > 0:  # this parcel's own bay opens
+            assert w.bay is not None
+            assert (action.command, action.param1, action.param2) == (
+                mi.MAV_CMD_DO_SET_SERVO,
+                bays[w.bay].channel,
+                bays[w.bay].pwm,
+            )
+        else:  # the pickup: the gripper grabs
+            assert (action.command, action.param2) == (
+                mi.MAV_CMD_DO_GRIPPER,
+                mi.GRIPPER_ACTION_GRAB,
+            )
     # one DO_CHANGE_SPEED before each leg, with that leg's planned speed
     speeds = [it.param2 for it in items if it.command == mi.MAV_CMD_DO_CHANGE_SPEED]
     assert speeds == [leg.speed_ms for leg in plan.legs]
     for k, it in enumerate(items):
-        if it.command in (mi.MAV_CMD_NAV_WAYPOINT, mi.MAV_CMD_NAV_RETURN_TO_LAUNCH):
+        if it.command == mi.MAV_CMD_NAV_WAYPOINT:
             assert items[k - 1].command == mi.MAV_CMD_DO_CHANGE_SPEED
-    # a release after each delivery, a grab after the pickup
-    grips = [it for it in items if it.command == mi.MAV_CMD_DO_GRIPPER]
-    deliveries = [s for s in plan.stops if s.payload_kg > 0]
-    pickups = [s for s in plan.stops if s.payload_kg < 0]
-    assert sum(g.param2 == mi.GRIPPER_ACTION_RELEASE for g in grips) == len(deliveries)
-    assert sum(g.param2 == mi.GRIPPER_ACTION_GRAB for g in grips) == len(pickups)
+    # every servo opens once
+    servos = [it.param1 for it in items if it.command == mi.MAV_CMD_DO_SET_SERVO]
+    assert len(servos) == len(set(servos)) == sum(s.payload_kg > 0 for s in plan.stops)
+
+
+def test_hover_rounds_up_to_whole_seconds_for_ardupilot(campus: Problem) -> None:
+    wps = tuple(dataclasses.replace(w, service_s=12.3) for w in campus.waypoints)
+    plan = campus_plan(campus.replace(waypoints=wps))
+    for firmware, want in (("ardupilot", 13.0), ("px4", 12.3)):
+        items = mi.mission_items(plan, MissionOptions(firmware=firmware))
+        loiters = {it.param1 for it in items if it.command == mi.MAV_CMD_NAV_LOITER_TIME}
+        assert loiters and all(x == pytest.approx(want) for x in loiters)
+
+
+def _without_bays(problem: Problem) -> Problem:
+    wps = tuple(dataclasses.replace(w, bay=None) for w in problem.waypoints)
+    return problem.replace(waypoints=wps, payload_bays=())
 
 
 @pytest.mark.parametrize(
@@ -169,9 +210,19 @@ def test_mission_items_follow_the_plan(campus: Problem) -> None:
     ],
 )
 def test_release_actions(campus: Problem, release: str, command: int | None) -> None:
-    plan = campus_plan(campus)
-    items = mi.mission_items(plan, MissionOptions(release=release))
+    """Without bays, one gripper or servo cannot release several parcels: refused. A winch
+    delivers at each stop; a single delivery may use any release."""
+    bare = _without_bays(campus)
+    plan = campus_plan(bare)
+    options = MissionOptions(release=release)
     deliveries = sum(1 for s in plan.stops if s.payload_kg > 0)
+    assert deliveries > 1
+    if release in ("gripper", "servo"):
+        with pytest.raises(FormatError, match=f"--release {release}: {deliveries} deliveries"):
+            mi.mission_items(plan, options)
+        plan = uavplan.evaluate(bare, ["kings-college"], [8.0, 8.0])
+        deliveries = 1
+    items = mi.mission_items(plan, options)
     actions = [
         it
         for it in items
@@ -188,6 +239,49 @@ def test_release_actions(campus: Problem, release: str, command: int | None) -> 
         assert len(released) == deliveries
     if release == "winch":
         assert all(a.param2 == mi.WINCH_DELIVER for a in actions)
+
+
+def test_bays_must_each_hold_one_parcel(campus: Problem) -> None:
+    wps = list(campus.waypoints)
+    deliveries = [i for i, w in enumerate(wps) if w.payload_kg > 0]
+    a, b = deliveries[:2]
+    wps[b] = dataclasses.replace(wps[b], bay=wps[a].bay)
+    shared = campus.replace(waypoints=tuple(wps))
+    with pytest.raises(FormatError, match="holds one parcel"):
+        mi.mission_items(campus_plan_all(shared), MissionOptions())
+    fewer = campus.replace(
+        waypoints=tuple(dataclasses.replace(w, bay=None) for w in campus.waypoints),
+        payload_bays=campus.payload_bays[:2],
+    )
+    with pytest.raises(FormatError, match="7 deliveries in the plan but 2 bays"):
+        mi.mission_items(campus_plan_all(fewer), MissionOptions())
+    # a plan that skips the deliveries sharing a bay is fine
+    full = campus_plan_all(shared)
+    keep = [i for i in full.order if i != shared.waypoints[b].id]
+    plan = uavplan.evaluate(shared, keep, [8.0] * (len(keep) + 1))
+    assert plan.feasible and mi.mission_items(plan, MissionOptions())
+
+
+def campus_plan_all(problem: Problem) -> Plan:
+    """The stored optimal plan of the campus example (every waypoint)."""
+    doc = json.loads((DATA / "golden" / "campus_deliveries.plan.json").read_text())
+    return uavplan.evaluate(problem, doc["order"], doc["speeds_ms"])
+
+
+def test_bays_in_the_problem_file_are_checked() -> None:
+    doc = json.loads((EXAMPLES / "campus_deliveries.json").read_text())
+    doc["waypoints"][0]["bay"] = "nope"
+    with pytest.raises(uavplan.ProblemError, match=r"waypoints\[0\]\.bay: unknown bay 'nope'"):
+        uavplan.problem_from_dict(doc)
+    doc = json.loads((EXAMPLES / "campus_deliveries.json").read_text())
+    doc["payload_bays"][0] = {"id": "x", "servo": 9}
+    with pytest.raises(uavplan.ProblemError, match=r"payload_bays\[0\]\.pwm: missing"):
+        uavplan.problem_from_dict(doc)
+    # and they survive a round trip through the problem's JSON form
+    problem = uavplan.load_problem(EXAMPLES / "campus_deliveries.json")
+    again = uavplan.problem_from_dict(problem.to_dict())
+    assert again.payload_bays == problem.payload_bays
+    assert [w.bay for w in again.waypoints] == [w.bay for w in problem.waypoints]
 
 
 def test_qgc_export_is_accepted_by_mavsdk(
@@ -265,7 +359,7 @@ def _load_wpl(path: Path) -> list[Any]:
 
 def test_wpl_round_trips_through_pymavlink(campus: Problem, tmp_path: Path) -> None:
     plan = campus_plan(campus)
-    options = MissionOptions(home_alt_m=12.5)
+    options = MissionOptions(home_alt_m=12.5, firmware="ardupilot")  # WPL is ArduPilot's
     out = tmp_path / "campus.waypoints"
     assert (
         main(
@@ -312,10 +406,17 @@ def test_wpl_and_qgc_round_trip_random_plans(problem: Problem, data: st.DataObje
     plan = uavplan.evaluate(problem, order, speeds)
     release = data.draw(st.sampled_from(["gripper", "winch", "servo", "none"]))
     options = MissionOptions(
-        origin=ORIGIN, release=release, altitude_m=data.draw(st.sampled_from([10.0, 30.0, 120.5]))
+        origin=ORIGIN,
+        release=release,
+        altitude_m=data.draw(st.sampled_from([10.0, 30.0, 120.5])),
+        firmware="ardupilot",
     )
     if not plan.feasible:
         with pytest.raises(FormatError, match="infeasible"):
+            mi.mission_items(plan, options)
+        return
+    if release in ("gripper", "servo") and sum(s.payload_kg > 0 for s in plan.stops) > 1:
+        with pytest.raises(FormatError, match="releases only once"):
             mi.mission_items(plan, options)
         return
     items = mi.mission_items(plan, options)
@@ -331,29 +432,29 @@ def test_wpl_and_qgc_round_trip_random_plans(problem: Problem, data: st.DataObje
     contents = qgc.read_plan(doc)
     assert [w.seq for w in contents.waypoints] == [
         it.seq + 1 for it in items if it.command == mi.MAV_CMD_NAV_WAYPOINT
-    ]
+    ][:-1]  # the last NAV_WAYPOINT is the depot, before the landing
 
 
 def test_mavlink_export_json(
     campus: Problem, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     plan = campus_plan(campus)
-    assert (
-        main(
-            [
-                "export",
-                str(_plan_json(plan, tmp_path)),
-                "--problem",
-                str(EXAMPLES / "campus_deliveries.json"),
-                "-f",
-                "mavlink",
-            ]
-        )
-        == 0
-    )
+    args = [
+        "export",
+        str(_plan_json(plan, tmp_path)),
+        "--problem",
+        str(EXAMPLES / "campus_deliveries.json"),
+        "-f",
+        "mavlink",
+    ]
+    # the list differs by firmware: without --firmware it is refused
+    assert main(args) == 2
+    assert "--firmware: -f mavlink needs px4 or ardupilot" in capsys.readouterr().err
+    assert main([*args, "--firmware", "px4"]) == 0
     doc = json.loads(capsys.readouterr().out)
-    ours = mi.mission_items(plan, MissionOptions())
-    assert len(doc) == len(ours)
+    assert doc["firmware"] == "px4" and doc["autopilot"] == 12 and doc["home_item"] is False
+    ours = mi.mission_items(plan, MissionOptions(firmware="px4"))
+    assert len(doc["items"]) == len(ours)
     fields = {
         "seq",
         "frame",
@@ -369,30 +470,35 @@ def test_mavlink_export_json(
         "z",
         "mission_type",
     }
-    for d, it in zip(doc, ours, strict=True):
+    for d, it in zip(doc["items"], ours, strict=True):
         assert set(d) == fields
         assert d["command"] == it.command and d["x"] == it.x and isinstance(d["x"], int)
         assert d["param4"] is None if math.isnan(it.param4) else d["param4"] == it.param4
+    assert doc["items"][0]["command"] == 22  # PX4: the take-off first, no home
     # ArduPilot: home first, at seq 0
-    assert (
-        main(
-            [
-                "export",
-                str(_plan_json(plan, tmp_path)),
-                "--problem",
-                str(EXAMPLES / "campus_deliveries.json"),
-                "-f",
-                "mavlink",
-                "--firmware",
-                "ardupilot",
-            ]
-        )
-        == 0
-    )
+    assert main([*args, "--firmware", "ardupilot"]) == 0
     ardu = json.loads(capsys.readouterr().out)
-    assert len(ardu) == len(ours) + 1
-    assert ardu[0]["frame"] == 0 and ardu[0]["command"] == 16 and ardu[1]["command"] == 22
-    assert [d["seq"] for d in ardu] == list(range(len(ardu)))
+    assert ardu["firmware"] == "ardupilot" and ardu["home_item"] is True
+    items = ardu["items"]
+    assert len(items) == len(ours) + 1
+    assert items[0]["frame"] == 0 and items[0]["command"] == 16 and items[1]["command"] == 22
+    assert [d["seq"] for d in items] == list(range(len(items)))
+    # the mission reader used by the flight model takes either form back
+    from uavplan.flight.missions import read_mission
+
+    for name, text in (("px4.json", json.dumps(doc)), ("ap.json", json.dumps(ardu))):
+        (tmp_path / name).write_text(text)
+        m = read_mission(tmp_path / name)
+        assert m.has_home_item == (name == "ap.json")
+        assert m.home == pytest.approx((campus.depot.lat, campus.depot.lon))
+
+
+def test_wpl_is_ardupilot_only(campus: Problem, tmp_path: Path) -> None:
+    plan = campus_plan(campus)
+    with pytest.raises(FormatError, match="WPL file is ArduPilot's"):
+        wpl.to_wpl_text(plan, MissionOptions(firmware="px4"))
+    text = wpl.to_wpl_text(plan, MissionOptions(firmware=None))
+    assert text.splitlines()[1].split("\t")[3] == "16"  # home at seq 0
 
 
 def _rounded(x: Any) -> Any:
@@ -430,7 +536,17 @@ def test_local_frame_without_origin_is_refused(
     out = tmp_path / "x.plan"
     for fmt in ("qgc", "wpl", "mavlink", "geojson"):
         assert (
-            main(["export", str(EXAMPLES / "five_stops_local.json"), "-f", fmt, "-o", str(out)])
+            main(
+                [
+                    "export",
+                    str(EXAMPLES / "five_stops_local.json"),
+                    "-f",
+                    fmt,
+                    "-o",
+                    str(out),
+                    *(["--firmware", "px4"] if fmt == "mavlink" else []),
+                ]
+            )
             == 2
         )
         err = capsys.readouterr().err
@@ -447,6 +563,8 @@ def test_local_frame_without_origin_is_refused(
         (["--origin", "north"], "--origin"),
         (["-f", "kml"], "--format: unknown 'kml'"),
         (["-f", "png"], "-o"),
+        (["-f", "wpl", "--firmware", "px4"], "WPL file is ArduPilot's"),
+        (["-f", "mavlink"], "--firmware: -f mavlink needs"),
     ],
 )
 def test_bad_export_options(

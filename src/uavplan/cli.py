@@ -260,7 +260,14 @@ def export_cmd(
     release: Annotated[
         str, typer.Option("--release", help="Payload release: gripper, winch, servo or none.")
     ] = "gripper",
-    firmware: Annotated[str, typer.Option("--firmware", help="px4 or ardupilot.")] = "px4",
+    firmware: Annotated[
+        str | None,
+        typer.Option(
+            "--firmware",
+            help="px4 or ardupilot; default from the format (wpl: ardupilot, qgc: px4;"
+            " mavlink: required).",
+        ),
+    ] = None,
     vehicle: Annotated[
         str, typer.Option("--vehicle", help="MAV_TYPE name, e.g. quadrotor, hexarotor.")
     ] = "quadrotor",

@@ -19,6 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from uavplan import geo
+from uavplan.bays import BayError, PayloadBay, bays_from_json, check_bay_refs
 from uavplan.power.models import KernelPowerModel
 from uavplan.power.profiles import ProfileError, load_profile
 
@@ -40,6 +41,7 @@ class Waypoint:
     app: the user application that asked for the visit.
     service_s: hover time at the waypoint, seconds (costs hover energy).
     lat, lon: WGS84 position (degrees) when the problem was given in WGS84.
+    bay: the payload bay its parcel sits in (:mod:`uavplan.bays`), if the problem lists bays.
     """
 
     id: str
@@ -51,6 +53,7 @@ class Waypoint:
     service_s: float = 0.0
     lat: float | None = None
     lon: float | None = None
+    bay: str | None = None
 
 
 @dataclass(frozen=True)
@@ -113,7 +116,8 @@ class Problem:
 
     ``frame`` is ``"wgs84"`` when positions were given as latitude/longitude, ``"local"``
     for x_m/y_m. ``distances_m`` is the (n+1) x (n+1) matrix of straight-line distances,
-    index 0 the depot and i the i-th waypoint (read-only).
+    index 0 the depot and i the i-th waypoint (read-only). ``payload_bays`` lists the
+    drone's payload bays (:mod:`uavplan.bays`), empty if the problem gives none.
     """
 
     name: str
@@ -121,6 +125,7 @@ class Problem:
     waypoints: tuple[Waypoint, ...]
     drone: Drone
     frame: str = "local"
+    payload_bays: tuple[PayloadBay, ...] = ()
     distances_m: NDArray[np.float64] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -182,8 +187,13 @@ class Problem:
             }
             if w.service_s:
                 item["service_s"] = w.service_s
+            if w.bay is not None:
+                item["bay"] = w.bay
             wps.append(item)
-        return {"name": self.name, "depot": depot, "waypoints": wps, "drone": drone}
+        doc: dict[str, Any] = {"name": self.name, "depot": depot, "waypoints": wps, "drone": drone}
+        if self.payload_bays:
+            doc["payload_bays"] = [b.to_dict() for b in self.payload_bays]
+        return doc
 
 
 # ---------------------------------------------------------------------------------------
@@ -213,6 +223,10 @@ def validate(problem: Problem) -> None:
             raise ProblemError(f"{where}.service_s: must be >= 0 seconds, got {w.service_s:g}")
         if not w.app:
             raise ProblemError(f"{where}.app: must be a non-empty string")
+    try:
+        check_bay_refs(problem.payload_bays, [(w.id, w.bay) for w in problem.waypoints])
+    except BayError as exc:
+        raise ProblemError(str(exc)) from None
     for name in (
         "empty_mass_kg",
         "max_takeoff_mass_kg",
@@ -281,8 +295,8 @@ def _finite(x: float, where: str) -> None:
 # ---------------------------------------------------------------------------------------
 # Reading problem JSON.
 
-_TOP = {"name", "depot", "waypoints", "drone", "description"}
-_WP = {"id", "lat", "lon", "x_m", "y_m", "payload_kg", "deadline_s", "app", "service_s"}
+_TOP = {"name", "depot", "waypoints", "drone", "description", "payload_bays"}
+_WP = {"id", "lat", "lon", "x_m", "y_m", "payload_kg", "deadline_s", "app", "service_s", "bay"}
 _DRONE = {
     "profile",
     "empty_mass_kg",
@@ -454,13 +468,32 @@ def problem_from_dict(data: Any, default_name: str = "problem") -> Problem:
                 service_s=_number(obj, "service_s", where, 0.0),
                 lat=lat,
                 lon=lon,
+                bay=_bay_ref(obj, where),
             )
         )
     if frame == "local":
         depot = Depot(0.0, 0.0)
+    try:
+        bays = bays_from_json(top["payload_bays"]) if "payload_bays" in top else ()
+    except BayError as exc:
+        raise ProblemError(str(exc)) from None
     return Problem(
-        name=name, depot=depot, waypoints=tuple(wps), drone=resolve_drone(top["drone"]), frame=frame
+        name=name,
+        depot=depot,
+        waypoints=tuple(wps),
+        drone=resolve_drone(top["drone"]),
+        frame=frame,
+        payload_bays=bays,
     )
+
+
+def _bay_ref(obj: Mapping[str, Any], where: str) -> str | None:
+    if "bay" not in obj:
+        return None
+    x = obj["bay"]
+    if not isinstance(x, str) or not x:
+        raise ProblemError(f"{where}.bay: must be a bay id (a non-empty string), got {x!r}")
+    return x
 
 
 def load_problem(path: str | Path) -> Problem:

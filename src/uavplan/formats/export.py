@@ -21,6 +21,8 @@ TEXT_FORMATS = ("qgc", "wpl", "mavlink", "geojson")
 def render_text(plan: Plan, fmt: str, options: MissionOptions, *, show_tiles: bool = True) -> str:
     """The file text of ``plan`` in a text format (``qgc``, ``wpl``, ``mavlink``, ``geojson``,
     ``html``). Raises :class:`FormatError` for an unknown format."""
+    if fmt in ("qgc", "wpl", "mavlink"):
+        options = options.for_format(fmt)
     if fmt == "qgc":
         from uavplan.formats.qgc import to_plan_text
 
@@ -71,6 +73,8 @@ def export(
 
         write_png(plan, output)
         return None
+    if fmt in ("qgc", "wpl", "mavlink"):
+        options = options.for_format(fmt)
     text = render_text(plan, fmt, options, show_tiles=show_tiles)
     if output is None:
         if fmt not in TEXT_FORMATS:

@@ -4,15 +4,27 @@ written from, and the items an on-board service uploads.
 The mission, item by item:
 
 1. ``NAV_TAKEOFF`` at the depot to the cruise altitude;
-2. for each stop, in planned order: ``DO_CHANGE_SPEED`` to that leg's planned ground speed,
-   ``NAV_WAYPOINT`` at the stop holding (param1) ``max(service_s, min_hold_s)`` seconds, and
-   at a delivery the payload-release action (``DO_GRIPPER`` release, ``DO_WINCH`` deliver or
-   ``DO_SET_SERVO``; at a pickup with a gripper, ``DO_GRIPPER`` grab);
-3. ``DO_CHANGE_SPEED`` to the return leg's speed, then ``NAV_RETURN_TO_LAUNCH``.
+2. for each stop, in planned order: ``DO_CHANGE_SPEED`` to that leg's planned ground speed;
+   ``NAV_WAYPOINT`` at the stop with a zero hold; at a delivery the release of that parcel's
+   payload bay (``DO_SET_SERVO`` for a servo bay, ``DO_GRIPPER`` release for a gripper bay;
+   without bays the ``--release`` action: ``DO_GRIPPER``, ``DO_WINCH`` deliver or
+   ``DO_SET_SERVO``), at a pickup with a gripper ``DO_GRIPPER`` grab; then
+   ``NAV_LOITER_TIME`` at the same place for the stop's hover, ``max(service_s,
+   min_hold_s)``, rounded up to whole seconds for ArduPilot (which stores it so). The
+   autopilot brakes to a stop at the waypoint because the next navigation item is at the
+   same place, runs the release on arrival, then hovers: the parcel leaves in the hover;
+3. the return: ``DO_CHANGE_SPEED`` to the return leg's planned speed, ``NAV_WAYPOINT`` at the
+   depot (zero hold), ``NAV_LAND`` at the depot. A mission leg keeps the planned speed on
+   both firmwares; ``NAV_RETURN_TO_LAUNCH`` would hand over to the firmware's return mode,
+   which flies its own speed (PX4: ``MPC_XY_CRUISE``) and altitude (``RTL_RETURN_ALT``).
 
 Positions are integers, degrees x 1e7 (``x`` latitude, ``y`` longitude); ``z`` is metres above
 home. Navigation items use ``MAV_FRAME_GLOBAL_RELATIVE_ALT_INT``, commands
 ``MAV_FRAME_MISSION``. NaN in a param means "unchanged / autopilot default" (yaw).
+
+The list is firmware-specific: ArduPilot's begins with home at seq 0 (:func:`upload_items`),
+PX4's with the take-off. Every writer resolves the firmware first
+(:meth:`~uavplan.formats.mission.MissionOptions.for_format`).
 """
 
 from __future__ import annotations
@@ -21,8 +33,9 @@ import math
 from dataclasses import asdict, dataclass, replace
 from typing import Any
 
+from uavplan.bays import PayloadBay
 from uavplan.formats import FormatError
-from uavplan.formats.mission import MissionOptions, Positions, wgs84_positions
+from uavplan.formats.mission import FIRMWARES, MissionOptions, Positions, wgs84_positions
 from uavplan.schedule import Plan
 
 # MAVLink numbers (common.xml); tests check them against pymavlink's constants.
@@ -31,7 +44,9 @@ MAV_FRAME_MISSION = 2
 MAV_FRAME_GLOBAL_RELATIVE_ALT = 3
 MAV_FRAME_GLOBAL_RELATIVE_ALT_INT = 6
 MAV_CMD_NAV_WAYPOINT = 16
+MAV_CMD_NAV_LOITER_TIME = 19
 MAV_CMD_NAV_RETURN_TO_LAUNCH = 20
+MAV_CMD_NAV_LAND = 21
 MAV_CMD_NAV_TAKEOFF = 22
 MAV_CMD_DO_CHANGE_SPEED = 178
 MAV_CMD_DO_SET_SERVO = 183
@@ -42,11 +57,21 @@ GRIPPER_ACTION_GRAB = 1
 WINCH_DELIVER = 4
 SPEED_TYPE_GROUND = 1
 
-NAV_COMMANDS = frozenset({MAV_CMD_NAV_WAYPOINT, MAV_CMD_NAV_TAKEOFF, MAV_CMD_NAV_RETURN_TO_LAUNCH})
+NAV_COMMANDS = frozenset(
+    {
+        MAV_CMD_NAV_WAYPOINT,
+        MAV_CMD_NAV_LOITER_TIME,
+        MAV_CMD_NAV_LAND,
+        MAV_CMD_NAV_TAKEOFF,
+        MAV_CMD_NAV_RETURN_TO_LAUNCH,
+    }
+)
 """Commands whose x, y, z are a position (the rest carry plain parameters)."""
 
 COMMAND_NAMES = {
     MAV_CMD_NAV_WAYPOINT: "NAV_WAYPOINT",
+    MAV_CMD_NAV_LOITER_TIME: "NAV_LOITER_TIME",
+    MAV_CMD_NAV_LAND: "NAV_LAND",
     MAV_CMD_NAV_RETURN_TO_LAUNCH: "NAV_RETURN_TO_LAUNCH",
     MAV_CMD_NAV_TAKEOFF: "NAV_TAKEOFF",
     MAV_CMD_DO_CHANGE_SPEED: "DO_CHANGE_SPEED",
@@ -127,9 +152,20 @@ def _do(
     return MissionItem(0, MAV_FRAME_MISSION, command, 0, 1, p1, p2, p3, p4, 0, 0, 0.0)
 
 
-def release_item(options: MissionOptions, payload_kg: float) -> MissionItem | None:
-    """The payload action at a stop that drops (``payload_kg`` > 0) or picks up a parcel."""
+def _bay_item(bay: PayloadBay) -> MissionItem:
+    if bay.kind == "servo":
+        return _do(MAV_CMD_DO_SET_SERVO, bay.channel, bay.pwm)
+    return _do(MAV_CMD_DO_GRIPPER, bay.gripper, GRIPPER_ACTION_RELEASE)
+
+
+def release_item(
+    options: MissionOptions, payload_kg: float, bay: PayloadBay | None = None
+) -> MissionItem | None:
+    """The payload action at a stop that drops (``payload_kg`` > 0) or picks up a parcel:
+    the release of its bay if it has one, else the ``--release`` action."""
     if payload_kg > 0:
+        if bay is not None:
+            return _bay_item(bay)
         if options.release == "gripper":
             return _do(MAV_CMD_DO_GRIPPER, options.gripper_id, GRIPPER_ACTION_RELEASE)
         if options.release == "winch":
@@ -137,9 +173,62 @@ def release_item(options: MissionOptions, payload_kg: float) -> MissionItem | No
         if options.release == "servo":
             return _do(MAV_CMD_DO_SET_SERVO, options.servo_channel, options.servo_pwm)
         return None
-    if payload_kg < 0 and options.release == "gripper":
-        return _do(MAV_CMD_DO_GRIPPER, options.gripper_id, GRIPPER_ACTION_GRAB)
+    if payload_kg < 0:
+        if bay is not None and bay.kind == "gripper":
+            return _do(MAV_CMD_DO_GRIPPER, bay.gripper, GRIPPER_ACTION_GRAB)
+        if bay is None and options.release == "gripper":
+            return _do(MAV_CMD_DO_GRIPPER, options.gripper_id, GRIPPER_ACTION_GRAB)
     return None
+
+
+def stop_bays(plan: Plan, options: MissionOptions) -> dict[str, PayloadBay]:
+    """The bay each visited delivery releases, checked: with bays, every delivery has its
+    own; without, one gripper or one servo cannot release several parcels. Raises
+    :class:`~uavplan.formats.FormatError` with one line otherwise."""
+    problem = plan.problem
+    bays = {b.id: b for b in problem.payload_bays}
+    by_id = {w.id: w for w in problem.waypoints}
+    deliveries = [s.id for s in plan.stops if s.payload_kg > 0]
+    if not bays:
+        if options.release in ("gripper", "servo") and len(deliveries) > 1:
+            what = "gripper" if options.release == "gripper" else "servo"
+            raise FormatError(
+                f"--release {options.release}: {len(deliveries)} deliveries but one {what},"
+                " which releases only once; give each delivery a payload bay (problem"
+                " payload_bays, waypoint bay) or use --release none"
+            )
+        return {}
+    if len(deliveries) > len(bays):
+        raise FormatError(
+            f"payload_bays: {len(deliveries)} deliveries in the plan but {len(bays)} bays"
+        )
+    out: dict[str, PayloadBay] = {}
+    used: dict[str, str] = {}
+    for sid in deliveries:
+        bay_id = by_id[sid].bay
+        if bay_id is None:
+            raise FormatError(f"waypoints: delivery {sid!r} has no bay (the problem lists bays)")
+        if bay_id in used:
+            raise FormatError(
+                f"payload_bays: bay {bay_id!r} holds one parcel, but deliveries"
+                f" {used[bay_id]!r} and {sid!r} both use it"
+            )
+        used[bay_id] = sid
+        out[sid] = bays[bay_id]
+    for s in plan.stops:
+        bay_id = by_id[s.id].bay
+        if s.payload_kg < 0 and bay_id is not None:
+            out[s.id] = bays[bay_id]
+    return out
+
+
+def hover_s(options: MissionOptions, service_s: float) -> float:
+    """The hover (s) a stop's ``NAV_LOITER_TIME`` holds: ``max(service_s, min_hold_s)``,
+    rounded up to whole seconds for ArduPilot."""
+    h = max(service_s, options.min_hold_s)
+    if options.firmware == "ardupilot":
+        return float(math.ceil(h - 1e-9))
+    return h
 
 
 def mission_items(
@@ -149,14 +238,18 @@ def mission_items(
     item current. Home is not an item (``home_item`` gives ArduPilot's seq-0 home).
 
     Reads only ``plan.legs`` and ``plan.stops`` (the evaluator's output) and the problem's
-    positions. Raises :class:`~uavplan.formats.FormatError` for an infeasible plan and for a
-    local-frame problem without ``options.origin``.
+    positions and bays. Raises :class:`~uavplan.formats.FormatError` for an infeasible plan,
+    a local-frame problem without ``options.origin``, unresolved firmware, and releases that
+    cannot drop each parcel at its own stop (:func:`stop_bays`).
     """
     if not plan.feasible:
         raise FormatError(
             f"plan: infeasible ({plan.violations[0]}); no mission is written for a plan that"
             " breaks the drone's limits"
         )
+    if options.firmware is None:
+        raise FormatError("--firmware: give px4 or ardupilot")
+    bays = stop_bays(plan, options)
     pos = positions if positions is not None else wgs84_positions(plan, options.origin)
     alt = options.altitude_m
     items = [_nav(MAV_CMD_NAV_TAKEOFF, pos.depot, alt)]
@@ -164,18 +257,18 @@ def mission_items(
     for leg in plan.legs:
         items.append(_do(MAV_CMD_DO_CHANGE_SPEED, SPEED_TYPE_GROUND, leg.speed_ms, -1.0))
         if leg.to_id == "depot":
-            items.append(_do(MAV_CMD_NAV_RETURN_TO_LAUNCH))
+            items.append(
+                _nav(MAV_CMD_NAV_WAYPOINT, pos.depot, alt, p1=0.0, p2=options.acceptance_m)
+            )
+            items.append(_nav(MAV_CMD_NAV_LAND, pos.depot, 0.0))
             continue
         stop = stops[leg.to_id]
-        hold = max(stop.service_s, options.min_hold_s)
-        items.append(
-            _nav(
-                MAV_CMD_NAV_WAYPOINT, pos.waypoints[stop.id], alt, p1=hold, p2=options.acceptance_m
-            )
-        )
-        action = release_item(options, stop.payload_kg)
+        here = pos.waypoints[stop.id]
+        items.append(_nav(MAV_CMD_NAV_WAYPOINT, here, alt, p1=0.0, p2=options.acceptance_m))
+        action = release_item(options, stop.payload_kg, bays.get(stop.id))
         if action is not None:
             items.append(action)
+        items.append(_nav(MAV_CMD_NAV_LOITER_TIME, here, alt, p1=hover_s(options, stop.service_s)))
     return [replace(it, seq=i, current=int(i == 0)) for i, it in enumerate(items)]
 
 
@@ -209,6 +302,13 @@ def upload_items(plan: Plan, options: MissionOptions) -> list[MissionItem]:
     return [home] + [replace(it, seq=it.seq + 1) for it in items]
 
 
-def to_json(plan: Plan, options: MissionOptions) -> list[dict[str, Any]]:
-    """``uavplan export --format mavlink``: the upload items as JSON objects."""
-    return [it.to_dict() for it in upload_items(plan, options)]
+def to_json(plan: Plan, options: MissionOptions) -> dict[str, Any]:
+    """``uavplan export --format mavlink``: the firmware the list is for, whether it starts
+    with a home item, and the upload items as JSON objects."""
+    items = upload_items(plan, options)
+    return {
+        "firmware": options.firmware,
+        "autopilot": FIRMWARES[str(options.firmware)],
+        "home_item": options.firmware == "ardupilot",
+        "items": [it.to_dict() for it in items],
+    }

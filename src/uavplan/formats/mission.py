@@ -8,6 +8,7 @@ refuse with a :class:`~uavplan.formats.FormatError`.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 from uavplan import geo
@@ -42,7 +43,9 @@ class MissionOptions:
         ``winch`` (DO_WINCH deliver), ``servo`` (DO_SET_SERVO to ``servo_pwm``) or ``none``.
     gripper_id, winch_id: instance numbers of the gripper and the winch (1-based).
     servo_channel, servo_pwm: output channel and PWM (microseconds) for ``servo`` releases.
-    firmware: ``px4`` or ``ardupilot`` (QGroundControl's ``firmwareType``).
+    firmware: ``px4`` or ``ardupilot`` (QGroundControl's ``firmwareType``; the hover is
+        rounded up to whole seconds for ArduPilot, and its item lists start with home), or
+        None to take it from the file format (:meth:`for_format`).
     vehicle: MAV_TYPE name (QGroundControl's ``vehicleType``), e.g. ``quadrotor``.
     origin: (lat, lon) degrees of the depot for local-frame problems; ignored for WGS84 ones.
     home_alt_m: altitude of home above mean sea level (metres), for the planned home position.
@@ -56,7 +59,7 @@ class MissionOptions:
     winch_id: int = 1
     servo_channel: int = 9
     servo_pwm: int = 1900
-    firmware: str = "px4"
+    firmware: str | None = "px4"
     vehicle: str = "quadrotor"
     origin: tuple[float, float] | None = None
     home_alt_m: float = 0.0
@@ -69,7 +72,7 @@ class MissionOptions:
             raise FormatError(f"--min-hold: must be in [0, 3600) s, got {self.min_hold_s:g}")
         if self.release not in RELEASES:
             raise FormatError(f"--release: unknown {self.release!r} (known: {', '.join(RELEASES)})")
-        if self.firmware not in FIRMWARES:
+        if self.firmware is not None and self.firmware not in FIRMWARES:
             raise FormatError(
                 f"--firmware: unknown {self.firmware!r} (known: {', '.join(FIRMWARES)})"
             )
@@ -81,6 +84,29 @@ class MissionOptions:
                 raise FormatError(f"--origin: not a latitude,longitude in degrees: {lat},{lon}")
         if not 800 <= self.servo_pwm <= 2200:
             raise FormatError(f"--servo-pwm: must be in [800, 2200] us, got {self.servo_pwm}")
+
+    def for_format(self, fmt: str) -> MissionOptions:
+        """These options with the firmware the file format ``fmt`` implies when none is
+        given: a WPL file is ArduPilot's (item 0 is home), a QGroundControl plan names its
+        firmware and defaults to PX4, and a MAVLink item list must say which (ArduPilot's
+        starts with home, PX4's with the take-off). Raises :class:`FormatError` for the
+        ambiguous and the contradictory cases."""
+        fw = self.firmware
+        if fmt == "wpl":
+            if fw == "px4":
+                raise FormatError(
+                    "--firmware px4: a WPL file is ArduPilot's mission format (item 0 is home,"
+                    " which PX4 has not); use -f qgc or -f mavlink --firmware px4"
+                )
+            fw = "ardupilot"
+        elif fmt == "mavlink" and fw is None:
+            raise FormatError(
+                "--firmware: -f mavlink needs px4 or ardupilot (ArduPilot's item list starts"
+                " with home at seq 0, PX4's with the take-off)"
+            )
+        elif fw is None:
+            fw = "px4"
+        return dataclasses.replace(self, firmware=fw)
 
 
 def parse_origin(text: str | None) -> tuple[float, float] | None:

@@ -5,7 +5,8 @@ Export writes the items of :func:`uavplan.formats.mavlink_items.mission_items` a
 are the ones QGroundControl writes and MAVSDK's importer requires: file ``version`` 1,
 ``mission.version`` 2, ``geoFence.version`` 2, ``rallyPoints.version`` 2.
 
-Import reads the planned home position as the depot and each ``NAV_WAYPOINT`` as a waypoint;
+Import reads the planned home position as the depot and each ``NAV_WAYPOINT`` as a waypoint
+(except one followed by a ``NAV_LAND`` at the same place: the return);
 a sidecar table (CSV or JSON), keyed by the item's sequence number as QGroundControl shows it
 (``seq``, from 1; home is 0) or by waypoint ``id`` (default ``wp<seq>``), gives payload,
 deadline and application. Other items (take-off, camera commands, return to launch, ...) are
@@ -123,6 +124,7 @@ def to_plan_dict(plan: Plan, options: MissionOptions) -> dict[str, Any]:
     (QGroundControl uses them only for time estimates; each leg's own speed is set by its
     DO_CHANGE_SPEED item).
     """
+    options = options.for_format("qgc")
     pos = wgs84_positions(plan, options.origin, "a QGroundControl plan")
     items = mission_items(plan, options, pos)
     speed = round(mean_speed_ms(plan), 3)
@@ -132,7 +134,7 @@ def to_plan_dict(plan: Plan, options: MissionOptions) -> dict[str, Any]:
         "groundStation": "QGroundControl",
         "mission": {
             "cruiseSpeed": speed,
-            "firmwareType": FIRMWARES[options.firmware],
+            "firmwareType": FIRMWARES[str(options.firmware)],
             "globalPlanAltitudeMode": ALTITUDE_MODE_RELATIVE,
             "hoverSpeed": speed,
             "items": [plan_item(it) for it in items],
@@ -236,6 +238,9 @@ def read_plan(data: Any, where: str = "plan") -> PlanContents:
             if not isinstance(v, int | float) or isinstance(v, bool) or not math.isfinite(v):
                 raise FormatError(f"{at}.params: {name} is {v!r}, not a number")
         _check_latlon(float(lat), float(lon), f"{at}.params")
+        if _lands_here(items, i, float(lat), float(lon)):
+            ignored.append(f"item {seq}: NAV_WAYPOINT before a NAV_LAND there (the return)")
+            continue
         wps.append(
             PlacedWaypoint(
                 seq, float(lat), float(lon), float(z) if isinstance(z, int | float) else 0.0
@@ -244,6 +249,22 @@ def read_plan(data: Any, where: str = "plan") -> PlanContents:
     if not wps:
         raise FormatError(f"{where}: no NAV_WAYPOINT items, so no places to deliver")
     return PlanContents((float(home[0]), float(home[1]), float(alt)), tuple(wps), tuple(ignored))
+
+
+_NAV_NUMBERS = frozenset({16, 17, 18, 19, 20, 21, 22})
+
+
+def _lands_here(items: Sequence[Any], i: int, lat: float, lon: float) -> bool:
+    """Whether the next navigation item after ``items[i]`` is a NAV_LAND at (lat, lon): the
+    return leg of a mission (``uavplan export`` ends with one), not a place to deliver."""
+    for item in items[i + 1 :]:
+        if not isinstance(item, Mapping) or item.get("command") not in _NAV_NUMBERS:
+            continue
+        params = item.get("params")
+        if item.get("command") != 21 or not isinstance(params, list) or len(params) != 7:
+            return False
+        return params[4] == lat and params[5] == lon
+    return False
 
 
 def _check_latlon(lat: float, lon: float, at: str) -> None:

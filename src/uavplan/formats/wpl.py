@@ -2,7 +2,8 @@
 
 Header ``QGC WPL 110``, then one tab-separated line per item: seq, current, frame, command,
 param1..4, latitude (deg), longitude (deg), altitude (m), autocontinue. Line 0 is home (the
-depot, frame GLOBAL, altitude above sea level), as ArduPilot numbers missions; the
+depot, frame GLOBAL, altitude above sea level), as ArduPilot numbers missions: a WPL file is
+an ArduPilot mission (the hover rounded up to whole seconds), never written for PX4; the
 mission items of :func:`uavplan.formats.mavlink_items.mission_items` follow from seq 1, in the
 float frame ``GLOBAL_RELATIVE_ALT`` (3).
 """
@@ -56,7 +57,9 @@ def item_line(item: MissionItem) -> str:
 
 
 def to_wpl_text(plan: Plan, options: MissionOptions) -> str:
-    """The WPL 110 text of ``plan``: home at seq 0, then the mission from seq 1."""
+    """The WPL 110 text of ``plan``: home at seq 0, then the mission from seq 1 (ArduPilot's
+    mission; ``options.firmware`` px4 is refused)."""
+    options = options.for_format("wpl")
     pos = wgs84_positions(plan, options.origin, "a WPL mission")
     items = mission_items(plan, options, pos)
     home = home_item(pos, options)
