@@ -263,7 +263,7 @@ def _lands_here(items: Sequence[Any], i: int, lat: float, lon: float) -> bool:
         params = item.get("params")
         if item.get("command") != 21 or not isinstance(params, list) or len(params) != 7:
             return False
-        return params[4] == lat and params[5] == lon
+        return bool(params[4] == lat and params[5] == lon)
     return False
 
 
