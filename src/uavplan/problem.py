@@ -20,6 +20,8 @@ from numpy.typing import NDArray
 
 from uavplan import geo
 from uavplan.bays import BayError, PayloadBay, bays_from_json, check_bay_refs
+from uavplan.flight.errors import FlightError
+from uavplan.flight.spec import TIMINGS, FlightSpec, spec_from_json
 from uavplan.power.models import KernelPowerModel
 from uavplan.power.profiles import ProfileError, load_profile
 
@@ -117,7 +119,9 @@ class Problem:
     ``frame`` is ``"wgs84"`` when positions were given as latitude/longitude, ``"local"``
     for x_m/y_m. ``distances_m`` is the (n+1) x (n+1) matrix of straight-line distances,
     index 0 the depot and i the i-th waypoint (read-only). ``payload_bays`` lists the
-    drone's payload bays (:mod:`uavplan.bays`), empty if the problem gives none.
+    drone's payload bays (:mod:`uavplan.bays`), empty if the problem gives none. ``timing``
+    is ``cruise`` (the paper's ``l / V``; the default) or ``flight`` (legs, stops, take-off
+    and landing as the autopilot of ``flight`` flies them, :mod:`uavplan.flight.spec`).
     """
 
     name: str
@@ -126,6 +130,8 @@ class Problem:
     drone: Drone
     frame: str = "local"
     payload_bays: tuple[PayloadBay, ...] = ()
+    timing: str = "cruise"
+    flight: FlightSpec | None = None
     distances_m: NDArray[np.float64] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -193,6 +199,10 @@ class Problem:
         doc: dict[str, Any] = {"name": self.name, "depot": depot, "waypoints": wps, "drone": drone}
         if self.payload_bays:
             doc["payload_bays"] = [b.to_dict() for b in self.payload_bays]
+        if self.timing != "cruise":
+            doc["timing"] = self.timing
+        if self.flight is not None:
+            doc["flight"] = self.flight.to_dict()
         return doc
 
 
@@ -227,6 +237,13 @@ def validate(problem: Problem) -> None:
         check_bay_refs(problem.payload_bays, [(w.id, w.bay) for w in problem.waypoints])
     except BayError as exc:
         raise ProblemError(str(exc)) from None
+    if problem.timing not in TIMINGS:
+        raise ProblemError(f"timing: unknown {problem.timing!r} (known: {', '.join(TIMINGS)})")
+    if problem.timing == "flight" and problem.flight is None:
+        raise ProblemError(
+            "flight: missing; flight timing needs the autopilot, e.g."
+            ' "flight": {"firmware": "ardupilot"}'
+        )
     for name in (
         "empty_mass_kg",
         "max_takeoff_mass_kg",
@@ -295,7 +312,7 @@ def _finite(x: float, where: str) -> None:
 # ---------------------------------------------------------------------------------------
 # Reading problem JSON.
 
-_TOP = {"name", "depot", "waypoints", "drone", "description", "payload_bays"}
+_TOP = {"name", "depot", "waypoints", "drone", "description", "payload_bays", "timing", "flight"}
 _WP = {"id", "lat", "lon", "x_m", "y_m", "payload_kg", "deadline_s", "app", "service_s", "bay"}
 _DRONE = {
     "profile",
@@ -477,6 +494,13 @@ def problem_from_dict(data: Any, default_name: str = "problem") -> Problem:
         bays = bays_from_json(top["payload_bays"]) if "payload_bays" in top else ()
     except BayError as exc:
         raise ProblemError(str(exc)) from None
+    timing = top.get("timing", "cruise")
+    if not isinstance(timing, str):
+        raise ProblemError(f"timing: must be cruise or flight, got {timing!r}")
+    try:
+        flight = spec_from_json(top["flight"]) if "flight" in top else None
+    except FlightError as exc:
+        raise ProblemError(str(exc)) from None
     return Problem(
         name=name,
         depot=depot,
@@ -484,6 +508,8 @@ def problem_from_dict(data: Any, default_name: str = "problem") -> Problem:
         drone=resolve_drone(top["drone"]),
         frame=frame,
         payload_bays=bays,
+        timing=timing,
+        flight=flight,
     )
 
 

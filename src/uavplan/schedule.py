@@ -19,6 +19,22 @@ Semantics (every solver, report and export reads the :class:`Plan` this module b
   (charge at departure minus the reserve).
 - Objective, in order: fewest missed deadlines, then fewest skipped waypoints, then least
   energy (:attr:`Plan.objective`).
+
+Under ``flight`` timing (``problem.timing``, the autopilot in ``problem.flight``) times and
+energies are those of the flight model (:mod:`uavplan.flight`) for the mission
+``uavplan export`` writes, the clock starting at lift-off:
+
+- the first leg departs when the take-off climb to ``flight.altitude_m`` ends
+  (:func:`uavplan.flight.phases.takeoff_s`); its energy includes the climb
+  (:func:`uavplan.flight.energy.takeoff_energy_j`, at the take-off mass);
+- a leg of ``l`` m at ``v`` m/s arrives (the deadline check) ``arrival_s(l, v)`` after its
+  departure, comes to rest and settles ``leg_s(l, v)`` after it, and takes
+  ``leg_energy_j(m, l, v)`` at its mass ``m``;
+- a stop then hovers ``flight.hover_s(service_s)`` = ``max(service_s, min_hold_s)`` (rounded
+  up to whole seconds on ArduPilot) at the mass after its release
+  (``stop_energy_j``), and the next leg departs;
+- the return leg ends with the landing at the depot (``landing_s``, ``landing_energy_j`` in
+  the return leg's ``hover_energy_wh``); ``duration_s`` is the disarm time.
 """
 
 from __future__ import annotations
@@ -29,6 +45,8 @@ from typing import Any
 
 import numpy as np
 
+from uavplan.flight import energy as flight_energy
+from uavplan.flight import phases
 from uavplan.power.kernel import max_speed_at, power_at
 from uavplan.problem import Problem
 
@@ -158,9 +176,10 @@ class Plan:
         )
 
     def to_dict(self) -> dict[str, Any]:
-        """The plan as the JSON document ``uavplan plan --json`` prints (schema in README)."""
+        """The plan as the JSON document ``uavplan plan --json`` prints (schema in README);
+        under flight timing also ``timing`` and ``flight`` (the model that judged it)."""
         d = self.problem.drone
-        return {
+        doc = {
             "problem": self.problem.name,
             "method": self.method,
             "optimal": self.optimal,
@@ -190,6 +209,10 @@ class Plan:
                 "speeds_ms": [float(v) for v in d.speed_levels_ms],
             },
         }
+        if self.problem.timing != "cruise" and self.problem.flight is not None:
+            doc["timing"] = self.problem.timing
+            doc["flight"] = self.problem.flight.describe()
+        return doc
 
 
 def evaluate(
@@ -240,6 +263,13 @@ def evaluate(
     mass = problem.takeoff_mass_kg
     t = 0.0
     energy = 0.0
+    spec = problem.flight if problem.timing == "flight" else None
+    fp = spec.params.packed() if spec is not None else None
+    if spec is not None and fp is not None:
+        t = phases.takeoff_s(fp, spec.altitude_m)
+        climb_wh = flight_energy.takeoff_energy_j(fp, kind, params, mass, spec.altitude_m) / 3600
+    else:
+        climb_wh = 0.0
     legs: list[Leg] = []
     stops: list[Stop] = []
     violations: list[str] = []
@@ -268,22 +298,46 @@ def evaluate(
             violations.append(
                 f"leg {prev_id}->{to_id}: mass {mass:.3f} kg above the maximum take-off mass"
             )
-        pw = float(power_at(kind, params, mass, v))
-        e_leg = pw * length / v / 3600.0
         depart = t
-        t = t + length / v
+        ready = t
+        if spec is None or fp is None:
+            pw = float(power_at(kind, params, mass, v))
+            e_leg = pw * length / v / 3600.0
+            t = t + length / v
+        else:
+            e_leg = flight_energy.leg_energy_j(fp, kind, params, mass, length, v) / 3600.0
+            if pos == 0:
+                e_leg = e_leg + climb_wh
+            ready = depart + phases.leg_s(fp, length, v)
+            t = depart + phases.arrival_s(fp, length, v)
+            pw = e_leg * 3600.0 / (ready - depart) if ready > depart else 0.0
         energy = energy + e_leg
         e_hover = 0.0
         if i >= 0:
             w = wps[i]
             met = t <= w.deadline_s
             stops.append(Stop(w.id, w.app, t, w.deadline_s, met, w.payload_kg, w.service_s))
-            if w.service_s > 0:
+            if spec is not None and fp is not None:
+                hold = spec.hover_s(w.service_s)
+                after = mass - w.payload_kg
+                e_hover = flight_energy.stop_energy_j(fp, kind, params, after, hold) / 3600.0
+                energy = energy + e_hover
+            elif w.service_s > 0:
                 e_hover = float(power_at(kind, params, mass, 0.0)) * w.service_s / 3600.0
                 energy = energy + e_hover
+        elif spec is not None and fp is not None:
+            alt = spec.altitude_m
+            e_hover = flight_energy.landing_energy_j(fp, kind, params, mass, alt, 0.0) / 3600.0
+            energy = energy + e_hover
         legs.append(Leg(prev_id, to_id, length, v, depart, t, mass, pw, e_leg, e_hover))
-        if i >= 0:
+        if spec is not None and fp is not None:
+            if i >= 0:
+                t = ready + spec.hover_s(wps[i].service_s)
+            else:
+                t = ready + phases.landing_s(fp, spec.altitude_m, 0.0)
+        elif i >= 0:
             t = t + wps[i].service_s
+        if i >= 0:
             mass = mass - wps[i].payload_kg
         prev, prev_id = node, to_id
 

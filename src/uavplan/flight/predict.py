@@ -196,11 +196,12 @@ def predict(steps: Sequence[Step], fp: FlightParams) -> Events:
             and prev_speed is not None
             and abs(prev_speed - v) > 1e-9
         )
-        if length < SAME_PLACE_M:
+        if length < SAME_PLACE_M and s.kind == "loiter":
+            # a loiter where the vehicle already is: it hovers the time, nothing else
             arrive = t
             depart = t + hold
             exit_speed = 0.0
-        elif at_rest and stop and not carried:
+        elif (at_rest and stop and not carried) or length < SAME_PLACE_M:
             arrive = t + phases.arrival_s(p, length, v)
             depart = t + phases.leg_s(p, length, v) + hold
             exit_speed = 0.0
@@ -237,7 +238,7 @@ def predict(steps: Sequence[Step], fp: FlightParams) -> Events:
             else:
                 depart = start + dur + vals["settle_s"] + hold
         out.append(StopEvent(s.seq, s.kind, arrive, depart, stop))
-        if length >= SAME_PLACE_M:
+        if s.kind == "waypoint":
             prev_speed = v
         t, pos, at_rest, entry = depart, here, stop, exit_speed
     return Events(takeoff, tuple(out), home, landed)

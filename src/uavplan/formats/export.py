@@ -22,7 +22,7 @@ def render_text(plan: Plan, fmt: str, options: MissionOptions, *, show_tiles: bo
     """The file text of ``plan`` in a text format (``qgc``, ``wpl``, ``mavlink``, ``geojson``,
     ``html``). Raises :class:`FormatError` for an unknown format."""
     if fmt in ("qgc", "wpl", "mavlink"):
-        options = options.for_format(fmt)
+        options = options.for_plan(plan, fmt)
     if fmt == "qgc":
         from uavplan.formats.qgc import to_plan_text
 
@@ -74,7 +74,7 @@ def export(
         write_png(plan, output)
         return None
     if fmt in ("qgc", "wpl", "mavlink"):
-        options = options.for_format(fmt)
+        options = options.for_plan(plan, fmt)
     text = render_text(plan, fmt, options, show_tiles=show_tiles)
     if output is None:
         if fmt not in TEXT_FORMATS:

@@ -247,8 +247,7 @@ def mission_items(
             f"plan: infeasible ({plan.violations[0]}); no mission is written for a plan that"
             " breaks the drone's limits"
         )
-    if options.firmware is None:
-        raise FormatError("--firmware: give px4 or ardupilot")
+    options = options.for_plan(plan, "mavlink")
     bays = stop_bays(plan, options)
     pos = positions if positions is not None else wgs84_positions(plan, options.origin)
     alt = options.altitude_m

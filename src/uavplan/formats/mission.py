@@ -85,6 +85,34 @@ class MissionOptions:
         if not 800 <= self.servo_pwm <= 2200:
             raise FormatError(f"--servo-pwm: must be in [800, 2200] us, got {self.servo_pwm}")
 
+    def for_plan(self, plan: Plan, fmt: str) -> MissionOptions:
+        """:meth:`for_format`, the firmware defaulting to the one a flight-timed plan was
+        judged for; the firmware, ``--min-hold`` and ``--altitude`` of a flight-timed plan
+        must be the ones that timed it (a one-line :class:`FormatError` otherwise)."""
+        spec = plan.problem.flight if plan.problem.timing == "flight" else None
+        opts = self
+        if spec is not None and self.firmware is None:
+            opts = dataclasses.replace(self, firmware=spec.firmware)
+        opts = opts.for_format(fmt)
+        if spec is None:
+            return opts
+        if opts.firmware != spec.firmware:
+            raise FormatError(
+                f"--firmware {opts.firmware}: the plan was timed for {spec.firmware}'s flight"
+                f" model; export it for {spec.firmware} or plan again"
+            )
+        if abs(opts.min_hold_s - spec.min_hold_s) > 1e-9:
+            raise FormatError(
+                f"--min-hold: {opts.min_hold_s:g} s, but the plan counted {spec.min_hold_s:g} s"
+                " at each stop (flight.min_hold_s)"
+            )
+        if abs(opts.altitude_m - spec.altitude_m) > 1e-9:
+            raise FormatError(
+                f"--altitude: {opts.altitude_m:g} m, but the plan was timed at"
+                f" {spec.altitude_m:g} m (flight.altitude_m)"
+            )
+        return opts
+
     def for_format(self, fmt: str) -> MissionOptions:
         """These options with the firmware the file format ``fmt`` implies when none is
         given: a WPL file is ArduPilot's (item 0 is home), a QGroundControl plan names its

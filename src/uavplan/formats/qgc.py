@@ -124,7 +124,7 @@ def to_plan_dict(plan: Plan, options: MissionOptions) -> dict[str, Any]:
     (QGroundControl uses them only for time estimates; each leg's own speed is set by its
     DO_CHANGE_SPEED item).
     """
-    options = options.for_format("qgc")
+    options = options.for_plan(plan, "qgc")
     pos = wgs84_positions(plan, options.origin, "a QGroundControl plan")
     items = mission_items(plan, options, pos)
     speed = round(mean_speed_ms(plan), 3)

@@ -59,7 +59,7 @@ def item_line(item: MissionItem) -> str:
 def to_wpl_text(plan: Plan, options: MissionOptions) -> str:
     """The WPL 110 text of ``plan``: home at seq 0, then the mission from seq 1 (ArduPilot's
     mission; ``options.firmware`` px4 is refused)."""
-    options = options.for_format("wpl")
+    options = options.for_plan(plan, "wpl")
     pos = wgs84_positions(plan, options.origin, "a WPL mission")
     items = mission_items(plan, options, pos)
     home = home_item(pos, options)

@@ -1,0 +1,169 @@
+"""Flight timing in the evaluator: the plan counts what the exported mission flies."""
+
+from __future__ import annotations
+
+import json
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
+
+import uavplan
+from uavplan.cli import main
+from uavplan.flight.missions import nav_steps, read_mission
+from uavplan.flight.predict import predict
+from uavplan.formats import FormatError
+from uavplan.formats.mavlink_items import to_json
+from uavplan.formats.mission import MissionOptions
+from uavplan.formats.wpl import to_wpl_text
+from uavplan.problem import Problem, ProblemError, problem_from_dict
+from uavplan.schedule import Plan
+
+from .conftest import DATA, EXAMPLES, problems
+
+GOLDEN = json.loads((DATA / "golden" / "campus_deliveries.plan.json").read_text())
+
+
+def campus_doc(**changes: Any) -> dict[str, Any]:
+    doc: dict[str, Any] = json.loads((EXAMPLES / "campus_deliveries.json").read_text())
+    doc["drone"] = {"profile": "quad-1kg", "battery_wh": 80.0}
+    doc.update(changes)
+    return doc
+
+
+def flown_by_the_model(plan: Plan, firmware: str, min_hold_s: float) -> list[float]:
+    """Arrivals (s) the flight model predicts for the mission ``uavplan export`` writes,
+    and the landing last."""
+    spec = plan.problem.flight
+    assert spec is not None
+    opts = MissionOptions(
+        firmware=firmware, min_hold_s=min_hold_s, release="none", origin=(52.2, 0.12)
+    )
+    with tempfile.TemporaryDirectory() as d:
+        if firmware == "ardupilot":
+            path = Path(d) / "m.waypoints"
+            path.write_text(to_wpl_text(plan, opts))
+        else:
+            path = Path(d) / "m.json"
+            path.write_text(json.dumps(to_json(plan, opts)))
+        ev = predict(nav_steps(read_mission(path)), spec.params)
+    arrivals = [e.arrive_s for e in ev.steps if e.kind == "waypoint"][:-1]  # not the depot
+    return [*arrivals, ev.landed_s]
+
+
+@pytest.mark.parametrize(("firmware", "hold"), [("ardupilot", 2.5), ("px4", 2.5), ("px4", 0.0)])
+def test_evaluator_and_exported_mission_agree(firmware: str, hold: float) -> None:
+    p = problem_from_dict(
+        campus_doc(timing="flight", flight={"firmware": firmware, "min_hold_s": hold})
+    )
+    plan = uavplan.evaluate(p, GOLDEN["order"], GOLDEN["speeds_ms"])
+    assert plan.feasible
+    model = flown_by_the_model(plan, firmware, hold)
+    ours = [s.arrive_s for s in plan.stops] + [plan.duration_s]
+    assert ours == pytest.approx(model, abs=1e-9)
+
+
+@settings(max_examples=25)
+@given(problems(max_n=5), st.data(), st.sampled_from(["ardupilot", "px4"]))
+def test_agreement_holds_for_random_plans(
+    problem: Problem, data: st.DataObject, firmware: str
+) -> None:
+    doc = problem.to_dict()
+    doc["timing"] = "flight"
+    doc["flight"] = {
+        "firmware": firmware,
+        "min_hold_s": data.draw(st.sampled_from([0.0, 2.0, 3.7])),
+    }
+    p = problem_from_dict(doc)
+    n = p.n
+    order = data.draw(
+        st.permutations(range(n)).flatmap(lambda q: st.integers(0, n).map(lambda k: list(q[:k])))
+    )
+    levels = [float(v) for v in p.drone.speed_levels_ms]
+    speeds = data.draw(
+        st.lists(st.sampled_from(levels), min_size=len(order) + 1, max_size=len(order) + 1)
+    )
+    plan = uavplan.evaluate(p, order, speeds)
+    assume(plan.feasible)
+    assert p.flight is not None
+    model = flown_by_the_model(plan, firmware, p.flight.min_hold_s)
+    # positions pass through degrees x 1e7 (about 1 cm) in the mission: a few ms per leg
+    assert [s.arrive_s for s in plan.stops] + [plan.duration_s] == pytest.approx(model, abs=0.05)
+    # energy adds up leg by leg, and deadlines are judged on the flight-model arrivals
+    total = sum(g.energy_wh + g.hover_energy_wh for g in plan.legs)
+    assert total == pytest.approx(plan.energy_wh, rel=1e-12)
+    assert all(s.met == (s.arrive_s <= s.deadline_s) for s in plan.stops)
+
+
+def test_flight_timing_costs_time_and_energy_and_misses_a_deadline() -> None:
+    cruise = uavplan.evaluate(problem_from_dict(campus_doc()), GOLDEN["order"], GOLDEN["speeds_ms"])
+    p = problem_from_dict(campus_doc(timing="flight", flight={"firmware": "ardupilot"}))
+    flight = uavplan.evaluate(p, GOLDEN["order"], GOLDEN["speeds_ms"])
+    assert all(
+        f.arrive_s > c.arrive_s + 10 for f, c in zip(flight.stops, cruise.stops, strict=True)
+    )
+    assert flight.energy_wh > cruise.energy_wh
+    assert flight.missed > cruise.missed  # parkers-piece, as in the SITL flight
+    assert not next(s for s in flight.stops if s.id == "parkers-piece").met
+
+
+def test_cruise_plans_are_unchanged() -> None:
+    p = uavplan.load_problem(EXAMPLES / "campus_deliveries.json")
+    assert p.timing == "cruise" and p.flight is None
+    plan = uavplan.evaluate(p, GOLDEN["order"], GOLDEN["speeds_ms"])
+    doc = plan.to_dict()
+    assert "timing" not in doc and "flight" not in doc
+    first = plan.legs[0]
+    assert first.depart_s == 0.0
+    assert first.arrive_s == first.distance_m / first.speed_ms
+
+
+def test_plan_json_names_the_flight_model() -> None:
+    p = problem_from_dict(campus_doc(timing="flight", flight={"firmware": "px4"}))
+    doc = uavplan.evaluate(p, GOLDEN["order"], GOLDEN["speeds_ms"]).to_dict()
+    assert doc["timing"] == "flight"
+    assert doc["flight"]["firmware"] == "px4" and doc["flight"]["min_hold_s"] == 2.0
+    assert doc["flight"]["quantities"]["accel_ms2"] == 3.0  # MPC_ACC_HOR
+    again = problem_from_dict(p.to_dict())
+    assert again.timing == "flight" and again.flight is not None
+    assert again.flight.params.values == p.flight.params.values
+
+
+@pytest.mark.parametrize(
+    ("changes", "message"),
+    [
+        ({"timing": "flight"}, "flight: missing; flight timing needs the autopilot"),
+        ({"timing": "warp"}, "timing: unknown 'warp'"),
+        ({"timing": "flight", "flight": {}}, "flight.firmware: missing"),
+        ({"timing": "flight", "flight": {"firmware": "px4", "min_hold_s": -1}}, "min_hold_s"),
+        (
+            {"timing": "flight", "flight": {"firmware": "px4", "params": {"MPC_ACC_HOR": 0}}},
+            "flight.accel_ms2: must be positive",
+        ),
+    ],
+)
+def test_bad_flight_timing_is_one_line(changes: dict[str, Any], message: str) -> None:
+    with pytest.raises(ProblemError, match=message.replace(".", r"\.").replace("(", r"\(")):
+        problem_from_dict(campus_doc(**changes))
+
+
+def test_export_must_match_the_model_that_timed_the_plan(tmp_path: Path) -> None:
+    p = problem_from_dict(campus_doc(timing="flight", flight={"firmware": "px4"}))
+    plan = uavplan.evaluate(p, GOLDEN["order"], GOLDEN["speeds_ms"])
+    with pytest.raises(FormatError, match="timed for px4"):
+        to_json(plan, MissionOptions(firmware="ardupilot"))
+    with pytest.raises(FormatError, match="--min-hold: 3 s, but the plan counted 2 s"):
+        to_json(plan, MissionOptions(firmware="px4", min_hold_s=3.0))
+    with pytest.raises(FormatError, match="WPL file is ArduPilot's"):
+        to_wpl_text(plan, MissionOptions(firmware=None))
+    # the firmware defaults to the plan's: -f mavlink without --firmware is fine here
+    problem_path = tmp_path / "p.json"
+    problem_path.write_text(json.dumps(p.to_dict()))
+    plan_path = tmp_path / "plan.json"
+    plan_path.write_text(json.dumps(plan.to_dict()))
+    args = ["export", str(plan_path), "--problem", str(problem_path), "-f", "mavlink"]
+    assert main(args) == 0
+    assert main([*args, "--firmware", "ardupilot"]) == 2
