@@ -90,8 +90,9 @@ def test_agreement_holds_for_random_plans(
     assume(plan.feasible)
     assert p.flight is not None
     model = flown_by_the_model(plan, firmware, p.flight.min_hold_s)
-    # positions pass through degrees x 1e7 (about 1 cm) in the mission: a few ms per leg
-    assert [s.arrive_s for s in plan.stops] + [plan.duration_s] == pytest.approx(model, abs=0.05)
+    # positions pass through degrees x 1e7 (about 1 cm) in the mission: a few ms per leg,
+    # up to a tenth of a second on the centimetre legs random problems make
+    assert [s.arrive_s for s in plan.stops] + [plan.duration_s] == pytest.approx(model, abs=0.2)
     # energy adds up leg by leg, and deadlines are judged on the flight-model arrivals
     total = sum(g.energy_wh + g.hover_energy_wh for g in plan.legs)
     assert total == pytest.approx(plan.energy_wh, rel=1e-12)
@@ -167,3 +168,10 @@ def test_export_must_match_the_model_that_timed_the_plan(tmp_path: Path) -> None
     args = ["export", str(plan_path), "--problem", str(problem_path), "-f", "mavlink"]
     assert main(args) == 0
     assert main([*args, "--firmware", "ardupilot"]) == 2
+
+
+def test_no_plan_is_labelled_optimal_under_flight_timing() -> None:
+    p = problem_from_dict(campus_doc(timing="flight", flight={"firmware": "ardupilot"}))
+    plan = uavplan.evaluate(p, GOLDEN["order"], GOLDEN["speeds_ms"], optimal=True)
+    assert not plan.optimal
+    assert not plan.with_meta("exact", True, {}).optimal

@@ -155,7 +155,10 @@ class Plan:
         return (self.missed, len(self.skipped), self.energy_wh)
 
     def with_meta(self, method: str, optimal: bool, stats: dict[str, Any]) -> Plan:
-        """The same plan labelled with the method that found it."""
+        """The same plan labelled with the method that found it (never ``optimal`` under
+        flight timing, which no solver optimises yet)."""
+        if self.problem.timing != "cruise":
+            optimal = False
         return Plan(
             problem=self.problem,
             order=self.order,
@@ -344,6 +347,9 @@ def evaluate(
     budget = d.energy_budget_wh
     if energy > budget + ENERGY_TOL_WH:
         violations.append(f"energy {energy:.4f} Wh exceeds the budget {budget:.4f} Wh")
+    if spec is not None:
+        # no solver optimises flight timing yet: a proof made under l / V does not carry over
+        optimal = False
     visited = set(idx)
     skipped = tuple(w.id for i, w in enumerate(wps) if i not in visited)
     met_count = sum(1 for s in stops if s.met)
