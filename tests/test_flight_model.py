@@ -207,3 +207,26 @@ def test_bad_parameters_name_the_field() -> None:
         px4.flight_params(fitted={"nope": 1.0})
     with pytest.raises(FlightParamsError, match="firmware"):
         default_params("betaflight")
+
+
+@given(
+    st.sampled_from(["ardupilot", "px4"]),
+    st.floats(0.0, 3000.0),
+    st.floats(0.0, 500.0),
+    st.floats(0.5, 15.0),
+    st.floats(1.0, 2.5),
+)
+def test_leg_times_suit_the_solvers(
+    fw: str, length: float, more: float, v: float, m: float
+) -> None:
+    """What the exact solver relies on: arrival and departure times non-decreasing in the
+    distance, the next hold starting after the arrival, energies positive and growing with
+    the distance and the mass."""
+    fp = default_params(fw).packed()
+    assert phases.arrival_s(fp, length + more, v) >= phases.arrival_s(fp, length, v) - 1e-9
+    assert phases.leg_s(fp, length + more, v) >= phases.leg_s(fp, length, v) - 1e-9
+    assert phases.leg_s(fp, length, v) >= phases.arrival_s(fp, length, v)
+    e = energy.leg_energy_j(fp, QUAD.kind, QUAD.params, m, length, v)
+    assert e > 0
+    assert energy.leg_energy_j(fp, QUAD.kind, QUAD.params, m, length + more, v) >= e - 1e-6
+    assert energy.leg_energy_j(fp, QUAD.kind, QUAD.params, m + 0.1, length, v) > e
