@@ -175,3 +175,20 @@ def test_no_plan_is_labelled_optimal_under_flight_timing() -> None:
     plan = uavplan.evaluate(p, GOLDEN["order"], GOLDEN["speeds_ms"], optimal=True)
     assert not plan.optimal
     assert not plan.with_meta("exact", True, {}).optimal
+
+
+def test_plan_command_on_a_flight_timed_problem(tmp_path: Path) -> None:
+    problem = tmp_path / "p.json"
+    problem.write_text(json.dumps(campus_doc(timing="flight", flight={"firmware": "px4"})))
+    out = tmp_path / "plan.json"
+    assert main(["plan", str(problem), "-o", str(out), "--time-limit", "0.5"]) == 0
+    doc = json.loads(out.read_text())
+    assert doc["timing"] == "flight" and doc["flight"]["firmware"] == "px4"
+    assert doc["optimal"] is False and doc["stats"]["optimised_under"] == "cruise"
+    again = uavplan.evaluate(
+        problem_from_dict(json.loads(problem.read_text())),
+        doc["order"],
+        [g["speed_ms"] for g in doc["legs"]],
+    )
+    assert again.energy_wh == doc["energy_wh"] and again.missed == doc["missed"]
+    assert main(["export", str(out), "--problem", str(problem), "-f", "mavlink"]) == 0

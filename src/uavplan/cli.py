@@ -21,6 +21,7 @@ from uavplan._files import write_text_atomic
 from uavplan.bench.cli import bench_app
 from uavplan.flight.cli import flight_app
 from uavplan.flight.errors import FlightError
+from uavplan.flight.planning import solve_judged
 from uavplan.formats import FormatError
 from uavplan.power.cli import power_app
 from uavplan.power.profiles import ProfileError
@@ -31,7 +32,7 @@ try:  # typer >= 0.16 carries its own copy of click
 except ImportError:  # pragma: no cover - older typer uses click itself
     from click import exceptions as click_exc  # type: ignore[no-redef]
 from uavplan.schedule import Plan, evaluate
-from uavplan.solvers import METHODS, solve
+from uavplan.solvers import METHODS
 
 DEFAULT_EXAMPLE = "campus_deliveries.json"
 
@@ -161,7 +162,7 @@ def plan_cmd(
     if method in ("anneal", "auto"):
         options["iterations"] = iterations
     try:
-        plan = solve(prob, method, time_limit_s=time_limit, seed=seed, **options)
+        plan = solve_judged(prob, method, time_limit_s=time_limit, seed=seed, **options)
     except ValueError as exc:
         raise UserError(str(exc)) from None
     doc = plan.to_dict()
@@ -300,7 +301,7 @@ def export_cmd(
     if plan_doc_kind(plan_file) == "problem":
         if problem is not None:
             raise UserError(f"--problem: {plan_file} is itself a problem; give one or the other")
-        plan = solve(load_problem(plan_file), "auto", time_limit_s=1.0, seed=0)
+        plan = solve_judged(load_problem(plan_file), "auto", time_limit_s=1.0, seed=0)
     else:
         if problem is None:
             raise UserError(
