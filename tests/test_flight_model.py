@@ -230,3 +230,54 @@ def test_leg_times_suit_the_solvers(
     assert e > 0
     assert energy.leg_energy_j(fp, QUAD.kind, QUAD.params, m, length + more, v) >= e - 1e-6
     assert energy.leg_energy_j(fp, QUAD.kind, QUAD.params, m + 0.1, length, v) > e
+
+
+PURE = """
+import json, sys
+from uavplan._jit import HAVE_NUMBA
+from uavplan.flight import default_params, energy, phases
+from uavplan.power.profiles import load_profile
+q = load_profile("quad-1kg").power
+out = {"numba": HAVE_NUMBA, "rows": []}
+for fw in ("ardupilot", "px4"):
+    fp = default_params(fw).packed()
+    for d, v in ((5.0, 3.0), (120.0, 8.0), (1500.0, 6.0)):
+        out["rows"].append([phases.arrival_s(fp, d, v), phases.leg_s(fp, d, v),
+                            energy.leg_energy_j(fp, q.kind, q.params, 1.3, d, v),
+                            phases.takeoff_s(fp, 30.0), phases.landing_s(fp, 30.0, 5.0)])
+print(json.dumps(out))
+"""
+
+
+def test_pure_python_flight_model_matches_compiled() -> None:
+    import json
+    import os
+    import subprocess
+    import sys
+
+    env = dict(os.environ, UAVPLAN_PURE_PYTHON="1")
+    res = subprocess.run(
+        [sys.executable, "-c", PURE],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=300,
+        check=True,
+    )
+    pure = json.loads(res.stdout)
+    assert pure["numba"] is False
+    rows = []
+    for fw in ("ardupilot", "px4"):
+        fp = default_params(fw).packed()
+        for d, v in ((5.0, 3.0), (120.0, 8.0), (1500.0, 6.0)):
+            rows.append(
+                [
+                    phases.arrival_s(fp, d, v),
+                    phases.leg_s(fp, d, v),
+                    energy.leg_energy_j(fp, QUAD.kind, QUAD.params, 1.3, d, v),
+                    phases.takeoff_s(fp, 30.0),
+                    phases.landing_s(fp, 30.0, 5.0),
+                ]
+            )
+    for a, b in zip(pure["rows"], rows, strict=True):
+        assert a == pytest.approx(b, rel=1e-12)

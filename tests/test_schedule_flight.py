@@ -192,3 +192,20 @@ def test_plan_command_on_a_flight_timed_problem(tmp_path: Path) -> None:
     )
     assert again.energy_wh == doc["energy_wh"] and again.missed == doc["missed"]
     assert main(["export", str(out), "--problem", str(problem), "-f", "mavlink"]) == 0
+
+
+def test_a_profile_may_carry_the_flight_model(tmp_path: Path) -> None:
+    prof = json.loads(
+        (Path(uavplan.__file__).parent / "power" / "profiles" / "quad-1kg.json").read_text()
+    )
+    prof["flight"] = {"firmware": "px4", "min_hold_s": 1.0}
+    path = tmp_path / "quad-px4.json"
+    path.write_text(json.dumps(prof))
+    doc = campus_doc(timing="flight")
+    doc["drone"] = {"profile": str(path), "battery_wh": 80.0}
+    p = problem_from_dict(doc)
+    assert p.flight is not None and p.flight.firmware == "px4" and p.flight.min_hold_s == 1.0
+    # the problem's own flight section wins
+    doc["flight"] = {"firmware": "ardupilot"}
+    q = problem_from_dict(doc)
+    assert q.flight is not None and q.flight.firmware == "ardupilot"

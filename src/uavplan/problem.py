@@ -499,6 +499,8 @@ def problem_from_dict(data: Any, default_name: str = "problem") -> Problem:
         raise ProblemError(f"timing: must be cruise or flight, got {timing!r}")
     try:
         flight = spec_from_json(top["flight"]) if "flight" in top else None
+        if flight is None and timing == "flight":
+            flight = _profile_flight(top["drone"])
     except FlightError as exc:
         raise ProblemError(str(exc)) from None
     return Problem(
@@ -511,6 +513,24 @@ def problem_from_dict(data: Any, default_name: str = "problem") -> Problem:
         timing=timing,
         flight=flight,
     )
+
+
+def _profile_flight(spec: Any) -> FlightSpec | None:
+    """The flight model of the drone's profile (its ``flight`` section), if it has one."""
+    ref = (
+        spec
+        if isinstance(spec, str)
+        else spec.get("profile")
+        if isinstance(spec, Mapping)
+        else None
+    )
+    if not isinstance(ref, str):
+        return None
+    try:
+        raw = load_profile(ref).raw.get("flight")
+    except ProfileError:
+        return None
+    return spec_from_json(raw) if raw is not None else None
 
 
 def _bay_ref(obj: Mapping[str, Any], where: str) -> str | None:

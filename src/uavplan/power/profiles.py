@@ -3,7 +3,9 @@
 A profile is a JSON file. Every number may be given plainly or as
 ``{"value": ..., "unit": ..., "source": ...}`` so that each parameter carries its unit and
 where it comes from. Shipped profiles live in ``uavplan/power/profiles/`` and load by name;
-any other profile loads from a path.
+any other profile loads from a path. A profile may carry the vehicle's flight model
+(``flight``: ``{"firmware": ..., "params": ..., "fitted": ...}``, :mod:`uavplan.flight.spec`),
+which flight-timed problems without their own ``flight`` use.
 """
 
 from __future__ import annotations
@@ -85,6 +87,7 @@ _FIELDS = {
     "power_model",
     "sources",
     "calibration",
+    "flight",
 }
 
 
