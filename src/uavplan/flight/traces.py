@@ -9,7 +9,8 @@ Readers:
   columns are ignored. The trace ends at disarm.
 - **ArduPilot DataFlash** ``.bin`` (pymavlink's ``DFReader``): ``POS`` (``Lat``, ``Lng``,
   ``RelHomeAlt``) for the track, the current item from the ``MSG`` texts ArduCopter writes
-  when it starts one (``Mission: N ...``), or from ``CMD`` messages (``CNum``).
+  when it starts one (``Mission: N ...``; the ``CMD`` messages are not used: a log holds
+  the whole mission as ``CMD`` at its start).
 - **PX4 ULog** (pyulog): ``vehicle_global_position`` (``lat``, ``lon``),
   ``vehicle_local_position`` (``z``, NED) for the altitude, ``mission_result``
   (``seq_current``) for the current item.
@@ -115,7 +116,7 @@ def read_dataflash(path: Path) -> Trace:
     seq = -1.0
     while True:
         try:
-            m = log.recv_match(type=["POS", "MSG", "CMD"])
+            m = log.recv_match(type=["POS", "MSG"])
         except Exception as exc:
             raise TraceReadError(f"{path.name}: damaged DataFlash log ({exc})") from None
         if m is None:
@@ -125,8 +126,6 @@ def read_dataflash(path: Path) -> Trace:
             hit = _MISSION_TEXT.match(str(m.Message))
             if hit:
                 seq = float(hit.group(1))
-        elif kind == "CMD":
-            seq = max(seq, float(m.CNum))
         else:
             cols["t_s"].append(float(m.TimeUS) * 1e-6)
             cols["lat"].append(float(m.Lat))
