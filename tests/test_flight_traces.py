@@ -269,3 +269,15 @@ def test_dataflash_trace_gives_the_same_events_as_the_csv(tmp_path: Path) -> Non
     assert [e.depart_s for e in from_log.flown.steps] == pytest.approx(
         [e.depart_s for e in from_csv.flown.steps], abs=0.25
     )
+
+
+def test_show_command_prints_the_model_and_its_sources(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    assert main(["flight", "show", "ardupilot"]) == 0
+    out = capsys.readouterr().out
+    assert "flight model: ardupilot" in out
+    line = next(x for x in out.splitlines() if x.strip().startswith("WPNAV_JERK"))
+    assert "ardupilot.org" in line
+    assert "accel_ms2" in out and "2.5" in out
+    assert main(["flight", "show", "missing.json"]) == 2

@@ -96,3 +96,31 @@ def check_cmd(
     p = load_plan_json(plan, prob)
     report = check(p, trace, mission=mission, params=params)
     typer.echo(format_check(report))
+
+
+@flight_app.command("show")
+def show_cmd(
+    model: Annotated[
+        str, typer.Argument(help="ardupilot, px4, or a fit JSON (uavplan flight fit -o).")
+    ],
+) -> None:
+    """Print a flight model: every quantity with its unit, the firmware parameters it comes
+    from with their sources, and the phase times of a 1 km leg at 8 m/s."""
+    from uavplan.flight import default_params, phases
+    from uavplan.flight.fit import load_params
+    from uavplan.flight.params import FLIGHT_PARAMS
+
+    fp = default_params(model) if model in ("ardupilot", "px4") else load_params(model)
+    typer.echo(f"flight model: {fp.firmware}")
+    for k, (unit, meaning) in FLIGHT_PARAMS.items():
+        typer.echo(f"  {k:20s} {fp.values[k]:10.4g} {unit:8s} {meaning}")
+    typer.echo("firmware parameters:")
+    for k, v in fp.firmware_params.items():
+        typer.echo(f"  {k:16s} {v:10g}  {fp.sources.get(k, '')}")
+    p = fp.packed()
+    alt = fp.values["altitude_m"]
+    typer.echo(
+        f"take-off to {alt:g} m {phases.takeoff_s(p, alt):.1f} s; 1000 m at 8 m/s: arrival"
+        f" {phases.arrival_s(p, 1000.0, 8.0):.1f} s, hold starts {phases.leg_s(p, 1000.0, 8.0):.1f}"
+        f" s (l / v = 125.0 s); landing from {alt:g} m {phases.landing_s(p, alt, 0.0):.1f} s"
+    )
