@@ -139,12 +139,17 @@ class Flight:
 def stops_of(sp: SortiePlan, items: list[MissionItem], min_hold_s: float) -> list[Stop]:
     """Map each planned stop to the sequence number of its NAV_WAYPOINT item.
 
-    The mission visits the plan's stops in order, one NAV_WAYPOINT each (take-off and
-    return are not NAV_WAYPOINT; ArduPilot's home item 0 is skipped).
+    The mission visits the plan's stops in order, one NAV_WAYPOINT each, then flies home to
+    a NAV_WAYPOINT at the depot and lands (take-off is not a NAV_WAYPOINT; ArduPilot's home
+    item 0 is skipped).
     """
     assert sp.plan is not None
     rows = {r["id"]: r for r in sp.loaded}
+    # one NAV_WAYPOINT per stop, in order; the last one, at the depot, begins the return
     nav = [it.seq for it in items if it.command == MAV_CMD_NAV_WAYPOINT and it.frame != 0]
+    nav = nav[: len(sp.plan.stops)]
+    # the hold of the waypoint itself (0: the hover after the release is a NAV_LOITER_TIME)
+    hold_at = {it.seq: float(it.param1) for it in items}
     predicted = sp.predicted_arrivals()
     cumulative: dict[str, float] = {}
     used = 0.0
@@ -159,7 +164,7 @@ def stops_of(sp: SortiePlan, items: list[MissionItem], min_hold_s: float) -> lis
                 request_id=stop.id,
                 app=stop.app,
                 seq=seq,
-                hold_s=max(stop.service_s, min_hold_s),
+                hold_s=hold_at[seq],
                 deadline=float(r["deadline"]),
                 predicted=predicted[stop.id],
                 lat=float(r["lat"]),
