@@ -106,7 +106,8 @@ def render_plan(plan: Plan, console: Console) -> None:
         f"met {plan.met}/{p.n}, missed {plan.missed}"
         + (f" (skipped: {', '.join(plan.skipped)})" if plan.skipped else "")
         + f"; energy {plan.energy_wh:.2f} of {plan.energy_budget_wh:.2f} Wh budget"
-        f" ({d.battery_wh * d.initial_charge:.2f} Wh charge - {d.reserve_wh:.2f} Wh reserve),"
+        f" ({p.start_energy_wh:.2f} Wh {'charge' if p.start is None else 'at the start'}"
+        f" - {d.reserve_wh:.2f} Wh reserve),"
         f" {plan.remaining_wh:.2f} Wh left on landing; flight {_fmt_time(plan.duration_s)}"
         f"; planned in {plan.stats.get('wall_ms', float('nan')):.1f} ms"
     )

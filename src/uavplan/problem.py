@@ -3,6 +3,10 @@
 A :class:`Problem` is built once from validated data and never changes; variants come from
 :meth:`Problem.replace`. Positions are held in a local East-North frame (metres) about the
 depot; problems given in WGS84 keep the depot's latitude and longitude to map back.
+
+A problem may carry a :class:`Start` state: the plan then begins in flight (a replan) at a
+position other than the depot, at a clock time, with parcels and energy on board, instead of
+departing the depot at t = 0 with a charged battery.
 """
 
 from __future__ import annotations
@@ -19,6 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from uavplan import geo
+from uavplan.power.kernel import max_speed_at, power_at
 from uavplan.power.models import KernelPowerModel
 from uavplan.power.profiles import ProfileError, load_profile
 
@@ -36,7 +41,8 @@ class Waypoint:
     id: unique name.
     x_m, y_m: position east and north of the depot, metres.
     payload_kg: parcel mass dropped here (kg); negative: a parcel of that mass picked up.
-    deadline_s: latest arrival, seconds after departure from the depot.
+    deadline_s: latest arrival, seconds after departure from the depot (with a start state:
+        on the clock of the start's ``time_s``; a deadline already passed is a miss).
     app: the user application that asked for the visit.
     service_s: hover time at the waypoint, seconds (costs hover energy).
     lat, lon: WGS84 position (degrees) when the problem was given in WGS84.
@@ -59,6 +65,30 @@ class Depot:
 
     x_m: float = 0.0
     y_m: float = 0.0
+    lat: float | None = None
+    lon: float | None = None
+
+
+@dataclass(frozen=True)
+class Start:
+    """Where, when and in what state the plan begins when it does not depart the depot.
+
+    Attributes
+    ----------
+    x_m, y_m: position east and north of the depot, metres.
+    time_s: the clock at the start, seconds (the clock the waypoints' deadlines use).
+    carried_kg: parcels on board (kg) that no waypoint of the problem drops: a cancelled
+        delivery's parcel or one picked up earlier; they stay on board to the depot. Parcels
+        of the problem's deliveries are on board as well and count in the mass separately.
+    energy_wh: battery energy left at the start (Wh); replaces capacity x initial charge.
+    lat, lon: WGS84 position (degrees) when the problem is in WGS84.
+    """
+
+    x_m: float
+    y_m: float
+    energy_wh: float
+    time_s: float = 0.0
+    carried_kg: float = 0.0
     lat: float | None = None
     lon: float | None = None
 
@@ -109,11 +139,15 @@ class Drone:
 
 @dataclass(frozen=True)
 class Problem:
-    """A depot, the waypoints to visit, and the drone. Immutable; validated when built.
+    """A depot, the waypoints to visit, the drone, and optionally a start state.
 
-    ``frame`` is ``"wgs84"`` when positions were given as latitude/longitude, ``"local"``
-    for x_m/y_m. ``distances_m`` is the (n+1) x (n+1) matrix of straight-line distances,
-    index 0 the depot and i the i-th waypoint (read-only).
+    Immutable; validated when built. ``frame`` is ``"wgs84"`` when positions were given as
+    latitude/longitude, ``"local"`` for x_m/y_m. ``distances_m`` is the (n+1) x (n+1) matrix
+    of straight-line distances (m), index 0 the depot and i the i-th waypoint (read-only).
+    ``leg_distances_m`` is the matrix the plan's legs fly (m, read-only): the same, except
+    that row 0 holds the distances *from the start position* (``[0, 0]`` is start to depot)
+    while column 0 keeps the distances *to the depot*; without a start state it is
+    ``distances_m`` itself.
     """
 
     name: str
@@ -121,7 +155,9 @@ class Problem:
     waypoints: tuple[Waypoint, ...]
     drone: Drone
     frame: str = "local"
+    start: Start | None = None
     distances_m: NDArray[np.float64] = field(init=False, repr=False, compare=False)
+    leg_distances_m: NDArray[np.float64] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         validate(self)
@@ -129,7 +165,19 @@ class Problem:
             [[self.depot.x_m, self.depot.y_m]] + [[w.x_m, w.y_m] for w in self.waypoints],
             dtype=np.float64,
         )
-        object.__setattr__(self, "distances_m", geo.distance_matrix_m(xy))
+        dist = geo.distance_matrix_m(xy)
+        object.__setattr__(self, "distances_m", dist)
+        legs = dist
+        if self.start is not None:
+            with_start = geo.distance_matrix_m(
+                np.vstack([np.array([[self.start.x_m, self.start.y_m]]), xy])
+            )
+            legs = dist.copy()
+            legs[0, :] = with_start[0, 1:]
+            legs.setflags(write=False)
+        object.__setattr__(self, "leg_distances_m", legs)
+        if self.start is not None:
+            _validate_way_home(self)
 
     @property
     def n(self) -> int:
@@ -138,8 +186,32 @@ class Problem:
 
     @property
     def takeoff_mass_kg(self) -> float:
-        """Mass at departure (kg): empty mass plus every parcel to drop (paper's q_0)."""
-        return self.drone.empty_mass_kg + sum(max(w.payload_kg, 0.0) for w in self.waypoints)
+        """Mass at the start of the plan (kg): empty mass plus every parcel to drop (paper's
+        q_0), plus the start state's ``carried_kg``."""
+        m = self.drone.empty_mass_kg + sum(max(w.payload_kg, 0.0) for w in self.waypoints)
+        if self.start is not None:
+            m = m + self.start.carried_kg
+        return m
+
+    @property
+    def start_time_s(self) -> float:
+        """The clock at the start of the plan (s): 0 at departure from the depot."""
+        return self.start.time_s if self.start is not None else 0.0
+
+    @property
+    def start_energy_wh(self) -> float:
+        """Battery energy at the start of the plan (Wh): capacity x initial charge, or the
+        start state's ``energy_wh``."""
+        if self.start is not None:
+            return self.start.energy_wh
+        return self.drone.battery_wh * self.drone.initial_charge
+
+    @property
+    def energy_budget_wh(self) -> float:
+        """Energy the plan may use (Wh): energy at the start minus the reserve."""
+        if self.start is None:
+            return self.drone.energy_budget_wh
+        return self.start.energy_wh - self.drone.reserve_wh
 
     @property
     def apps(self) -> tuple[str, ...]:
@@ -183,7 +255,16 @@ class Problem:
             if w.service_s:
                 item["service_s"] = w.service_s
             wps.append(item)
-        return {"name": self.name, "depot": depot, "waypoints": wps, "drone": drone}
+        out: dict[str, Any] = {"name": self.name, "depot": depot, "waypoints": wps, "drone": drone}
+        if self.start is not None:
+            st = self.start
+            out["start"] = {
+                **({"lat": st.lat, "lon": st.lon} if wgs else {"x_m": st.x_m, "y_m": st.y_m}),
+                "time_s": st.time_s,
+                "carried_kg": st.carried_kg,
+                "energy_wh": st.energy_wh,
+            }
+        return out
 
 
 # ---------------------------------------------------------------------------------------
@@ -204,6 +285,8 @@ def validate(problem: Problem) -> None:
             raise ProblemError(f"{where}.id: duplicate id {w.id!r}")
         if w.id == "depot":
             raise ProblemError(f"{where}.id: 'depot' is reserved for the depot")
+        if w.id == "start" and problem.start is not None:
+            raise ProblemError(f"{where}.id: 'start' is reserved for the start position")
         seen.add(w.id)
         for name in ("x_m", "y_m", "payload_kg", "deadline_s", "service_s"):
             _finite(getattr(w, name), f"{where}.{name}")
@@ -232,7 +315,9 @@ def validate(problem: Problem) -> None:
         raise ProblemError(f"drone.initial_charge: must be in (0, 1], got {d.initial_charge:g}")
     if d.reserve_wh < 0:
         raise ProblemError(f"drone.reserve_wh: must be >= 0 Wh, got {d.reserve_wh:g}")
-    if d.energy_budget_wh <= 0:
+    if problem.start is not None:
+        _validate_start(problem)
+    elif d.energy_budget_wh <= 0:
         raise ProblemError(
             "drone.initial_charge: the charge at departure"
             f" ({d.battery_wh * d.initial_charge:.2f} Wh)"
@@ -257,10 +342,13 @@ def validate(problem: Problem) -> None:
     if d.max_takeoff_mass_kg < d.empty_mass_kg:
         raise ProblemError("drone.max_takeoff_mass_kg: is below the empty mass")
     takeoff = problem.takeoff_mass_kg
+    carried = problem.start.carried_kg if problem.start is not None else 0.0
     if takeoff > d.max_takeoff_mass_kg + 1e-12:
+        field_name = "start.carried_kg" if carried > 0 else "waypoints.payload_kg"
+        also = f" + {carried:g} kg carried" if carried > 0 else ""
         raise ProblemError(
-            f"waypoints.payload_kg: take-off mass {takeoff:.3f} kg (empty {d.empty_mass_kg:g} kg +"
-            f" parcels) exceeds the maximum take-off mass {d.max_takeoff_mass_kg:g} kg"
+            f"{field_name}: take-off mass {takeoff:.3f} kg (empty {d.empty_mass_kg:g} kg +"
+            f" parcels{also}) exceeds the maximum take-off mass {d.max_takeoff_mass_kg:g} kg"
         )
     # The lightest the drone can be is with every parcel dropped and no pickup made.
     lightest = takeoff - sum(max(w.payload_kg, 0.0) for w in problem.waypoints)
@@ -273,6 +361,78 @@ def validate(problem: Problem) -> None:
         )
 
 
+def _validate_start(problem: Problem) -> None:
+    """The start state's own fields: finite, in range, in the problem's frame."""
+    st = problem.start
+    assert st is not None
+    d = problem.drone
+    for name in ("x_m", "y_m", "time_s", "carried_kg", "energy_wh"):
+        _finite(getattr(st, name), f"start.{name}")
+    if problem.frame == "wgs84" and (st.lat is None or st.lon is None):
+        raise ProblemError("start.lat: missing (the problem is in WGS84: give lat and lon)")
+    if st.time_s < 0:
+        raise ProblemError(f"start.time_s: must be >= 0 seconds, got {st.time_s:g}")
+    if st.carried_kg < 0:
+        raise ProblemError(f"start.carried_kg: must be >= 0 kg, got {st.carried_kg:g}")
+    if st.energy_wh <= 0:
+        raise ProblemError(f"start.energy_wh: must be > 0 Wh, got {st.energy_wh:g}")
+    if st.energy_wh > d.battery_wh + 1e-9:
+        raise ProblemError(
+            f"start.energy_wh: {st.energy_wh:g} Wh exceeds the battery capacity {d.battery_wh:g} Wh"
+        )
+    if st.energy_wh <= d.reserve_wh:
+        raise ProblemError(
+            f"start.energy_wh: {st.energy_wh:.2f} Wh left does not exceed the reserve"
+            f" ({d.reserve_wh:.2f} Wh); fly home directly"
+        )
+
+
+def direct_return(problem: Problem) -> tuple[float, float]:
+    """The flight from the start of the plan straight to the depot, visiting nothing: the
+    speed (m/s) of least energy per metre allowed at the start mass and its energy (Wh).
+
+    The level is chosen as the solvers choose a return leg's level (the fastest allowed level
+    no faster one beats on energy per metre), and the energy is computed with the
+    evaluator's expression, so the plan that visits nothing costs exactly this. Without a
+    start state the flight is 0 m and costs 0 Wh.
+    """
+    d = problem.drone
+    kind, params = d.power.kind, d.power.params
+    mass = problem.takeoff_mass_kg
+    levels = d.speed_levels_ms
+    vmax = float(max_speed_at(kind, params, mass))
+    top = -1
+    if mass <= d.max_takeoff_mass_kg + 1e-12:
+        for k in range(levels.size):
+            if float(levels[k]) <= vmax + 1e-9:
+                top = k
+    if top < 0:
+        return float(levels[0]), math.inf
+    best_k, best_epm = top, math.inf
+    for k in range(top, -1, -1):
+        v = float(levels[k])
+        epm = float(power_at(kind, params, mass, v)) / v
+        if epm < best_epm:
+            best_epm, best_k = epm, k
+    v = float(levels[best_k])
+    length = float(problem.leg_distances_m[0, 0])
+    pw = float(power_at(kind, params, mass, v))
+    return v, pw * length / v / 3600.0
+
+
+def _validate_way_home(problem: Problem) -> None:
+    """With a start state: the direct flight home must fit the energy above the reserve, so
+    that the plan visiting nothing is always a feasible fallback."""
+    _, e_home = direct_return(problem)
+    budget = problem.energy_budget_wh
+    if not e_home <= budget:
+        raise ProblemError(
+            f"start.energy_wh: {problem.start_energy_wh:.2f} Wh left, but flying straight home"
+            f" needs {e_home:.2f} Wh above the {problem.drone.reserve_wh:.2f} Wh reserve;"
+            " fly home directly"
+        )
+
+
 def _finite(x: float, where: str) -> None:
     if not math.isfinite(x):
         raise ProblemError(f"{where}: must be a finite number, got {x!r}")
@@ -281,7 +441,8 @@ def _finite(x: float, where: str) -> None:
 # ---------------------------------------------------------------------------------------
 # Reading problem JSON.
 
-_TOP = {"name", "depot", "waypoints", "drone", "description"}
+_TOP = {"name", "depot", "waypoints", "drone", "description", "start"}
+_START = {"lat", "lon", "x_m", "y_m", "time_s", "carried_kg", "energy_wh"}
 _WP = {"id", "lat", "lon", "x_m", "y_m", "payload_kg", "deadline_s", "app", "service_s"}
 _DRONE = {
     "profile",
@@ -456,10 +617,43 @@ def problem_from_dict(data: Any, default_name: str = "problem") -> Problem:
                 lon=lon,
             )
         )
+    start = _start_from_dict(top["start"], frame, a, b) if "start" in top else None
     if frame == "local":
         depot = Depot(0.0, 0.0)
     return Problem(
-        name=name, depot=depot, waypoints=tuple(wps), drone=resolve_drone(top["drone"]), frame=frame
+        name=name,
+        depot=depot,
+        waypoints=tuple(wps),
+        drone=resolve_drone(top["drone"]),
+        frame=frame,
+        start=start,
+    )
+
+
+def _start_from_dict(raw: Any, frame: str, a: float, b: float) -> Start:
+    """The ``start`` object of a problem file, in the depot's frame (depot at ``a``, ``b``:
+    lat/lon degrees or x_m/y_m metres)."""
+    obj = _object(raw, "start", _START)
+    sframe, p, q = _position(obj, "start")
+    if sframe != frame:
+        raise ProblemError(
+            f"start: position in {sframe} but the depot is in {frame}; use one frame"
+        )
+    if "energy_wh" not in obj:
+        raise ProblemError("start.energy_wh: missing (battery energy left at the start, Wh)")
+    if frame == "wgs84":
+        x, y = geo.to_local(p, q, a, b)
+        lat, lon = p, q
+    else:
+        x, y, lat, lon = p - a, q - b, None, None
+    return Start(
+        x_m=x,
+        y_m=y,
+        energy_wh=_number(obj, "energy_wh", "start"),
+        time_s=_number(obj, "time_s", "start", 0.0),
+        carried_kg=_number(obj, "carried_kg", "start", 0.0),
+        lat=lat,
+        lon=lon,
     )
 
 

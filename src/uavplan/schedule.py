@@ -3,7 +3,11 @@
 Semantics (every solver, report and export reads the :class:`Plan` this module builds):
 
 - The drone departs the depot at t = 0 carrying every parcel it is to drop
-  (``q_0 = W_d + sum of positive payloads``, as in the paper). Visiting a waypoint drops
+  (``q_0 = W_d + sum of positive payloads``, as in the paper). With a start state
+  (:class:`uavplan.problem.Start`) it departs the start position instead, at the clock
+  ``time_s``, carrying in addition ``carried_kg``, with ``energy_wh`` in the battery; the
+  first leg flies from the start position ("start"), the last to the depot, and the plan
+  that visits nothing flies straight home. Visiting a waypoint drops
   its parcel (positive ``payload_kg``) or picks one up (negative). A skipped delivery's parcel
   stays on board and comes back; a skipped pickup is never picked up.
 - The mass on a leg is the empty mass plus parcels not yet dropped plus parcels already
@@ -12,11 +16,14 @@ Semantics (every solver, report and export reads the :class:`Plan` this module b
   ``P(mass, v) * l / v`` joules. At a waypoint with ``service_s`` the drone hovers that long
   at the mass it arrived with (``hover_power_w(mass) * service_s`` joules), then departs.
 - A waypoint is met when the arrival time is at or before its deadline; a skipped waypoint is
-  missed.
+  missed. Times are reported on the problem's clock (from ``time_s`` with a start state);
+  whether a stop is met is judged as the solvers judge it, as the time since the start
+  against the time left to the deadline (``t - t0 <= deadline - t0``), so a deadline
+  already passed at the start is a certain miss.
 - A leg's speed must lie in [v_min, v_max] and not above the thrust-limited
   ``max_speed_ms`` at the leg's mass, and the leg's mass must not exceed the maximum take-off
   mass. Feasible = every leg's speed allowed and total energy <= the energy budget
-  (charge at departure minus the reserve).
+  (charge at departure, or the start state's ``energy_wh``, minus the reserve).
 - Objective, in order: fewest missed deadlines, then fewest skipped waypoints, then least
   energy (:attr:`Plan.objective`).
 """
@@ -40,7 +47,8 @@ SPEED_TOL_MS = 1e-9
 
 @dataclass(frozen=True)
 class Leg:
-    """One flight between two stops ("depot" for the depot). Units: m, m/s, s, kg, Wh."""
+    """One flight between two stops ("depot" for the depot, "start" for a start state's
+    position). Units: m, m/s, s (on the problem's clock), kg, Wh."""
 
     from_id: str
     to_id: str
@@ -101,6 +109,8 @@ class Plan:
 
     ``order`` lists the visited waypoint ids in flight order; ``speeds_ms`` has one speed per
     leg, the return leg last. ``optimal`` is True only when a solver proved it.
+    ``duration_s`` is the flight time from the start to landing (s); legs and stops give
+    times on the problem's clock, which begins at the start state's ``time_s`` (else 0).
     """
 
     problem: Problem = field(repr=False)
@@ -122,14 +132,14 @@ class Plan:
 
     @property
     def energy_budget_wh(self) -> float:
-        """The budget (Wh) the plan had: charge at departure minus the reserve."""
-        return self.problem.drone.energy_budget_wh
+        """The budget (Wh) the plan had: energy at the start minus the reserve."""
+        return self.problem.energy_budget_wh
 
     @property
     def remaining_wh(self) -> float:
-        """Battery energy (Wh) left on landing: capacity x initial charge - energy used."""
-        d = self.problem.drone
-        return d.battery_wh * d.initial_charge - self.energy_wh
+        """Battery energy (Wh) left on landing: energy at the start (capacity x initial
+        charge, or the start state's ``energy_wh``) - energy used."""
+        return self.problem.start_energy_wh - self.energy_wh
 
     @property
     def objective(self) -> tuple[int, int, float]:
@@ -160,7 +170,7 @@ class Plan:
     def to_dict(self) -> dict[str, Any]:
         """The plan as the JSON document ``uavplan plan --json`` prints (schema in README)."""
         d = self.problem.drone
-        return {
+        out: dict[str, Any] = {
             "problem": self.problem.name,
             "method": self.method,
             "optimal": self.optimal,
@@ -186,10 +196,13 @@ class Plan:
                 "battery_wh": d.battery_wh,
                 "initial_charge": d.initial_charge,
                 "reserve_wh": d.reserve_wh,
-                "energy_budget_wh": d.energy_budget_wh,
+                "energy_budget_wh": self.energy_budget_wh,
                 "speeds_ms": [float(v) for v in d.speed_levels_ms],
             },
         }
+        if self.problem.start is not None:
+            out["start"] = self.problem.to_dict()["start"]
+        return out
 
 
 def evaluate(
@@ -236,15 +249,16 @@ def evaluate(
 
     d = problem.drone
     kind, params = d.power.kind, d.power.params
-    dist = problem.distances_m
+    dist = problem.leg_distances_m  # row 0: from the start position; column 0: to the depot
     mass = problem.takeoff_mass_kg
-    t = 0.0
+    t0 = problem.start_time_s
+    t = 0.0  # time since the start (s); reported on the problem's clock as t0 + t
     energy = 0.0
     legs: list[Leg] = []
     stops: list[Stop] = []
     violations: list[str] = []
-    prev = 0  # matrix index: 0 depot, i + 1 waypoint i
-    prev_id = "depot"
+    prev = 0  # matrix index: 0 the start (the depot without a start state), i + 1 waypoint i
+    prev_id = "depot" if problem.start is None else "start"
     nodes = [*idx, -1]
     for pos, i in enumerate(nodes):
         node = i + 1 if i >= 0 else 0
@@ -276,18 +290,18 @@ def evaluate(
         e_hover = 0.0
         if i >= 0:
             w = wps[i]
-            met = t <= w.deadline_s
-            stops.append(Stop(w.id, w.app, t, w.deadline_s, met, w.payload_kg, w.service_s))
+            met = t <= w.deadline_s - t0
+            stops.append(Stop(w.id, w.app, t0 + t, w.deadline_s, met, w.payload_kg, w.service_s))
             if w.service_s > 0:
                 e_hover = float(power_at(kind, params, mass, 0.0)) * w.service_s / 3600.0
                 energy = energy + e_hover
-        legs.append(Leg(prev_id, to_id, length, v, depart, t, mass, pw, e_leg, e_hover))
+        legs.append(Leg(prev_id, to_id, length, v, t0 + depart, t0 + t, mass, pw, e_leg, e_hover))
         if i >= 0:
             t = t + wps[i].service_s
             mass = mass - wps[i].payload_kg
         prev, prev_id = node, to_id
 
-    budget = d.energy_budget_wh
+    budget = problem.energy_budget_wh
     if energy > budget + ENERGY_TOL_WH:
         violations.append(f"energy {energy:.4f} Wh exceeds the budget {budget:.4f} Wh")
     visited = set(idx)

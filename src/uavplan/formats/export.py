@@ -9,7 +9,7 @@ from pathlib import Path
 
 from uavplan._files import write_text_atomic
 from uavplan.formats import FormatError
-from uavplan.formats.mission import MissionOptions
+from uavplan.formats.mission import MissionOptions, refuse_start_state
 from uavplan.schedule import Plan
 
 FORMATS = ("qgc", "wpl", "mavlink", "geojson", "html", "png")
@@ -20,7 +20,9 @@ TEXT_FORMATS = ("qgc", "wpl", "mavlink", "geojson")
 
 def render_text(plan: Plan, fmt: str, options: MissionOptions, *, show_tiles: bool = True) -> str:
     """The file text of ``plan`` in a text format (``qgc``, ``wpl``, ``mavlink``, ``geojson``,
-    ``html``). Raises :class:`FormatError` for an unknown format."""
+    ``html``). Raises :class:`FormatError` for an unknown format or a plan with a start
+    state."""
+    refuse_start_state(plan, f"--format {fmt}")
     if fmt == "qgc":
         from uavplan.formats.qgc import to_plan_text
 
@@ -64,6 +66,7 @@ def export(
     only). Everything is rendered before anything is written."""
     if fmt not in FORMATS:
         raise FormatError(f"--format: unknown {fmt!r} (known: {', '.join(FORMATS)})")
+    refuse_start_state(plan, f"--format {fmt}")
     if fmt == "png":
         if output is None:
             raise FormatError("--format png: give the file to write with -o")

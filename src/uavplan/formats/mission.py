@@ -105,6 +105,16 @@ class Positions:
     waypoints: dict[str, tuple[float, float]]
 
 
+def refuse_start_state(plan: Plan, what: str = "this export") -> None:
+    """Raise :class:`FormatError` for a plan that begins in flight (a start state): every
+    export describes a flight that departs the depot."""
+    if plan.problem.start is not None:
+        raise FormatError(
+            f"problem {plan.problem.name!r} has a start state (the plan begins in flight):"
+            f" {what} writes flights that depart the depot only"
+        )
+
+
 def wgs84_positions(
     plan: Plan, origin: tuple[float, float] | None, what: str = "this export"
 ) -> Positions:
@@ -115,6 +125,7 @@ def wgs84_positions(
     for a local-frame problem without an origin.
     """
     p = plan.problem
+    refuse_start_state(plan, what)
     if p.frame == "wgs84":
         assert p.depot.lat is not None and p.depot.lon is not None
         wps: dict[str, tuple[float, float]] = {}

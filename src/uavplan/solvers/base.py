@@ -21,6 +21,19 @@ class Arrays:
     """The problem flattened for the kernels. Node 0 is the depot, node i + 1 waypoint i.
 
     Units: dist m, pay kg, dl s, sv s, levels m/s, masses kg, budget Wh.
+
+    A start state (:class:`uavplan.problem.Start`) needs no change to the kernels, which
+    index ``dist[from, to]`` and start at node 0 at time 0:
+
+    - ``dist`` is the problem's ``leg_distances_m``: row 0 holds the distances from the start
+      position (``dist[0, j]``, every first leg) and column 0 those to the depot
+      (``dist[j, 0]``, every return leg); ``dist[0, 0]`` is start -> depot, the plan that
+      visits nothing. Between waypoints it is the symmetric matrix of real points.
+    - ``dl`` holds the deadlines minus the start time, so that the kernels' clock (0 at the
+      start) compares as the evaluator does; a deadline already passed is negative, a certain
+      miss.
+    - ``m0`` includes the start's ``carried_kg``; ``budget`` is the start's energy minus the
+      reserve.
     """
 
     kind: int
@@ -66,17 +79,18 @@ def arrays(problem: Problem) -> Arrays:
     wps = problem.waypoints
     d = problem.drone
     zero = np.zeros(1)
+    t0 = problem.start_time_s
     return Arrays(
         kind=int(d.power.kind),
         p=np.ascontiguousarray(d.power.params, dtype=np.float64),
-        dist=np.ascontiguousarray(problem.distances_m, dtype=np.float64),
+        dist=np.ascontiguousarray(problem.leg_distances_m, dtype=np.float64),
         pay=np.concatenate([zero, [w.payload_kg for w in wps]]).astype(np.float64),
-        dl=np.concatenate([zero, [w.deadline_s for w in wps]]).astype(np.float64),
+        dl=np.concatenate([zero, [w.deadline_s - t0 for w in wps]]).astype(np.float64),
         sv=np.concatenate([zero, [w.service_s for w in wps]]).astype(np.float64),
         levels=np.ascontiguousarray(d.speed_levels_ms, dtype=np.float64),
         mtom=float(d.max_takeoff_mass_kg),
         m0=float(problem.takeoff_mass_kg),
-        budget=float(d.energy_budget_wh),
+        budget=float(problem.energy_budget_wh),
     )
 
 
@@ -92,7 +106,15 @@ def plan_from_levels(
     stats: dict[str, Any],
     claimed: tuple[int, int, float] | None,
 ) -> Plan:
-    """Evaluate a kernel's result and check the kernel's own figures against the evaluator."""
+    """Evaluate a kernel's result and check the kernel's own figures against the evaluator.
+
+    A result that visits nothing is the flight from the start straight home. The brute and
+    exact kernels count it as 0 Wh, which is its energy only without a start state (0 m), so
+    with a start state its energy is not compared: it only ever wins when no plan that visits
+    something fits, and it always fits (validation: :func:`uavplan.problem.direct_return`;
+    every kernel flies it at the level of least energy, or at a level its own energy check
+    passed).
+    """
     visit = [int(i) for i in order[:nv]]
     speeds = [float(a.levels[int(k)]) for k in lvl[: nv + 1]]
     plan = evaluate(problem, visit, speeds, method=method, optimal=optimal, stats=stats)
@@ -100,6 +122,8 @@ def plan_from_levels(
         raise SolverError(f"{method}: returned an infeasible plan ({'; '.join(plan.violations)})")
     if claimed is not None:
         m, s, e = claimed
+        if nv == 0 and problem.start is not None:
+            e = plan.energy_wh
         if (m, s) != (plan.missed, len(plan.skipped)) or abs(e - plan.energy_wh) > 1e-9 * max(
             1.0, e
         ):

@@ -30,6 +30,25 @@ Pruning, all safe for optimality:
   possible, too);
 - speed levels: a level is never tried where a faster one costs no more energy per metre.
 
+With a start state (:class:`uavplan.problem.Start`: a position S other than the depot D, a
+start time, parcels carried, energy left) the same recurrence is exact, with the kernel
+arrays of :func:`uavplan.solvers.base.arrays`: row 0 of the distance matrix holds the
+distances from S, column 0 those to D, deadlines are shifted by the start time and the
+start mass and budget are the start's. Each pruning argument still holds:
+
+- the energy bound only uses distances *to D* (``l_j0 = |w_j D|``) and the real points'
+  matrix between waypoints: every completion from w_j is a path w_j -> ... -> D through
+  real points, at least ``|w_j D|`` long by the triangle inequality among them; S is only
+  ever a first leg's origin, never on a completion;
+- the lightest mass a completion can reach is still ``m(S) - parcels still to drop``: the
+  carried parcels stay on board, which adds a constant, and power still grows with mass;
+- the miss bound compares the time since the start with the shifted deadline, over a
+  direct waypoint-to-waypoint distance (again the real points' triangle inequality);
+- the "fly nowhere" label (energy 0 here) only wins when nothing that visits a waypoint
+  fits, as any such plan skips fewer waypoints; :func:`uavplan.solvers.base.plan_from_levels`
+  then evaluates it as the flight S -> D at the level of least energy, which validation
+  guarantees is within the budget.
+
 The incumbent comes from annealing. Sets are bitmasks enumerated in increasing order, so
 every subset of S is finished before S. Memory is O(2^n n) for the state index plus the
 labels stored; ``supports`` keeps it to n <= 20 (about 0.4 GB at n = 20).
