@@ -355,8 +355,9 @@ def validate(problem: Problem) -> None:
     if lightest <= 0:
         raise ProblemError(f"waypoints.payload_kg: carried mass would drop to {lightest:g} kg")
     if float(d.power.max_speed_ms(takeoff)) < d.v_min_ms:
+        field_name = "start.carried_kg" if carried > 0 else "waypoints.payload_kg"
         raise ProblemError(
-            f"waypoints.payload_kg: at take-off mass {takeoff:.3f} kg the thrust limit allows"
+            f"{field_name}: at take-off mass {takeoff:.3f} kg the thrust limit allows"
             f" {float(d.power.max_speed_ms(takeoff)):.2f} m/s, below v_min_ms {d.v_min_ms:g}"
         )
 
