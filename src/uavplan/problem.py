@@ -392,10 +392,10 @@ def direct_return(problem: Problem) -> tuple[float, float]:
     """The flight from the start of the plan straight to the depot, visiting nothing: the
     speed (m/s) of least energy per metre allowed at the start mass and its energy (Wh).
 
-    The level is chosen as the solvers choose a return leg's level (the fastest allowed level
-    no faster one beats on energy per metre), and the energy is computed with the
-    evaluator's expression, so the plan that visits nothing costs exactly this. Without a
-    start state the flight is 0 m and costs 0 Wh.
+    The level is chosen as the solvers choose a return leg's level (least energy per metre
+    among the levels the thrust limit allows, the fastest on a tie), and the energy is
+    computed with the evaluator's expression, so the evaluated plan that visits nothing costs
+    exactly this. Without a start state the flight is 0 m and costs 0 Wh.
     """
     d = problem.drone
     kind, params = d.power.kind, d.power.params
