@@ -28,9 +28,11 @@ from uavplan.formats.export import export
 from uavplan.formats.mission import MissionOptions
 from uavplan.problem import Problem, ProblemError, Start, direct_return, problem_from_dict
 from uavplan.schedule import Plan, evaluate
+from uavplan.solvers import METHODS as ALL_METHODS
 from uavplan.solvers import solve
 
-METHODS = ["greedy", "anneal", "brute", "exact", "auto"]
+METHODS = list(ALL_METHODS)
+"""Every registered solver and ``auto``."""
 
 
 @st.composite
