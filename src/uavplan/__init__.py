@@ -7,11 +7,11 @@
 
 from __future__ import annotations
 
+from uavplan.errors import ProblemError, SolverError, UavplanError
 from uavplan.problem import (
     Depot,
     Drone,
     Problem,
-    ProblemError,
     Start,
     Waypoint,
     load_problem,
@@ -31,8 +31,10 @@ __all__ = [
     "Plan",
     "Problem",
     "ProblemError",
+    "SolverError",
     "Start",
     "Stop",
+    "UavplanError",
     "Waypoint",
     "__version__",
     "evaluate",

@@ -9,14 +9,14 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
 from uavplan._files import write_text_atomic
 from uavplan.bench import BenchError
+from uavplan.jsonio import as_finite, dumps_json, read_json
 from uavplan.problem import Problem
 from uavplan.schedule import ENERGY_TOL_WH, evaluate
 
@@ -97,7 +97,7 @@ def write_results(doc: dict[str, Any], out: Path) -> tuple[Path, Path]:
     """Write ``results.json`` and ``results.csv`` into ``out``; returns their paths."""
     out.mkdir(parents=True, exist_ok=True)
     jpath, cpath = out / "results.json", out / "results.csv"
-    write_text_atomic(jpath, json.dumps(doc, indent=1) + "\n")
+    write_text_atomic(jpath, dumps_json(doc, indent=1) + "\n")
     write_text_atomic(cpath, to_csv(doc["results"]))
     return jpath, cpath
 
@@ -115,12 +115,33 @@ def to_csv(rows: Sequence[dict[str, Any]]) -> str:
 def read_results(folder: Path) -> dict[str, Any]:
     """The results document of a run folder (``results.json``)."""
     path = folder / "results.json"
-    try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise BenchError(f"{path}: cannot read ({exc.strerror})") from None
-    except json.JSONDecodeError as exc:
-        raise BenchError(f"{path}: not JSON ({exc.msg}, line {exc.lineno})") from None
-    if not isinstance(doc, dict) or "results" not in doc:
-        raise BenchError(f"{path}: not a results file (no 'results')")
+    doc = read_json(path, BenchError)
+    if not isinstance(doc, dict) or not isinstance(doc.get("results"), list):
+        raise BenchError(f"{path}: not a results file (no 'results' list)")
+    for i, row in enumerate(doc["results"]):
+        _check_row(row, f"{path}: results[{i}]")
     return doc
+
+
+_ROW_TYPES: dict[str, Callable[[Any], bool]] = {
+    "instance": lambda v: isinstance(v, str),
+    "method": lambda v: isinstance(v, str),
+    "order": lambda v: isinstance(v, list) and all(isinstance(o, str) for o in v),
+    "speeds_ms": lambda v: isinstance(v, list) and all(as_finite(s) is not None for s in v),
+    "feasible": lambda v: isinstance(v, bool),
+    "optimal": lambda v: isinstance(v, bool),
+    "met": lambda v: isinstance(v, int) and not isinstance(v, bool),
+    "missed": lambda v: isinstance(v, int) and not isinstance(v, bool),
+    "skipped": lambda v: isinstance(v, int) and not isinstance(v, bool),
+    "n": lambda v: isinstance(v, int) and not isinstance(v, bool),
+    "energy_wh": lambda v: as_finite(v) is not None,
+}
+
+
+def _check_row(row: Any, where: str) -> None:
+    """Raise :class:`BenchError` unless ``row`` has the fields the re-check reads."""
+    if not isinstance(row, dict):
+        raise BenchError(f"{where}: must be an object")
+    for key, ok in _ROW_TYPES.items():
+        if key not in row or not ok(row[key]):
+            raise BenchError(f"{where}.{key}: missing or of the wrong type")

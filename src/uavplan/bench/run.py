@@ -11,7 +11,6 @@ re-exports those results helpers.
 
 from __future__ import annotations
 
-import json
 import os
 import platform
 import statistics
@@ -28,10 +27,12 @@ from typing import Any
 from uavplan.bench import BenchError, require
 from uavplan.bench.baselines import BASELINES
 from uavplan.bench.results import COLUMNS, check_rows, read_results, to_csv, write_results
+from uavplan.errors import ProblemError
+from uavplan.jsonio import parse_json, read_json
 from uavplan.problem import Problem, problem_from_dict
 from uavplan.schedule import Plan
 
-OURS: tuple[str, ...] = ("greedy", "anneal", "exact")
+OURS: tuple[str, ...] = ("greedy", "anneal", "ils", "exact")
 METHODS: tuple[str, ...] = (*OURS, *BASELINES)
 """Methods the runner knows, in the order rows are written: ours, then the baselines."""
 REPEAT_ABOVE_MS = 200.0
@@ -71,11 +72,13 @@ class RunConfig:
 def suite_dir(suite: str | Path) -> Path:
     """The folder of a suite: a path to a folder, or a name under ``./benchmarks``."""
     p = Path(suite)
-    if p.is_dir():
-        return p
     q = Path("benchmarks") / str(suite)
-    if q.is_dir():
-        return q
+    for folder in (p, q):
+        try:
+            if folder.is_dir():
+                return folder
+        except OSError:  # a name too long for the file system
+            continue
     raise BenchError(f"--suite: no folder {p} or {q} (run `uavplan bench generate` first?)")
 
 
@@ -83,13 +86,19 @@ def instance_files(folder: Path) -> list[Path]:
     """The problem files of a suite folder, in the manifest's order when there is one."""
     manifest = folder / "suite.json"
     if manifest.is_file():
-        names = json.loads(manifest.read_text(encoding="utf-8"))["instances"]
-        return [folder / f"{name}.json" for name in names]
+        names = read_json(manifest, BenchError)
+        if not isinstance(names, dict) or not isinstance(names.get("instances"), list):
+            raise BenchError(f"{manifest}.instances: missing or not a list of names")
+        return [folder / f"{name}.json" for name in names["instances"]]
     return sorted(p for p in folder.rglob("*.json") if p.name != "suite.json")
 
 
-def _problem(text: str, profile: str | None) -> tuple[dict[str, Any], Problem]:
-    doc = json.loads(text)
+def _problem(
+    text: str, profile: str | None, where: str = "problem"
+) -> tuple[dict[str, Any], Problem]:
+    doc = parse_json(text, where, ProblemError)
+    if not isinstance(doc, dict):
+        raise ProblemError(f"{where}: must be a JSON object")
     if profile is not None:
         doc = {**doc, "drone": profile}
     return doc, problem_from_dict(doc)
@@ -258,13 +267,14 @@ def run(
     for f in files:
         text = f.read_text(encoding="utf-8")
         try:
-            doc, prob = _problem(text, config.profile)
-        except ValueError as exc:
+            doc, prob = _problem(text, config.profile, str(f))
+        except ProblemError as exc:
             if config.profile is None:
                 raise BenchError(f"{f}: {exc}") from None
             # another vehicle may not be able to carry an instance (parcels over its maximum
             # take-off mass): leave the instance out and say so in the results
-            excluded.append({"instance": json.loads(text).get("name", str(f)), "reason": str(exc)})
+            name = parse_json(text, str(f), BenchError).get("name", str(f))
+            excluded.append({"instance": str(name), "reason": str(exc)})
             continue
         texts[str(f)] = text
         problems[describe(doc)["instance"]] = prob

@@ -5,11 +5,14 @@ Which to pick:
 - ``exact``: proven optimum over the speed levels (label-setting DP); the default when it
   finishes in the time limit. Up to n = 20.
 - ``brute``: every visiting sequence; the slow reference for n <= 9.
-- ``anneal``: simulated annealing seeded by greedy; any size, good plans, no proof.
+- ``anneal``: simulated annealing seeded by greedy (the paper's method); any size, no proof.
+- ``ils``: iterated local search from greedy with a budget of candidate evaluations that
+  grows with n; any size, the best plans past exact's reach, reproducible from the seed.
 - ``greedy``: the paper's nearest-first heuristic per speed level; instant, any size.
 - ``auto`` (default): exact when it proves optimality within the time limit, otherwise the
-  best plan found by annealing; past exact's size limit, annealing gets as many iterations
-  as fit in the time limit.
+  best plan found by annealing; past exact's size limit, ils with its default evaluation
+  budget (the time limit only stops it on a slow machine), so the plan depends on the
+  seed alone.
 
 ``solve(problem, method="auto", time_limit_s=1.0, seed=0) -> Plan``. Every plan returned is
 evaluated by :func:`uavplan.schedule.evaluate` and feasible.
@@ -19,44 +22,75 @@ from __future__ import annotations
 
 import inspect
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
+from numbers import Integral, Real
 from types import ModuleType
 from typing import Any
 
+from uavplan.errors import OptionError, SolverError
+from uavplan.jsonio import as_finite
 from uavplan.problem import Problem
 from uavplan.schedule import Plan
-from uavplan.solvers import anneal, brute, exact, greedy
-from uavplan.solvers.base import SolverError
+from uavplan.solvers import anneal, brute, exact, greedy, ils
 from uavplan.solvers.speeds import best_speeds
 
-SOLVERS: dict[str, ModuleType] = {m.name: m for m in (greedy, anneal, brute, exact)}
+SOLVERS: dict[str, ModuleType] = {m.name: m for m in (greedy, anneal, ils, brute, exact)}
 """The registry: name -> module with ``solve(problem, *, time_limit_s, seed, ...)`` and
 ``supports(problem)``."""
 
 METHODS: tuple[str, ...] = ("auto", *SOLVERS)
 
+MAX_SEED = 2**32 - 1
+"""Largest random seed (seeds are integers in [0, MAX_SEED])."""
+MAX_ITERATIONS = 2**40
+"""Most annealing iterations one may ask for (the time limit still cuts a run short)."""
+MAX_TIME_LIMIT_S = 1e7
+"""Longest time limit (s) one may give."""
 
-def _anneal_within(problem: Problem, *, time_limit_s: float, seed: int, iterations: int) -> Plan:
-    """Anneal with as many iterations as fit in the time limit (at least ``iterations``).
+AUTO_OPTIONS = ("iterations", "evaluations")
+"""Options ``method="auto"`` takes."""
 
-    A first run of ``iterations`` measures the cost of one iteration on this problem; a
-    second run, seeded with the first's plan, gets 80 % of the time left, so that its
-    cooling schedule completes within the limit.
+_ARGUMENT_NAMES = {
+    "time_limit_s": "time_limit_s",
+    "seed": "seed",
+    "iterations": "iterations",
+    "anneal_iterations": "anneal_iterations",
+    "evaluations": "evaluations",
+}
+
+
+def check_arguments(
+    time_limit_s: object,
+    seed: object,
+    options: Mapping[str, object] | None = None,
+    names: Mapping[str, str] | None = None,
+) -> None:
+    """Raise :class:`~uavplan.errors.OptionError` unless the time limit is a finite number
+    of seconds in (0, :data:`MAX_TIME_LIMIT_S`], the seed an integer in [0, :data:`MAX_SEED`]
+    and any iteration count an integer in [0, :data:`MAX_ITERATIONS`].
+
+    ``names`` renames the arguments in messages (the command line says ``--seed``).
     """
-    t0 = time.perf_counter()
-    first = anneal.solve(problem, seed=seed, iterations=iterations, time_limit_s=time_limit_s)
-    per_iteration_s = max(first.stats["wall_ms"] / 1e3 / max(iterations, 1), 1e-9)
-    remaining = time_limit_s - (time.perf_counter() - t0)
-    more = int(0.8 * remaining / per_iteration_s)
-    if more <= iterations:
-        return first
-    second = anneal.solve(
-        problem, seed=seed + 1, iterations=more, time_limit_s=remaining, seed_plan=first
-    )
-    return second if second.objective < first.objective else first
+    call = {**_ARGUMENT_NAMES, **(names or {})}
+    limit = as_finite(time_limit_s) if isinstance(time_limit_s, Real) else None
+    if limit is None or not 0 < limit <= MAX_TIME_LIMIT_S:
+        raise OptionError(
+            f"{call['time_limit_s']}: must be a positive number of seconds (at most"
+            f" {MAX_TIME_LIMIT_S:g}), got {time_limit_s!r}"
+        )
+    counts: list[tuple[str, object, int]] = [("seed", seed, MAX_SEED)]
+    for key in ("iterations", "anneal_iterations", "evaluations"):
+        if options is not None and key in options and options[key] is not None:
+            counts.append((key, options[key], MAX_ITERATIONS))
+    for key, value, top in counts:
+        if isinstance(value, bool) or not isinstance(value, Integral) or not 0 <= int(value) <= top:
+            raise OptionError(f"{call[key]}: must be an integer in [0, {top}], got {value!r}")
 
 
 def _auto(problem: Problem, *, time_limit_s: float, seed: int, **options: Any) -> Plan:
+    for key in options:
+        if key not in AUTO_OPTIONS:
+            raise OptionError(f"auto: unknown option {key!r} (known: {', '.join(AUTO_OPTIONS)})")
     t0 = time.perf_counter()
     iterations = int(options.get("iterations", 5000))
     if exact.supports(problem):
@@ -66,7 +100,13 @@ def _auto(problem: Problem, *, time_limit_s: float, seed: int, **options: Any) -
         if not plan.optimal and inc.objective <= plan.objective:
             plan = inc
     else:
-        plan = _anneal_within(problem, time_limit_s=time_limit_s, seed=seed, iterations=iterations)
+        evaluations = options.get("evaluations")
+        plan = ils.solve(
+            problem,
+            time_limit_s=time_limit_s,
+            seed=seed,
+            evaluations=None if evaluations is None else int(evaluations),
+        )
     stats = dict(plan.stats)
     stats["wall_ms"] = (time.perf_counter() - t0) * 1e3
     stats["auto_chose"] = plan.method
@@ -83,23 +123,62 @@ def solve(
 ) -> Plan:
     """Plan ``problem`` with ``method`` (one of :data:`METHODS`) within ``time_limit_s``.
 
-    Options pass through to the solver (e.g. ``iterations`` for anneal).
+    Options pass through to the solver (e.g. ``iterations`` for anneal, ``evaluations`` for
+    ils; ``auto`` passes ``iterations`` to anneal and ``evaluations`` to ils). Raises
+    :class:`~uavplan.errors.OptionError` (a ``ValueError``) for an unknown method or
+    option, and for arguments out of range (see :func:`check_arguments`).
     """
-    if time_limit_s <= 0:
-        raise ValueError("time_limit_s: must be > 0")
+    check_arguments(time_limit_s, seed, options)
     if method == "auto":
         return _auto(problem, time_limit_s=time_limit_s, seed=seed, **options)
     if method not in SOLVERS:
-        raise ValueError(f"method: unknown {method!r} (known: {', '.join(METHODS)})")
+        raise OptionError(f"method: unknown {method!r} (known: {', '.join(METHODS)})")
     mod = SOLVERS[method]
     if not mod.supports(problem):
-        raise ValueError(f"method: {method} does not support n = {problem.n} waypoints")
+        raise OptionError(f"method: {method} does not support n = {problem.n} waypoints")
     fn: Callable[..., Plan] = mod.solve
     accepted = inspect.signature(fn).parameters
     for key in options:
         if key not in accepted:
-            raise ValueError(f"{method}: unknown option {key!r}")
+            raise OptionError(f"{method}: unknown option {key!r}")
     return fn(problem, time_limit_s=time_limit_s, seed=seed, **options)
 
 
-__all__ = ["METHODS", "SOLVERS", "SolverError", "best_speeds", "solve"]
+def kernels_compiled(method: str = "auto", n: int = 0) -> bool:
+    """Whether the kernels that ``method`` runs on ``n`` waypoints are already compiled and
+    cached on disk (always true without numba), so that a first run can say it is about to
+    compile them."""
+    from uavplan._jit import cache_is_cold
+    from uavplan.solvers import _kernels, _search_kernels
+
+    names = {
+        "greedy": ("greedy_kernel",),
+        "anneal": ("greedy_kernel", "anneal_kernel", "speeds_kernel"),
+        "brute": ("brute_kernel",),
+        "exact": ("exact_kernel",),
+        "ils": ("greedy_kernel", "ils_kernel", "speeds_kernel"),
+    }
+    if method == "auto":
+        chosen = ("anneal", "exact") if n <= exact.MAX_N else ("ils",)
+    else:
+        chosen = (method,)
+    funcs = [
+        getattr(_search_kernels if k == "ils_kernel" else _kernels, k)
+        for m in chosen
+        for k in names.get(m, ())
+    ]
+    return not cache_is_cold(*funcs)
+
+
+__all__ = [
+    "MAX_ITERATIONS",
+    "MAX_SEED",
+    "MAX_TIME_LIMIT_S",
+    "METHODS",
+    "SOLVERS",
+    "SolverError",
+    "best_speeds",
+    "check_arguments",
+    "kernels_compiled",
+    "solve",
+]
