@@ -359,6 +359,7 @@ def _with(change: dict[str, Any], drop: str | None = None) -> dict[str, Any]:
             "start: position in wgs84 but the depot is in local",
         ),
         (_with({"x_m": 1e6}), "start.energy_wh: 30.00 Wh left, but flying straight home needs"),
+        (_with({"x_m": 2e7}), "start.x_m: must be within"),
         (
             {**BASE, "waypoints": [{**BASE["waypoints"][0], "id": "start"}]},
             "waypoints[0].id: 'start' is reserved",
@@ -377,6 +378,8 @@ def test_start_built_in_python_is_validated_too() -> None:
     p = problem_from_dict({k: v for k, v in BASE.items() if k != "start"})
     with pytest.raises(ProblemError, match=r"^start\.time_s: must be a finite number"):
         p.replace(start=Start(x_m=0.0, y_m=0.0, energy_wh=30.0, time_s=math.nan))
+    with pytest.raises(ProblemError, match=r"^start\.y_m: .* beyond the"):
+        p.replace(start=Start(x_m=0.0, y_m=6e7, energy_wh=30.0))
     # without a start, a waypoint may be called "start"
     named = {**BASE, "waypoints": [{**BASE["waypoints"][0], "id": "start"}]}
     del named["start"]
