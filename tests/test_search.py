@@ -69,7 +69,7 @@ def test_same_seed_same_plan() -> None:
     b = solve(p, "ils", seed=9, evaluations=60_000)
     assert key(a) == key(b)
     assert (a.stats["evaluations"], a.stats["kicks"]) == (b.stats["evaluations"], b.stats["kicks"])
-    assert a.stats["status"] == "completed"
+    assert a.stats["status"] == "complete"
     assert a.stats["evaluations"] >= 60_000
 
 
@@ -110,7 +110,7 @@ def test_auto_past_exact_runs_ils_on_its_budget_reproducibly() -> None:
     plain = solve(p, "ils", time_limit_s=30.0, seed=5)
     assert first.method == "auto/ils" and not first.optimal
     assert first.stats["evaluations"] >= ils.default_evaluations(24)
-    assert first.stats["status"] == "completed"
+    assert first.stats["status"] == "complete"
     assert key(first) == key(again) == key(plain)
     assert_consistent(p, first)
     assert first.objective <= solve(p, "anneal", seed=5).objective

@@ -30,6 +30,7 @@ from uavplan.jsonio import as_finite, read_json
 from uavplan.power.kernel import max_speed_at, power_at
 from uavplan.power.models import KernelPowerModel
 from uavplan.power.profiles import MIN_SPEED_MS, load_profile
+from uavplan.tolerances import MASS_TOL_KG, SPEED_TOL_MS
 
 MAX_SPEED_LEVELS = 64
 """Most speed levels a drone may have (v_min to v_max by the step)."""
@@ -444,9 +445,9 @@ def direct_return(problem: Problem) -> tuple[float, float]:
     levels = d.speed_levels_ms
     vmax = float(max_speed_at(kind, params, mass))
     top = -1
-    if mass <= d.max_takeoff_mass_kg + 1e-12:
+    if mass <= d.max_takeoff_mass_kg + MASS_TOL_KG:
         for k in range(levels.size):
-            if float(levels[k]) <= vmax + 1e-9:
+            if float(levels[k]) <= vmax + SPEED_TOL_MS:
                 top = k
     if top < 0:
         return float(levels[0]), math.inf

@@ -12,7 +12,9 @@ Semantics (every solver, report and export reads the :class:`Plan` this module b
   its parcel (positive ``payload_kg``) or picks one up (negative). A skipped delivery's parcel
   stays on board and comes back; a skipped pickup is never picked up.
 - The mass on a leg is the empty mass plus parcels not yet dropped plus parcels already
-  picked up: it depends only on the set of waypoints visited so far.
+  picked up: it depends only on the set of waypoints visited so far, and is computed by
+  :mod:`uavplan.carried_mass` as one correctly rounded sum, so that it is the same bit for
+  bit whatever the order of the visits (the solvers' kernels compute it the same way).
 - Leg i -> j at speed v (m/s) over distance l (m) takes ``l / v`` seconds and
   ``P(mass, v) * l / v`` joules. At a waypoint with ``service_s`` the drone hovers that long
   at the mass it arrived with (``hover_power_w(mass) * service_s`` joules), then departs.
@@ -39,17 +41,16 @@ from typing import Any
 
 import numpy as np
 
+from uavplan.carried_mass import mass_add, mass_begin, mass_value, new_accumulator
 from uavplan.errors import PlanError
 from uavplan.power.kernel import max_speed_at, power_at
 from uavplan.problem import Problem
+from uavplan.tolerances import ENERGY_TOL_WH, MASS_TOL_KG, SPEED_TOL_MS
 
-ENERGY_TOL_WH = 1e-9
-"""Tolerance (Wh) on the energy budget, for floating-point sums."""
-SPEED_TOL_MS = 1e-9
-"""Tolerance (m/s) on speed limits and on matching a speed level."""
 SPEED_LIMIT_MS = 1e6
 """Speeds above this (m/s), always outside the drone's range, are judged at this speed, so
 that every figure of the plan stays finite."""
+
 
 
 @dataclass(frozen=True)
@@ -262,7 +263,9 @@ def evaluate(
     kind, params = d.power.kind, d.power.params
     levels = d.speed_levels_ms
     dist = problem.leg_distances_m  # row 0: from the start position; column 0: to the depot
-    mass = problem.takeoff_mass_kg
+    acc = new_accumulator()
+    n_terms = mass_begin(acc, problem.takeoff_mass_kg)
+    mass = mass_value(acc, n_terms)
     t0 = problem.start_time_s
     t = 0.0  # time since the start (s); reported on the problem's clock as t0 + t
     energy = 0.0
@@ -296,7 +299,7 @@ def evaluate(
                 f"leg {prev_id}->{to_id}: speed {v:g} m/s above the thrust limit {vmax:.2f} m/s"
                 f" at {mass:.3f} kg"
             )
-        if mass > d.max_takeoff_mass_kg + 1e-12:
+        if mass > d.max_takeoff_mass_kg + MASS_TOL_KG:
             violations.append(
                 f"leg {prev_id}->{to_id}: mass {mass:.3f} kg above the maximum take-off mass"
             )
@@ -316,7 +319,8 @@ def evaluate(
         legs.append(Leg(prev_id, to_id, length, v, t0 + depart, t0 + t, mass, pw, e_leg, e_hover))
         if i >= 0:
             t = t + wps[i].service_s
-            mass = mass - wps[i].payload_kg
+            n_terms = mass_add(acc, n_terms, -wps[i].payload_kg)
+            mass = mass_value(acc, n_terms)
         prev, prev_id = node, to_id
 
     budget = problem.energy_budget_wh

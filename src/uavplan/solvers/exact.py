@@ -30,28 +30,35 @@ Pruning, all safe for optimality:
   possible, too);
 - speed levels: a level is never tried where a faster one costs no more energy per metre.
 
-With a start state (:class:`uavplan.problem.Start`: a position S other than the depot D, a
+The incumbent comes from annealing. Sets are bitmasks handled layer by layer, by size, so
+every subset of S is finished before S, and only two layers are held at a time: the
+predecessors' label index and carried mass, and the current layer's index, mass, way home
+and bound, built when the layer starts and counted against the time limit. Only the two
+layers' labels are kept whole (17 bytes each); every label stored leaves a 6-byte trail
+entry to trace the best plan back. Memory is about ``2 C(n, n/2) (8 n + 32)`` bytes for the
+layers (about 60 MB at n = 20, whatever the number of speed levels), plus 6 bytes per label
+stored and 17 per label of the two live layers; ``max_labels`` (default 8.4 million) caps
+the labels stored, so at most about 60 + 8.4e6 x 23 B = 250 MB above the interpreter's own
+(measured figures in docs/performance.md). ``supports`` keeps n <= 20.
+
+With a start state (:class:`uavplan.problem.Start`: a position X other than the depot D, a
 start time, parcels carried, energy left) the same recurrence is exact, with the kernel
 arrays of :func:`uavplan.solvers.base.arrays`: row 0 of the distance matrix holds the
-distances from S, column 0 those to D, deadlines are shifted by the start time and the
+distances from X, column 0 those to D, deadlines are shifted by the start time and the
 start mass and budget are the start's. Each pruning argument still holds:
 
 - the energy bound only uses distances *to D* (``l_j0 = |w_j D|``) and the real points'
   matrix between waypoints: every completion from w_j is a path w_j -> ... -> D through
-  real points, at least ``|w_j D|`` long by the triangle inequality among them; S is only
+  real points, at least ``|w_j D|`` long by the triangle inequality among them; X is only
   ever a first leg's origin, never on a completion;
 - the lightest mass a completion can reach is still ``m(S) - parcels still to drop``: the
   carried parcels stay on board, which adds a constant, and power still grows with mass;
 - the miss bound compares the time since the start with the shifted deadline, over a
   direct waypoint-to-waypoint distance (again the real points' triangle inequality);
-- the "fly nowhere" label (energy 0 here) only wins when nothing that visits a waypoint
-  fits, as any such plan skips fewer waypoints; :func:`uavplan.solvers.base.plan_from_levels`
-  then evaluates it as the flight S -> D at the level of least energy, which validation
-  guarantees is within the budget.
-
-The incumbent comes from annealing. Sets are bitmasks enumerated in increasing order, so
-every subset of S is finished before S. Memory is O(2^n n) for the state index plus the
-labels stored; ``supports`` keeps it to n <= 20 (about 0.4 GB at n = 20).
+- the "fly nowhere" label (energy 0 in the kernel) only wins when nothing that visits a
+  waypoint fits, as any such plan skips fewer waypoints;
+  :func:`uavplan.solvers.base.plan_from_levels` then evaluates it as the flight X -> D at the
+  level of least energy, which validation guarantees is within the budget.
 """
 
 from __future__ import annotations
@@ -62,20 +69,25 @@ from uavplan.problem import Problem
 from uavplan.schedule import Plan
 from uavplan.solvers import anneal
 from uavplan.solvers._kernels import exact_kernel
-from uavplan.solvers.base import arrays, plan_from_levels
+from uavplan.solvers.base import LABEL_LIMIT, OPTIMAL, TIME_LIMIT, arrays, plan_from_levels
 
 name = "exact"
 MAX_N = 20
-STATUS = {
+MAX_LABELS = 1 << 23
+"""Default cap on the labels stored (8.4 million), which bounds the memory (see above)."""
+STATUS = {0: OPTIMAL, 1: OPTIMAL, 2: TIME_LIMIT, 3: LABEL_LIMIT}
+"""Kernel status -> ``stats["status"]``."""
+DETAIL = {
     0: "proven optimal",
     1: "proven optimal (the incumbent)",
     2: "stopped by the time limit",
     3: "stopped by the label limit",
 }
+"""Kernel status -> ``stats["detail"]``."""
 
 
 def supports(problem: Problem) -> bool:
-    """The DP's state index grows as 2^n n: up to n = 20."""
+    """The DP's layers grow as C(n, n/2) n: up to n = 20."""
     return problem.n <= MAX_N
 
 
@@ -85,7 +97,7 @@ def solve(
     time_limit_s: float = 10.0,
     seed: int = 0,
     incumbent: Plan | None = None,
-    max_labels: int = 1 << 26,
+    max_labels: int = MAX_LABELS,
     anneal_iterations: int = 1500,
 ) -> Plan:
     """Proven optimum over the speed levels, or the best found when a limit stops it.
@@ -94,6 +106,8 @@ def solve(
     """
     if not supports(problem):
         raise ValueError(f"exact: supports n <= {MAX_N} waypoints, got {problem.n}")
+    if not 1 <= max_labels < 2**31 - 1:
+        raise ValueError(f"max_labels: must be in [1, 2^31 - 1), got {max_labels}")
     t0 = time.perf_counter()
     inc = (
         incumbent
@@ -110,6 +124,7 @@ def solve(
     status = int(status)
     stats = {
         "status": STATUS[status],
+        "detail": DETAIL[status],
         "labels_stored": int(stored),
         "labels_created": int(created),
         "incumbent": inc.method,

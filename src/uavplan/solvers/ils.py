@@ -87,7 +87,7 @@ def solve(
         *a.args(), a.budget, perm0, len(visited), lvl0, budget, seed, remaining
     )
     stats: dict[str, object] = {
-        "status": "time_limit" if stopped else "completed",
+        "status": "time_limit" if stopped else "complete",
         "evaluations": int(evals),
         "evaluation_budget": budget,
         "kicks": int(kicks),
