@@ -40,6 +40,25 @@ layers (about 60 MB at n = 20, whatever the number of speed levels), plus 6 byte
 stored and 17 per label of the two live layers; ``max_labels`` (default 8.4 million) caps
 the labels stored, so at most about 60 + 8.4e6 x 23 B = 250 MB above the interpreter's own
 (measured figures in docs/performance.md). ``supports`` keeps n <= 20.
+
+With a start state (:class:`uavplan.problem.Start`: a position X other than the depot D, a
+start time, parcels carried, energy left) the same recurrence is exact, with the kernel
+arrays of :func:`uavplan.solvers.base.arrays`: row 0 of the distance matrix holds the
+distances from X, column 0 those to D, deadlines are shifted by the start time and the
+start mass and budget are the start's. Each pruning argument still holds:
+
+- the energy bound only uses distances *to D* (``l_j0 = |w_j D|``) and the real points'
+  matrix between waypoints: every completion from w_j is a path w_j -> ... -> D through
+  real points, at least ``|w_j D|`` long by the triangle inequality among them; X is only
+  ever a first leg's origin, never on a completion;
+- the lightest mass a completion can reach is still ``m(S) - parcels still to drop``: the
+  carried parcels stay on board, which adds a constant, and power still grows with mass;
+- the miss bound compares the time since the start with the shifted deadline, over a
+  direct waypoint-to-waypoint distance (again the real points' triangle inequality);
+- the "fly nowhere" label (energy 0 in the kernel) only wins when nothing that visits a
+  waypoint fits, as any such plan skips fewer waypoints;
+  :func:`uavplan.solvers.base.plan_from_levels` then evaluates it as the flight X -> D at the
+  level of least energy, which validation guarantees is within the budget.
 """
 
 from __future__ import annotations
