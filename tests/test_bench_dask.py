@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -13,6 +14,8 @@ ROOT = Path(__file__).parent.parent
 PAPER = ROOT / "benchmarks" / "paper"
 NAMES = ["n05/H_C3", "n07/L_A2", "n09/M_C1"]
 VOLATILE = ("wall_ms",)
+METHODS = ["greedy", "anneal", "exact"]
+CONFIG = RunConfig(time_limit_s=0.5, repeats=1, iterations=800)
 
 
 def _strip(doc: dict[str, object]) -> str:
@@ -20,28 +23,34 @@ def _strip(doc: dict[str, object]) -> str:
     return json.dumps(rows, sort_keys=True)
 
 
-def test_dask_local_cluster_same_results(tmp_path: Path) -> None:
+@pytest.fixture(scope="module")
+def scheduler() -> Iterator[str]:
+    """The address of one local Dask cluster of 2 worker processes, shared by this module."""
     distributed = pytest.importorskip("dask.distributed")
-    files = [PAPER / f"{n}.json" for n in NAMES]
-    config = RunConfig(time_limit_s=0.5, repeats=1, iterations=800)
-    methods = ["greedy", "anneal", "exact"]
-    pool = run(files, methods, config, workers=2, progress=False, suite=str(PAPER))
     with distributed.LocalCluster(
         n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
     ) as cluster:
-        dask = run(
-            files,
-            methods,
-            config,
-            engine="dask",
-            scheduler=cluster.scheduler_address,
-            progress=False,
-            suite=str(PAPER),
-        )
+        yield cluster.scheduler_address
+
+
+@pytest.mark.slow
+def test_dask_local_cluster_same_results(scheduler: str) -> None:
+    files = [PAPER / f"{n}.json" for n in NAMES]
+    pool = run(files, METHODS, CONFIG, workers=2, progress=False, suite=str(PAPER))
+    dask = run(
+        files, METHODS, CONFIG, engine="dask", scheduler=scheduler, progress=False, suite=str(PAPER)
+    )
     assert _strip(pool) == _strip(dask)
     assert dask["meta"]["engine"] == "dask"  # type: ignore[index]
-    local = run(files[:1], methods, config, engine="dask", workers=2, progress=False)
-    assert len(local["results"]) == 3  # type: ignore[arg-type]
+
+
+@pytest.mark.slow
+def test_dask_cluster_takes_a_second_run(scheduler: str) -> None:
+    files = [PAPER / f"{NAMES[0]}.json"]
+    again = run(files, METHODS, CONFIG, engine="dask", scheduler=scheduler, progress=False)
+    assert len(again["results"]) == len(METHODS)  # type: ignore[arg-type]
+    alone = run(files, METHODS, CONFIG, workers=1, progress=False)
+    assert _strip(again) == _strip(alone)
 
 
 def test_instance_files_follow_manifest() -> None:

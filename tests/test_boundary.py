@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import uavplan
-from tests.conftest import EXAMPLES, local_problem
+from tests.helpers import EXAMPLES, local_problem
 from uavplan import errors
 from uavplan.cli import main
 from uavplan.errors import (

@@ -12,7 +12,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 import uavplan
-from tests.conftest import local_problem, problems
+from tests.helpers import local_problem
+from tests.strategies import problems
 from uavplan.carried_mass import mass_add, mass_begin, mass_value, new_accumulator, set_mass
 from uavplan.problem import Problem
 from uavplan.schedule import evaluate

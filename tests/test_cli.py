@@ -9,15 +9,14 @@ from pathlib import Path
 
 import pytest
 
-from tests.conftest import EXAMPLES
+from tests.helpers import EXAMPLES, run_cli
 from uavplan.cli import main
 
 
-def test_plan_default_example_prints_legs_totals_and_apps(
-    capsys: pytest.CaptureFixture[str],
-) -> None:
-    assert main(["plan"]) == 0
-    out = capsys.readouterr().out
+def test_plan_default_example_prints_legs_totals_and_apps() -> None:
+    res = run_cli("plan")
+    assert res.code == 0
+    out = res.out
     assert "campus-deliveries" in out and "proven optimal" in out
     for word in ("from", "speed m/s", "dist m", "arrive", "deadline", "mass kg", "energy Wh"):
         assert word in out
@@ -25,11 +24,10 @@ def test_plan_default_example_prints_legs_totals_and_apps(
     assert "per application" in out and "pharmacy" in out
 
 
-def test_plan_json(capsys: pytest.CaptureFixture[str]) -> None:
-    assert (
-        main(["plan", str(EXAMPLES / "five_stops_local.json"), "--json", "--method", "exact"]) == 0
-    )
-    doc = json.loads(capsys.readouterr().out)
+def test_plan_json() -> None:
+    res = run_cli("plan", EXAMPLES / "five_stops_local.json", "--json", "--method", "exact")
+    assert res.code == 0
+    doc = res.json()
     assert doc["method"] == "exact" and doc["optimal"] is True and doc["feasible"] is True
     assert doc["met"] + doc["missed"] == 5
     assert doc["legs"][0]["from"] == "depot"
@@ -39,37 +37,24 @@ def test_plan_json(capsys: pytest.CaptureFixture[str]) -> None:
     assert doc["stats"]["wall_ms"] > 0
 
 
-def test_output_file_and_methods(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_output_file_and_methods(tmp_path: Path) -> None:
     out = tmp_path / "plan.json"
     for method in ("greedy", "anneal", "brute", "exact", "auto"):
-        assert (
-            main(
-                [
-                    "plan",
-                    str(EXAMPLES / "five_stops_local.json"),
-                    "--method",
-                    method,
-                    "-o",
-                    str(out),
-                    "--seed",
-                    "2",
-                    "--time-limit",
-                    "5",
-                ]
-            )
-            == 0
-        )
+        f = EXAMPLES / "five_stops_local.json"
+        res = run_cli("plan", f, "--method", method, "-o", out, "--seed", "2", "--time-limit", "5")
+        assert res.code == 0
         assert json.loads(out.read_text())["method"].endswith(method) or method == "auto"
-    capsys.readouterr()
 
 
-def test_evaluate_command(capsys: pytest.CaptureFixture[str]) -> None:
-    f = str(EXAMPLES / "five_stops_local.json")
-    assert main(["evaluate", f, "--order", "C,A,B,E,D", "--speeds", "10", "--json"]) == 0
-    doc = json.loads(capsys.readouterr().out)
+def test_evaluate_command() -> None:
+    f = EXAMPLES / "five_stops_local.json"
+    res = run_cli("evaluate", f, "--order", "C,A,B,E,D", "--speeds", "10", "--json")
+    assert res.code == 0
+    doc = res.json()
     assert doc["order"] == ["C", "A", "B", "E", "D"] and doc["feasible"]
-    assert main(["evaluate", f, "--order", "A,Q", "--speeds", "8"]) == 2
-    assert "unknown waypoint id 'Q'" in capsys.readouterr().err
+    res = run_cli("evaluate", f, "--order", "A,Q", "--speeds", "8")
+    assert res.code == 2
+    assert "unknown waypoint id 'Q'" in res.err
 
 
 BAD_DOCS = {
@@ -93,27 +78,27 @@ BAD_DOCS = {
 
 
 @pytest.mark.parametrize("case", sorted(BAD_DOCS))
-def test_bad_input_exit_2_one_line(
-    case: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
+def test_bad_input_exit_2_one_line(case: str, tmp_path: Path) -> None:
     text, message = BAD_DOCS[case]
     f = tmp_path / "p.json"
     f.write_text(text)
     out = tmp_path / "out.json"
-    assert main(["plan", str(f), "-o", str(out)]) == 2
-    captured = capsys.readouterr()
-    err = captured.err.strip()
+    res = run_cli("plan", f, "-o", out)
+    assert res.code == 2
+    err = res.error_line
     assert message in err and err.startswith("error: ")
-    assert len(err.splitlines()) == 1 and "Traceback" not in captured.err
+    assert "Traceback" not in res.err
     assert not out.exists()  # nothing half-written
 
 
-def test_bad_options_exit_2(capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(["plan", "--method", "fastest"]) == 2
-    assert "--method: unknown 'fastest'" in capsys.readouterr().err
-    assert main(["plan", "--time-limit", "0"]) == 2
-    assert main(["plan", "missing.json"]) == 2
-    assert "missing.json: file does not exist" in capsys.readouterr().err
+def test_bad_options_exit_2() -> None:
+    res = run_cli("plan", "--method", "fastest")
+    assert res.code == 2
+    assert "--method: unknown 'fastest'" in res.err
+    assert run_cli("plan", "--time-limit", "0").code == 2
+    res = run_cli("plan", "missing.json")
+    assert res.code == 2
+    assert "missing.json: file does not exist" in res.err
 
 
 def test_console_script_runs_as_a_process() -> None:
@@ -136,7 +121,7 @@ def test_console_script_runs_as_a_process() -> None:
     assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "Traceback" not in bad.stderr
 
 
-def test_nothing_reachable_says_so(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_nothing_reachable_says_so(tmp_path: Path) -> None:
     doc = {
         "depot": {"x_m": 0, "y_m": 0},
         "waypoints": [
@@ -146,8 +131,9 @@ def test_nothing_reachable_says_so(tmp_path: Path, capsys: pytest.CaptureFixture
     }
     f = tmp_path / "far.json"
     f.write_text(json.dumps(doc))
-    assert main(["plan", str(f)]) == 0
-    out = capsys.readouterr().out
+    res = run_cli("plan", f)
+    assert res.code == 0
+    out = res.out
     assert "nothing planned" in out and "met 0/1" in out
 
 

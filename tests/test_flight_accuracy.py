@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pytest
 
+from tests.helpers import DATA
 from uavplan.flight.accuracy import (
     LANDING_S,
     MEDIAN_PCT,
@@ -14,8 +15,6 @@ from uavplan.flight.accuracy import (
 )
 from uavplan.flight.fit import load_flight
 from uavplan.flight.shipped import shipped_fit
-
-from .conftest import DATA
 
 SITL = DATA / "sitl"
 PATHS = sorted(SITL.glob("*.csv.gz")) + sorted((SITL / "px4").glob("*.csv.gz"))

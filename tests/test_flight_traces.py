@@ -11,13 +11,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tests.helpers import DATA, EXAMPLES
 from uavplan.cli import main
 from uavplan.flight.fit import firmware_of, fit, load_flight, load_params
 from uavplan.flight.missions import MissionReadError, nav_steps, read_mission
 from uavplan.flight.traces import TraceReadError, flown_events, read_trace
 from uavplan.geo import radii_of_curvature_m
-
-from .conftest import DATA, EXAMPLES
 
 SITL = DATA / "sitl"
 

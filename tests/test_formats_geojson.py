@@ -9,7 +9,7 @@ from typing import Any
 import pytest
 
 import uavplan
-from tests.conftest import DATA, EXAMPLES
+from tests.helpers import DATA, EXAMPLES
 from uavplan.cli import main
 from uavplan.formats.geojson import to_geojson
 from uavplan.problem import Problem

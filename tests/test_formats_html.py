@@ -14,7 +14,7 @@ from typing import Any
 import pytest
 
 import uavplan
-from tests.conftest import EXAMPLES
+from tests.helpers import EXAMPLES
 from uavplan.cli import main
 from uavplan.formats.html import PLOT_DIV_ID, to_html
 from uavplan.problem import Problem

@@ -10,7 +10,7 @@ from typing import Any
 import pytest
 
 import uavplan
-from tests.conftest import DATA
+from tests.helpers import DATA
 from uavplan.cli import main
 from uavplan.formats import FormatError, qgc
 from uavplan.formats.mission import MissionOptions

@@ -16,7 +16,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import uavplan
-from tests.conftest import DATA, EXAMPLES, problems
+from tests.helpers import DATA, EXAMPLES
+from tests.strategies import problems
 from uavplan.cli import main
 from uavplan.formats import mavlink_items as mi
 from uavplan.formats import qgc, wpl

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 import uavplan
-from tests.conftest import EXAMPLES
+from tests.helpers import EXAMPLES
 from uavplan.cli import main
 from uavplan.formats.png import draw
 from uavplan.problem import Problem

@@ -10,7 +10,7 @@ import sys
 import pytest
 
 import uavplan
-from tests.conftest import EXAMPLES
+from tests.helpers import EXAMPLES
 
 SCRIPT = """
 import json, sys

@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from tests.conftest import local_problem
+from tests.helpers import local_problem
 from uavplan import evaluate, power
 
 QUAD = power.load("quad-1kg")

@@ -12,6 +12,8 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 import uavplan
+from tests.helpers import DATA, EXAMPLES
+from tests.strategies import problems
 from uavplan.cli import main
 from uavplan.flight.missions import nav_steps, read_mission
 from uavplan.flight.predict import predict
@@ -21,8 +23,6 @@ from uavplan.formats.mission import MissionOptions
 from uavplan.formats.wpl import to_wpl_text
 from uavplan.problem import Problem, ProblemError, problem_from_dict
 from uavplan.schedule import Plan
-
-from .conftest import DATA, EXAMPLES, problems
 
 GOLDEN = json.loads((DATA / "golden" / "campus_deliveries.plan.json").read_text())
 

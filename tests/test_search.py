@@ -15,7 +15,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import uavplan
-from tests.conftest import EXAMPLES, local_problem, problems
+from tests.helpers import EXAMPLES, local_problem
+from tests.strategies import problems
 from tests.test_solvers import assert_consistent
 from uavplan.cli import main
 from uavplan.problem import Problem

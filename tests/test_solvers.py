@@ -11,7 +11,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import uavplan
-from tests.conftest import EXAMPLES, local_problem, problems
+from tests.helpers import EXAMPLES, local_problem
+from tests.strategies import problems
 from uavplan.problem import Problem
 from uavplan.schedule import Plan, evaluate
 from uavplan.solvers import best_speeds, solve

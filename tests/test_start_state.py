@@ -20,7 +20,8 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from tests.conftest import EXAMPLES, local_problem, problems
+from tests.helpers import EXAMPLES, local_problem
+from tests.strategies import problems
 from tests.test_pure_python import SCRIPT as PURE_SCRIPT
 from uavplan.cli import main
 from uavplan.formats import FormatError

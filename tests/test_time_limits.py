@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tests.conftest import local_problem
+from tests.helpers import local_problem
 from uavplan.problem import Problem
 from uavplan.solvers import solve
 from uavplan.solvers.speeds import best_speeds_within

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import httpx
 
-from tests.conftest import EXAMPLES
+from tests.helpers import EXAMPLES
 from tests.service.conftest import start_server, write_config
 
 TOKENS = {

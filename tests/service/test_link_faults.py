@@ -10,7 +10,7 @@ from collections.abc import Iterator
 import pytest
 
 import uavplan
-from tests.conftest import EXAMPLES
+from tests.helpers import EXAMPLES
 from tests.service.mavpeer import MAV_AUTOPILOT_ARDUPILOTMEGA, Faults, FaultyVehicle
 from uavplan.formats.mavlink_items import MissionItem, upload_items
 from uavplan.formats.mission import MissionOptions

@@ -10,7 +10,7 @@ import time
 import pytest
 
 import uavplan
-from tests.conftest import EXAMPLES
+from tests.helpers import EXAMPLES
 from uavplan.formats.mavlink_items import upload_items
 from uavplan.service.clock import Clock
 from uavplan.service.config import config_from_dict

@@ -34,6 +34,7 @@ from uavplan.formats.mavlink_items import (
 )
 from uavplan.formats.mission import FIRMWARES, VEHICLES, MissionOptions, wgs84_positions
 from uavplan.jsonio import as_finite, dumps_json, parse_json
+from uavplan.numbers_in import number
 from uavplan.schedule import Plan
 
 PLAN_VERSION = 1
@@ -321,13 +322,7 @@ def _num(row: Mapping[str, Any], key: str, where: str, default: float | None = N
         if default is None:
             raise FormatError(f"{where}.{key}: missing")
         return default
-    try:
-        x = float(v)
-    except (TypeError, ValueError, OverflowError):
-        raise FormatError(f"{where}.{key}: not a number: {v!r}") from None
-    if not math.isfinite(x):
-        raise FormatError(f"{where}.{key}: must be finite, got {v!r}")
-    return x
+    return number(v, f"{where}.{key}", FormatError, not_finite="must be finite", text=True)
 
 
 def to_problem_dict(

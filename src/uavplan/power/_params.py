@@ -8,7 +8,7 @@ import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from uavplan.jsonio import as_finite
+from uavplan.numbers_in import number
 
 SIG_DIGITS = 10
 """Significant digits kept in fitted numbers written to a profile."""
@@ -23,11 +23,7 @@ def named_values(params: Mapping[str, float], names: Sequence[str]) -> list[floa
         raise ValueError(f"power_model.params: missing {', '.join(missing)}")
     if unknown:
         raise ValueError(f"power_model.params: unknown {', '.join(unknown)}")
-    values = [float(params[k]) for k in names]
-    bad = [k for k, v in zip(names, values, strict=True) if not math.isfinite(v)]
-    if bad:
-        raise ValueError(f"power_model.params.{bad[0]}: must be a finite number")
-    return values
+    return [number(params[k], f"power_model.params.{k}", ValueError) for k in names]
 
 
 def param_value(x: Any, where: str) -> float:
@@ -37,18 +33,7 @@ def param_value(x: Any, where: str) -> float:
         if "value" not in x:
             raise ValueError(f"{where}: needs a 'value'")
         x = x["value"]
-    if isinstance(x, bool) or not isinstance(x, int | float):
-        raise ValueError(f"{where}: must be a number, got {_short(x)}")
-    v = as_finite(x)
-    if v is None:
-        raise ValueError(f"{where}: must be finite, got {_short(x)}")
-    return v
-
-
-def _short(x: Any) -> str:
-    """``repr(x)``, shortened past 40 characters (a 400-digit literal stays one short line)."""
-    text = repr(x)
-    return text if len(text) <= 40 else f"{text[:30]}... ({len(text)} characters)"
+    return number(x, where, ValueError, not_finite="must be finite")
 
 
 def round_sig(x: float, digits: int = SIG_DIGITS) -> float:

@@ -31,14 +31,12 @@ from numpy.typing import NDArray
 
 from uavplan.errors import FitError  # also importable from here, its former home
 from uavplan.jsonio import read_json
-from uavplan.power._params import round_sig
+from uavplan.power._params import param_value, round_sig
 
 HOLDOUT_EVERY = 4
 CV_FOLDS = 5
 MAX_SPEED_KNOTS = 3
 MAX_MASS_KNOTS = 1
-
-
 
 
 def sha256_bytes(data: bytes) -> str:
@@ -295,8 +293,8 @@ def fit_thrust_fraction(
     )
 
 
-def _num(node: Any) -> float:
-    return float(node["value"] if isinstance(node, Mapping) else node)
+def _num(node: Any, where: str) -> float:
+    return param_value(node, f"--vehicle: {where}")
 
 
 def build_profile(
@@ -394,8 +392,8 @@ def fit_profile(
         pm[k] = {"value": val, "unit": "", "source": "command line"}
     vehicle = {**vehicle, "power_model": pm}
     try:
-        m_lo = _num(vehicle["empty_mass_kg"])
-        m_hi = _num(vehicle["max_takeoff_mass_kg"])
+        m_lo = _num(vehicle["empty_mass_kg"], "empty_mass_kg")
+        m_hi = _num(vehicle["max_takeoff_mass_kg"], "max_takeoff_mass_kg")
     except (KeyError, TypeError, ValueError, OverflowError):
         raise FitError(
             f"--vehicle: {vp.name} needs empty_mass_kg and max_takeoff_mass_kg"

@@ -9,7 +9,6 @@ describe the demo: loopback, a journal in the working folder, the shipped campus
 
 from __future__ import annotations
 
-import math
 import re
 import sys
 from collections.abc import Mapping
@@ -21,6 +20,7 @@ from uavplan.bays import BayError, PayloadBay, bays_from_json
 from uavplan.errors import ProblemError, UavplanError
 from uavplan.formats import FormatError
 from uavplan.formats.mission import RELEASES, MissionOptions
+from uavplan.numbers_in import number_at
 from uavplan.problem import Drone, problem_from_dict, resolve_drone
 
 if sys.version_info >= (3, 11):
@@ -136,14 +136,11 @@ def _where(section: str, key: str) -> str:
 def _num(
     obj: Mapping[str, Any], section: str, key: str, default: float, *, positive: bool = True
 ) -> float:
-    if key not in obj:
-        return default
-    x = obj[key]
-    if isinstance(x, bool) or not isinstance(x, int | float) or not math.isfinite(float(x)):
-        raise ConfigError(f"{_where(section, key)}: must be a finite number, got {x!r}")
+    where = _where(section, key)
+    x = number_at(obj, key, section, ConfigError, default)
     if positive and x <= 0:
-        raise ConfigError(f"{_where(section, key)}: must be > 0, got {x!r}")
-    return float(x)
+        raise ConfigError(f"{where}: must be > 0, got {obj[key]!r}")
+    return x
 
 
 def _int(obj: Mapping[str, Any], section: str, key: str, default: int, least: int = 1) -> int:
