@@ -4,12 +4,20 @@ from __future__ import annotations
 
 import io
 import json
+import os
+import struct
+import subprocess
+import sys
 from contextlib import redirect_stderr, redirect_stdout
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import pytest
+
 from uavplan.problem import Problem, problem_from_dict
+from uavplan.schedule import Plan, evaluate
+from uavplan.tolerances import ENERGY_TOL_WH
 
 DATA = Path(__file__).parent / "data"
 EXAMPLES = Path(__file__).parent.parent / "src" / "uavplan" / "examples"
@@ -55,3 +63,69 @@ def run_cli(*args: str | Path) -> CliRun:
     with redirect_stdout(out), redirect_stderr(err):
         code = main([str(a) for a in args])
     return CliRun(code, out.getvalue(), err.getvalue())
+
+
+def run_pure_python(script: str, *args: str | Path, timeout_s: float = 600) -> Any:
+    """Run ``script`` (Python source) in a fresh interpreter without numba
+    (``UAVPLAN_PURE_PYTHON=1``) and return what it printed, parsed as JSON."""
+    env = dict(os.environ, UAVPLAN_PURE_PYTHON="1")
+    res = subprocess.run(
+        [sys.executable, "-c", script, *(str(a) for a in args)],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=timeout_s,
+        check=True,
+    )
+    return json.loads(res.stdout)
+
+
+def assert_consistent(problem: Problem, plan: Plan) -> None:
+    """The plan is feasible, on the speed levels, and equal to a fresh evaluation."""
+    assert plan.feasible, plan.violations
+    assert plan.energy_wh <= problem.energy_budget_wh + ENERGY_TOL_WH
+    levels = set(problem.drone.speed_levels_ms.tolist())
+    assert all(v in levels for v in plan.speeds_ms)
+    fresh = evaluate(problem, list(plan.order), list(plan.speeds_ms))
+    assert fresh.feasible
+    assert (fresh.met, fresh.missed, fresh.skipped) == (plan.met, plan.missed, plan.skipped)
+    assert fresh.energy_wh == plan.energy_wh
+    assert fresh.legs == plan.legs and fresh.stops == plan.stops
+    assert plan.missed == problem.n - plan.met
+    assert set(plan.order).isdisjoint(plan.skipped)
+    assert len(plan.order) + len(plan.skipped) == problem.n
+
+
+def assert_exact_equals_brute(problem: Problem) -> None:
+    """The exact DP and brute force agree: both optimal, same misses, skips and energy."""
+    from uavplan.solvers import solve
+
+    ex = solve(problem, "exact", time_limit_s=30.0)
+    bf = solve(problem, "brute", time_limit_s=60.0)
+    assert ex.optimal and bf.optimal
+    assert (ex.missed, len(ex.skipped)) == (bf.missed, len(bf.skipped))
+    assert ex.energy_wh == pytest.approx(bf.energy_wh, rel=1e-9, abs=1e-12)
+
+
+def ulog_bytes(topics: list[tuple[str, list[tuple[str, str]], list[tuple[float, ...]]]]) -> bytes:
+    """A minimal PX4 ULog file, built from the format specification: header, flag bits,
+    formats, subscriptions, data messages (each topic: name, (type, field) pairs, rows)."""
+    out = bytearray(b"ULog\x01\x12\x35" + bytes([1]) + struct.pack("<Q", 0))
+
+    def msg(kind: str, payload: bytes) -> None:
+        out.extend(struct.pack("<HB", len(payload), ord(kind)) + payload)
+
+    msg("B", bytes(40))  # compat and incompat flags, appended offsets: none
+    codes = {"uint64_t": "Q", "float": "f", "double": "d", "uint16_t": "H"}
+    for name, fields, _ in topics:
+        msg("F", (name + ":" + "".join(f"{t} {f};" for t, f in fields)).encode())
+    for i, (name, _, _) in enumerate(topics):
+        msg("A", struct.pack("<BH", 0, i) + name.encode())
+    rows = []
+    for i, (_, fields, data) in enumerate(topics):
+        fmt = "<" + "".join(codes[t] for t, _ in fields)
+        for r in data:
+            rows.append((int(r[0]), i, struct.pack("<H", i) + struct.pack(fmt, *r)))
+    for _, _, payload in sorted(rows, key=lambda x: (x[0], x[1])):
+        msg("D", payload)
+    return bytes(out)

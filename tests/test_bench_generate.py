@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 
+from tests.helpers import run_cli
 from uavplan.bench import generate
 from uavplan.cli import main
 from uavplan.problem import problem_from_dict
@@ -74,8 +75,9 @@ def test_cli_generate_and_check(tmp_path: Path, capsys: pytest.CaptureFixture[st
     doc["waypoints"][0]["deadline_s"] += 1
     victim.write_text(json.dumps(doc))
     capsys.readouterr()
-    assert main(["bench", "generate", "--suite", "paper", "--out", str(out), "--check"]) == 2
-    err = capsys.readouterr().err
+    res = run_cli("bench", "generate", "--suite", "paper", "--out", str(out), "--check")
+    assert res.code == 2
+    err = res.err
     assert err.startswith("error: --check:") and err.count("\n") == 1
     assert main(["bench", "generate", "--suite", "nope"]) == 2
 

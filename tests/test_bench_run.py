@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 
+from tests.helpers import run_cli
 from uavplan.bench import BenchError
 from uavplan.bench.report import headline, write_report
 from uavplan.bench.run import (
@@ -147,8 +148,9 @@ def test_cli_check_and_report(
     tampered.mkdir()
     (tampered / "results.json").write_text(json.dumps(bad))
     capsys.readouterr()
-    assert main(["bench", "check", str(tampered)]) == 2
-    err = capsys.readouterr().err
+    res = run_cli("bench", "check", str(tampered))
+    assert res.code == 2
+    err = res.err
     assert "re-check failed" in err and err.count("\n") == 1
 
 

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import uavplan
-from tests.helpers import EXAMPLES, local_problem
+from tests.helpers import EXAMPLES, local_problem, run_cli
 from uavplan import errors
 from uavplan.cli import main
 from uavplan.errors import (
@@ -101,8 +101,9 @@ def test_power_show_png_without_matplotlib_names_the_extra(
     monkeypatch.setitem(sys.modules, "matplotlib", None)
     capsys.readouterr()
     out = tmp_path / "c.png"
-    assert main(["power", "show", "quad-1kg", "--png", str(out)]) == 2
-    err = capsys.readouterr().err
+    res = run_cli("power", "show", "quad-1kg", "--png", str(out))
+    assert res.code == 2
+    err = res.err
     assert err.count("\n") == 1 and "uavplan[plot]" in err and not out.exists()
 
 
@@ -387,8 +388,9 @@ def test_a_profile_loaded_by_path_is_named_by_its_path(tmp_path: Path) -> None:
 def test_a_speed_that_is_not_a_level_is_a_violation_and_cannot_be_exported(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    assert main(["evaluate", str(FIVE), "--order", "C,A", "--speeds", "7.3", "--json"]) == 0
-    doc = json.loads(capsys.readouterr().out)
+    res = run_cli("evaluate", str(FIVE), "--order", "C,A", "--speeds", "7.3", "--json")
+    assert res.code == 0
+    doc = res.json()
     assert not doc["feasible"]
     assert "leg depot->C: speed 7.3 m/s is not one of the speed levels" in doc["violations"][0]
     assert main(["evaluate", str(FIVE), "--order", "C,A", "--speeds", "7.5", "--json"]) == 0
@@ -525,8 +527,9 @@ def test_odd_profile_metadata_and_huge_speed_caps_still_show(
     prof["power_model"]["params"]["max_thrust_n"]["value"] = 1e200  # max speed ~1e100 m/s
     prof["calibration"] = [1, 2]
     f = write(tmp_path, prof, "prof.json")
-    assert main(["power", "show", str(f), "--masses", "1.0"]) == 0
-    out = capsys.readouterr().out
+    res = run_cli("power", "show", str(f), "--masses", "1.0")
+    assert res.code == 0
+    out = res.out
     assert "quad-1kg (physics)" in out
     prof["name"] = "quad\ud800"
     f = write(tmp_path, prof, "prof.json")

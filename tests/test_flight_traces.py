@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tests.helpers import DATA, EXAMPLES
+from tests.helpers import DATA, EXAMPLES, run_cli, ulog_bytes
 from uavplan.cli import main
 from uavplan.flight.fit import firmware_of, fit, load_flight, load_params
 from uavplan.flight.missions import MissionReadError, nav_steps, read_mission
@@ -156,28 +156,6 @@ def _csv_columns(path: Path) -> dict[str, np.ndarray]:
     return cols
 
 
-def _ulog_bytes(topics: list[tuple[str, list[tuple[str, str]], list[tuple[float, ...]]]]) -> bytes:
-    out = bytearray(b"ULog\x01\x12\x35" + bytes([1]) + struct.pack("<Q", 0))
-
-    def msg(kind: str, payload: bytes) -> None:
-        out.extend(struct.pack("<HB", len(payload), ord(kind)) + payload)
-
-    msg("B", bytes(40))
-    codes = {"uint64_t": "Q", "float": "f", "double": "d", "uint16_t": "H"}
-    for name, fields, _ in topics:
-        msg("F", (name + ":" + "".join(f"{t} {f};" for t, f in fields)).encode())
-    for i, (name, _, _) in enumerate(topics):
-        msg("A", struct.pack("<BH", 0, i) + name.encode())
-    rows = []
-    for i, (_, fields, data) in enumerate(topics):
-        fmt = "<" + "".join(codes[t] for t, _ in fields)
-        for r in data:
-            rows.append((int(r[0]), i, struct.pack("<H", i) + struct.pack(fmt, *r)))
-    for _, _, payload in sorted(rows, key=lambda x: (x[0], x[1])):
-        msg("D", payload)
-    return bytes(out)
-
-
 def test_ulog_trace_gives_the_same_events_as_the_csv(tmp_path: Path) -> None:
     pytest.importorskip("pyulog")
     src = SITL / "px4" / "delivery_campus.csv.gz"
@@ -203,7 +181,7 @@ def test_ulog_trace_gives_the_same_events_as_the_csv(tmp_path: Path) -> None:
         ),
     ]
     log = tmp_path / "delivery_campus.ulg"
-    log.write_bytes(_ulog_bytes(topics))
+    log.write_bytes(ulog_bytes(topics))
     for side in ("mavlink.json", "json"):
         (tmp_path / f"delivery_campus.{side}").write_bytes(
             (SITL / "px4" / f"delivery_campus.{side}").read_bytes()
@@ -270,11 +248,10 @@ def test_dataflash_trace_gives_the_same_events_as_the_csv(tmp_path: Path) -> Non
     )
 
 
-def test_show_command_prints_the_model_and_its_sources(
-    capsys: pytest.CaptureFixture[str],
-) -> None:
-    assert main(["flight", "show", "ardupilot"]) == 0
-    out = capsys.readouterr().out
+def test_show_command_prints_the_model_and_its_sources() -> None:
+    res = run_cli("flight", "show", "ardupilot")
+    assert res.code == 0
+    out = res.out
     assert "flight model: ardupilot" in out
     line = next(x for x in out.splitlines() if x.strip().startswith("WPNAV_JERK"))
     assert "ardupilot.org" in line

@@ -10,7 +10,7 @@ from typing import Any
 import pytest
 
 import uavplan
-from tests.helpers import DATA
+from tests.helpers import DATA, run_cli
 from uavplan.cli import main
 from uavplan.formats import FormatError, qgc
 from uavplan.formats.mission import MissionOptions
@@ -19,12 +19,11 @@ SAMPLE = DATA / "qgroundcontrol_sample.plan"
 REQUESTS = DATA / "qgroundcontrol_sample_requests.csv"
 
 
-def test_import_the_qgroundcontrol_sample(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
+def test_import_the_qgroundcontrol_sample(tmp_path: Path) -> None:
     out = tmp_path / "problem.json"
-    assert main(["import-plan", str(SAMPLE), "--requests", str(REQUESTS), "-o", str(out)]) == 0
-    err = capsys.readouterr().err
+    res = run_cli("import-plan", str(SAMPLE), "--requests", str(REQUESTS), "-o", str(out))
+    assert res.code == 0
+    err = res.err
     # what it ignored: take-off, the camera command, return to launch
     assert "item 1: NAV_TAKEOFF (22)" in err
     assert "item 3: IMAGE_START_CAPTURE (2000)" in err
@@ -107,16 +106,15 @@ def _sample() -> dict[str, Any]:
         (lambda d: d["mission"].update(items=[]), "no NAV_WAYPOINT"),
     ],
 )
-def test_bad_plans(
-    mutate: Any, message: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
+def test_bad_plans(mutate: Any, message: str, tmp_path: Path) -> None:
     doc = _sample()
     mutate(doc)
     bad = tmp_path / "bad.plan"
     bad.write_text(json.dumps(doc))
     out = tmp_path / "problem.json"
-    assert main(["import-plan", str(bad), "--requests", str(REQUESTS), "-o", str(out)]) == 2
-    err = capsys.readouterr().err
+    res = run_cli("import-plan", str(bad), "--requests", str(REQUESTS), "-o", str(out))
+    assert res.code == 2
+    err = res.err
     assert message in err and err.count("\n") == 1 and "Traceback" not in err
     assert not out.exists()
 
@@ -155,14 +153,13 @@ def test_not_json_and_missing_file(tmp_path: Path, capsys: pytest.CaptureFixture
         ),
     ],
 )
-def test_bad_sidecars(
-    csv: str, message: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
+def test_bad_sidecars(csv: str, message: str, tmp_path: Path) -> None:
     side = tmp_path / "req.csv"
     side.write_text(csv)
     out = tmp_path / "problem.json"
-    assert main(["import-plan", str(SAMPLE), "--requests", str(side), "-o", str(out)]) == 2
-    err = capsys.readouterr().err
+    res = run_cli("import-plan", str(SAMPLE), "--requests", str(side), "-o", str(out))
+    assert res.code == 2
+    err = res.err
     assert message in err, err
     assert err.count("error:") == 1 and "Traceback" not in err
     assert not out.exists()

@@ -16,7 +16,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import uavplan
-from tests.helpers import DATA, EXAMPLES
+from tests.helpers import DATA, EXAMPLES, run_cli
 from tests.strategies import problems
 from uavplan.cli import main
 from uavplan.formats import mavlink_items as mi
@@ -451,8 +451,9 @@ def test_mavlink_export_json(
     # the list differs by firmware: without --firmware it is refused
     assert main(args) == 2
     assert "--firmware: -f mavlink needs px4 or ardupilot" in capsys.readouterr().err
-    assert main([*args, "--firmware", "px4"]) == 0
-    doc = json.loads(capsys.readouterr().out)
+    res = run_cli(*args, "--firmware", "px4")
+    assert res.code == 0
+    doc = res.json()
     assert doc["firmware"] == "px4" and doc["autopilot"] == 12 and doc["home_item"] is False
     ours = mi.mission_items(plan, MissionOptions(firmware="px4"))
     assert len(doc["items"]) == len(ours)
@@ -477,8 +478,9 @@ def test_mavlink_export_json(
         assert d["param4"] is None if math.isnan(it.param4) else d["param4"] == it.param4
     assert doc["items"][0]["command"] == 22  # PX4: the take-off first, no home
     # ArduPilot: home first, at seq 0
-    assert main([*args, "--firmware", "ardupilot"]) == 0
-    ardu = json.loads(capsys.readouterr().out)
+    res = run_cli(*args, "--firmware", "ardupilot")
+    assert res.code == 0
+    ardu = res.json()
     assert ardu["firmware"] == "ardupilot" and ardu["home_item"] is True
     items = ardu["items"]
     assert len(items) == len(ours) + 1
@@ -568,11 +570,10 @@ def test_local_frame_without_origin_is_refused(
         (["-f", "mavlink"], "--firmware: -f mavlink needs"),
     ],
 )
-def test_bad_export_options(
-    args: list[str], message: str, capsys: pytest.CaptureFixture[str]
-) -> None:
-    assert main(["export", str(EXAMPLES / "campus_deliveries.json"), *args]) == 2
-    err = capsys.readouterr().err
+def test_bad_export_options(args: list[str], message: str) -> None:
+    res = run_cli("export", str(EXAMPLES / "campus_deliveries.json"), *args)
+    assert res.code == 2
+    err = res.err
     assert message in err and err.count("\n") == 1
 
 

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 import uavplan
-from tests.helpers import EXAMPLES
+from tests.helpers import EXAMPLES, run_cli
 from uavplan.cli import main
 from uavplan.formats.png import draw
 from uavplan.problem import Problem
@@ -58,12 +58,7 @@ def test_png_unwritable(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> N
     [("plotly", "html", "uavplan[html]"), ("matplotlib", "png", "uavplan[plot]")],
 )
 def test_missing_optional_package_names_the_extra(
-    module: str,
-    fmt: str,
-    extra: str,
-    tmp_path: Path,
-    monkeypatch: pytest.MonkeyPatch,
-    capsys: pytest.CaptureFixture[str],
+    module: str, fmt: str, extra: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     import sys
 
@@ -72,8 +67,9 @@ def test_missing_optional_package_names_the_extra(
             monkeypatch.delitem(sys.modules, name)
     monkeypatch.setitem(sys.modules, module, None)  # import raises ImportError
     out = tmp_path / f"plan.{fmt}"
-    assert main(["export", str(EXAMPLES / "five_stops_local.json"), "-f", fmt, "-o", str(out)]) == 2
-    err = capsys.readouterr().err
+    res = run_cli("export", str(EXAMPLES / "five_stops_local.json"), "-f", fmt, "-o", str(out))
+    assert res.code == 2
+    err = res.err
     assert extra in err and err.count("\n") == 1
     assert not out.exists()
 

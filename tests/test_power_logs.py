@@ -9,12 +9,12 @@ from __future__ import annotations
 
 import csv
 import json
-import struct
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from tests.helpers import ulog_bytes
 from uavplan import power
 from uavplan.cli import main
 from uavplan.power.logs import find_segments, fit_segments, read_cmu_csv
@@ -193,29 +193,6 @@ def test_segments_need_steady_level_flight() -> None:
 
 
 # --- PX4 ULog, built byte by byte from the format specification -----------------------
-
-
-def ulog_bytes(topics: list[tuple[str, list[tuple[str, str]], list[tuple[float, ...]]]]) -> bytes:
-    """A minimal ULog file: header, flag bits, formats, subscriptions, data messages."""
-    out = bytearray(b"ULog\x01\x12\x35" + bytes([1]) + struct.pack("<Q", 0))
-
-    def msg(kind: str, payload: bytes) -> None:
-        out.extend(struct.pack("<HB", len(payload), ord(kind)) + payload)
-
-    msg("B", bytes(40))  # compat and incompat flags, appended offsets: none
-    codes = {"uint64_t": "Q", "float": "f"}
-    for name, fields, _ in topics:
-        msg("F", (name + ":" + "".join(f"{t} {f};" for t, f in fields)).encode())
-    for i, (name, _, _) in enumerate(topics):
-        msg("A", struct.pack("<BH", 0, i) + name.encode())
-    rows = []
-    for i, (_, fields, data) in enumerate(topics):
-        fmt = "<" + "".join(codes[t] for t, _ in fields)
-        for r in data:
-            rows.append((int(r[0]), i, struct.pack("<H", i) + struct.pack(fmt, *r)))
-    for _, _, payload in sorted(rows, key=lambda x: (x[0], x[1])):
-        msg("D", payload)
-    return bytes(out)
 
 
 def write_ulog(

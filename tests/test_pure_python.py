@@ -2,15 +2,10 @@
 
 from __future__ import annotations
 
-import json
-import os
-import subprocess
-import sys
-
 import pytest
 
 import uavplan
-from tests.helpers import EXAMPLES
+from tests.helpers import EXAMPLES, run_pure_python
 
 SCRIPT = """
 import json, sys
@@ -28,16 +23,7 @@ print(json.dumps(out))
 
 def test_pure_python_matches_compiled() -> None:
     f = str(EXAMPLES / "five_stops_local.json")
-    env = dict(os.environ, UAVPLAN_PURE_PYTHON="1")
-    res = subprocess.run(
-        [sys.executable, "-c", SCRIPT, f],
-        capture_output=True,
-        text=True,
-        env=env,
-        timeout=600,
-        check=True,
-    )
-    pure = json.loads(res.stdout)
+    pure = run_pure_python(SCRIPT, f)
     assert pure["numba"] is False
     p = uavplan.load_problem(f)
     for m in ("greedy", "anneal", "exact", "brute"):

@@ -4,21 +4,14 @@ exact's reach."""
 
 from __future__ import annotations
 
-import json
-import os
-import subprocess
-import sys
-
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import uavplan
-from tests.helpers import EXAMPLES, local_problem
+from tests.helpers import EXAMPLES, assert_consistent, local_problem, run_cli, run_pure_python
 from tests.strategies import problems
-from tests.test_solvers import assert_consistent
-from uavplan.cli import main
 from uavplan.problem import Problem
 from uavplan.solvers import exact, ils, solve
 
@@ -132,16 +125,7 @@ print(json.dumps(out))
 
 def test_pure_python_gives_the_compiled_plans() -> None:
     files = [str(EXAMPLES / "five_stops_local.json"), str(EXAMPLES / "campus_deliveries.json")]
-    env = dict(os.environ, UAVPLAN_PURE_PYTHON="1")
-    res = subprocess.run(
-        [sys.executable, "-c", SCRIPT, *files],
-        capture_output=True,
-        text=True,
-        env=env,
-        timeout=600,
-        check=True,
-    )
-    pure = json.loads(res.stdout)
+    pure = run_pure_python(SCRIPT, *files)
     assert pure["numba"] is False
     for f in files:
         plan = solve(uavplan.load_problem(f), "ils", time_limit_s=600, seed=3, evaluations=4000)
@@ -155,12 +139,13 @@ def test_pure_python_gives_the_compiled_plans() -> None:
         assert energy == pytest.approx(plan.energy_wh, rel=1e-12), f
 
 
-def test_the_command_line_takes_an_evaluation_budget(capsys: pytest.CaptureFixture[str]) -> None:
+def test_the_command_line_takes_an_evaluation_budget() -> None:
     f = str(EXAMPLES / "campus_deliveries.json")
-    assert main(["plan", f, "--method", "ils", "--evaluations", "700", "--json"]) == 0
-    doc = json.loads(capsys.readouterr().out)
+    res = run_cli("plan", f, "--method", "ils", "--evaluations", "700", "--json")
+    assert res.code == 0
+    doc = res.json()
     assert doc["method"] == "ils" and doc["feasible"]
     assert doc["stats"]["evaluation_budget"] == 700
-    assert main(["plan", f, "--method", "ils", "--evaluations", "-3"]) == 2
-    err = capsys.readouterr().err.strip()
-    assert err.startswith("error: --evaluations") and "\n" not in err
+    res = run_cli("plan", f, "--method", "ils", "--evaluations", "-3")
+    assert res.code == 2
+    assert res.error_line.startswith("error: --evaluations")

@@ -11,30 +11,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import uavplan
-from tests.helpers import EXAMPLES, local_problem
+from tests.helpers import EXAMPLES, assert_consistent, assert_exact_equals_brute, local_problem
 from tests.strategies import problems
 from uavplan.problem import Problem
-from uavplan.schedule import Plan, evaluate
+from uavplan.schedule import evaluate
 from uavplan.solvers import best_speeds, solve
-from uavplan.tolerances import ENERGY_TOL_WH
 
 METHODS = ["greedy", "anneal", "exact", "brute", "auto"]
-
-
-def assert_consistent(problem: Problem, plan: Plan) -> None:
-    """The plan is feasible, on the speed levels, and equal to a fresh evaluation."""
-    assert plan.feasible, plan.violations
-    assert plan.energy_wh <= problem.drone.energy_budget_wh + ENERGY_TOL_WH
-    levels = set(problem.drone.speed_levels_ms.tolist())
-    assert all(v in levels for v in plan.speeds_ms)
-    fresh = evaluate(problem, list(plan.order), list(plan.speeds_ms))
-    assert fresh.feasible
-    assert (fresh.met, fresh.missed, fresh.skipped) == (plan.met, plan.missed, plan.skipped)
-    assert fresh.energy_wh == plan.energy_wh
-    assert fresh.legs == plan.legs and fresh.stops == plan.stops
-    assert plan.missed == problem.n - plan.met
-    assert set(plan.order).isdisjoint(plan.skipped)
-    assert len(plan.order) + len(plan.skipped) == problem.n
 
 
 @given(problems(max_n=6))
@@ -47,11 +30,7 @@ def test_every_solver_returns_a_feasible_consistent_plan(problem: Problem) -> No
 @given(problems(max_n=7, min_n=2))
 @settings(max_examples=30)
 def test_exact_equals_brute_force(problem: Problem) -> None:
-    ex = solve(problem, "exact", time_limit_s=30.0)
-    bf = solve(problem, "brute", time_limit_s=60.0)
-    assert ex.optimal and bf.optimal
-    assert (ex.missed, len(ex.skipped)) == (bf.missed, len(bf.skipped))
-    assert ex.energy_wh == pytest.approx(bf.energy_wh, rel=1e-9, abs=1e-12)
+    assert_exact_equals_brute(problem)
 
 
 @given(problems(max_n=7))

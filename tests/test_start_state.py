@@ -10,9 +10,6 @@ from __future__ import annotations
 import copy
 import json
 import math
-import os
-import subprocess
-import sys
 from pathlib import Path
 from typing import Any
 
@@ -20,10 +17,16 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from tests.helpers import EXAMPLES, local_problem
+from tests.helpers import (
+    EXAMPLES,
+    assert_exact_equals_brute,
+    local_problem,
+    run_cli,
+    run_pure_python,
+)
+from tests.helpers import assert_consistent as assert_plan_consistent
 from tests.strategies import problems
 from tests.test_pure_python import SCRIPT as PURE_SCRIPT
-from uavplan.cli import main
 from uavplan.formats import FormatError
 from uavplan.formats.export import export
 from uavplan.formats.mission import MissionOptions
@@ -62,15 +65,7 @@ def started(draw: st.DrawFn, max_n: int = 6, min_n: int = 1) -> Problem:
 def assert_consistent(problem: Problem, plan: Plan) -> None:
     """Feasible, on the speed levels, equal to a fresh evaluation, and flown from the start."""
     assert problem.start is not None
-    assert plan.feasible, plan.violations
-    assert plan.energy_wh <= problem.energy_budget_wh + 1e-9
-    levels = set(problem.drone.speed_levels_ms.tolist())
-    assert all(v in levels for v in plan.speeds_ms)
-    fresh = evaluate(problem, list(plan.order), list(plan.speeds_ms))
-    assert fresh.feasible
-    assert (fresh.met, fresh.missed, fresh.skipped) == (plan.met, plan.missed, plan.skipped)
-    assert fresh.energy_wh == plan.energy_wh
-    assert fresh.legs == plan.legs and fresh.stops == plan.stops
+    assert_plan_consistent(problem, plan)
     first, last = plan.legs[0], plan.legs[-1]
     assert first.from_id == "start" and last.to_id == "depot"
     assert first.depart_s == problem.start.time_s
@@ -95,11 +90,7 @@ def test_every_solver_honours_a_random_start_state(problem: Problem) -> None:
 @given(started(max_n=6, min_n=2))
 @settings(max_examples=25)
 def test_exact_equals_brute_force_with_a_start_state(problem: Problem) -> None:
-    ex = solve(problem, "exact", time_limit_s=30.0)
-    bf = solve(problem, "brute", time_limit_s=60.0)
-    assert ex.optimal and bf.optimal
-    assert (ex.missed, len(ex.skipped)) == (bf.missed, len(bf.skipped))
-    assert ex.energy_wh == pytest.approx(bf.energy_wh, rel=1e-9, abs=1e-12)
+    assert_exact_equals_brute(problem)
 
 
 @given(problems(max_n=6))
@@ -397,21 +388,22 @@ def test_exports_refuse_a_plan_that_begins_in_flight(tmp_path: Path) -> None:
         assert not (tmp_path / f"out.{fmt}").exists()
 
 
-def test_cli_plans_a_start_state_problem(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
+def test_cli_plans_a_start_state_problem(tmp_path: Path) -> None:
     path = tmp_path / "replan.json"
     path.write_text(json.dumps(BASE))
-    assert main(["plan", str(path), "--json", "--method", "exact"]) == 0
-    doc = json.loads(capsys.readouterr().out)
+    res = run_cli("plan", str(path), "--json", "--method", "exact")
+    assert res.code == 0
+    doc = res.json()
     assert doc["start"]["time_s"] == 10.0 and doc["legs"][0]["from"] == "start"
     assert doc["legs"][0]["depart_s"] == 10.0
-    assert main(["plan", str(path)]) == 0
-    assert "at the start" in capsys.readouterr().out
+    res = run_cli("plan", str(path))
+    assert res.code == 0
+    assert "at the start" in res.out
     bad = tmp_path / "bad.json"
     bad.write_text(json.dumps(_with({"time_s": -5})))
-    assert main(["plan", str(bad)]) == 2
-    err = capsys.readouterr().err
+    res = run_cli("plan", str(bad))
+    assert res.code == 2
+    err = res.err
     assert "start.time_s: must be >= 0" in err and "Traceback" not in err
 
 
@@ -431,16 +423,7 @@ def test_pure_python_honours_a_start_state(tmp_path: Path) -> None:
     }
     f = tmp_path / "replan.json"
     f.write_text(json.dumps(doc))
-    env = dict(os.environ, UAVPLAN_PURE_PYTHON="1")
-    res = subprocess.run(
-        [sys.executable, "-c", PURE_SCRIPT, str(f)],
-        capture_output=True,
-        text=True,
-        env=env,
-        timeout=600,
-        check=True,
-    )
-    pure = json.loads(res.stdout)
+    pure = run_pure_python(PURE_SCRIPT, str(f))
     assert pure["numba"] is False
     p = problem_from_dict(doc)
     for m in ("greedy", "anneal", "exact", "brute"):

@@ -5,16 +5,12 @@ These tests assert on the status and the plan, never on wall time (which
 
 from __future__ import annotations
 
-import json
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from tests.helpers import local_problem
+from tests.helpers import local_problem, run_pure_python
 from uavplan.problem import Problem
 from uavplan.solvers import solve
 from uavplan.solvers.speeds import best_speeds_within
@@ -100,16 +96,7 @@ print(json.dumps(out))
 
 def test_pure_python_honours_the_limit() -> None:
     root = Path(__file__).parent.parent
-    env = dict(os.environ, UAVPLAN_PURE_PYTHON="1")
-    res = subprocess.run(
-        [sys.executable, "-c", PURE_SCRIPT, str(root)],
-        capture_output=True,
-        text=True,
-        env=env,
-        timeout=300,
-        check=True,
-    )
-    out = json.loads(res.stdout)
+    out = run_pure_python(PURE_SCRIPT, str(root), timeout_s=300)
     assert out.pop("numba") is False
     for method, (status, feasible) in out.items():
         assert status == "time_limit" and feasible, method

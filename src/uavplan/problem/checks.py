@@ -42,12 +42,7 @@ def validate(problem: Problem) -> None:
         seen.add(w.id)
         for name in ("x_m", "y_m", "payload_kg", "deadline_s", "service_s"):
             _finite(getattr(w, name), f"{where}.{name}")
-        for name in ("x_m", "y_m"):
-            if abs(getattr(w, name)) > OFFSET_LIMIT_M:
-                raise ProblemError(
-                    f"{where}.{name}: {getattr(w, name):g} m from the depot is beyond the"
-                    f" {OFFSET_LIMIT_M:g} m limit"
-                )
+        _within_offset(w.x_m, w.y_m, where)
         if w.deadline_s < 0:
             raise ProblemError(f"{where}.deadline_s: must be >= 0 seconds, got {w.deadline_s:g}")
         if w.service_s < 0:
@@ -137,12 +132,7 @@ def _validate_start(problem: Problem) -> None:
     d = problem.drone
     for name in ("x_m", "y_m", "time_s", "carried_kg", "energy_wh"):
         _finite(getattr(st, name), f"start.{name}")
-    for name in ("x_m", "y_m"):
-        if abs(getattr(st, name)) > OFFSET_LIMIT_M:
-            raise ProblemError(
-                f"start.{name}: {getattr(st, name):g} m from the depot is beyond the"
-                f" {OFFSET_LIMIT_M:g} m limit"
-            )
+    _within_offset(st.x_m, st.y_m, "start")
     if problem.frame == "wgs84" and (st.lat is None or st.lon is None):
         raise ProblemError("start.lat: missing (the problem is in WGS84: give lat and lon)")
     if st.time_s < 0:
@@ -206,6 +196,15 @@ def validate_way_home(problem: Problem) -> None:
             f" needs {e_home:.2f} Wh above the {problem.drone.reserve_wh:.2f} Wh reserve;"
             " fly home directly"
         )
+
+
+def _within_offset(x_m: float, y_m: float, where: str) -> None:
+    """A position east and north of the depot (m) within :data:`OFFSET_LIMIT_M`."""
+    for name, v in (("x_m", x_m), ("y_m", y_m)):
+        if abs(v) > OFFSET_LIMIT_M:
+            raise ProblemError(
+                f"{where}.{name}: {v:g} m from the depot is beyond the {OFFSET_LIMIT_M:g} m limit"
+            )
 
 
 def _finite(x: float, where: str) -> None:

@@ -1,13 +1,6 @@
-"""The planning problem: depot, waypoints and drone, immutable and validated, in SI units.
-
-A :class:`Problem` is built once from validated data and never changes; variants come from
-:meth:`Problem.replace`. Positions are held in a local East-North frame (metres) about the
-depot; problems given in WGS84 keep the depot's latitude and longitude to map back.
-
-A problem may carry a :class:`Start` state: the plan then begins in flight (a replan) at a
-position other than the depot, at a clock time, with parcels and energy on board, instead of
-departing the depot at t = 0 with a charged battery.
-"""
+"""The problem's model: frozen dataclasses in SI units, validated when built (:mod:`.checks`),
+and the JSON document each writes (its fields in declaration order, the position in the
+problem's frame)."""
 
 from __future__ import annotations
 
