@@ -129,3 +129,23 @@ def ulog_bytes(topics: list[tuple[str, list[tuple[str, str]], list[tuple[float, 
     for _, _, payload in sorted(rows, key=lambda x: (x[0], x[1])):
         msg("D", payload)
     return bytes(out)
+
+
+def hide_package(monkeypatch: pytest.MonkeyPatch, top: str) -> None:
+    """Make ``import top`` (and its submodules) fail for this test, as if not installed."""
+    for name in list(sys.modules):
+        if name == top or name.startswith(f"{top}."):
+            monkeypatch.delitem(sys.modules, name)
+    monkeypatch.setitem(sys.modules, top, None)
+
+
+def rounded(x: Any, digits: int = 6, drop: tuple[str, ...] = ()) -> Any:
+    """A JSON value with every float rounded to ``digits`` and the keys in ``drop`` left
+    out, to compare documents written on different machines."""
+    if isinstance(x, float):
+        return round(x, digits)
+    if isinstance(x, list):
+        return [rounded(v, digits, drop) for v in x]
+    if isinstance(x, dict):
+        return {k: rounded(v, digits, drop) for k, v in x.items() if k not in drop}
+    return x

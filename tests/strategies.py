@@ -35,3 +35,16 @@ def problems(draw: st.DrawFn, max_n: int = 6, min_n: int = 1) -> Problem:
         "speed_step_ms": draw(st.sampled_from([1.0, 2.0])),
     }
     return local_problem(wps, **drone)
+
+
+def draw_order_and_speeds(data: st.DataObject, problem: Problem) -> tuple[list[int], list[float]]:
+    """Any order of a subset of the waypoints (indices) and a speed level (m/s) per leg."""
+    n = problem.n
+    order = data.draw(
+        st.permutations(range(n)).flatmap(lambda p: st.integers(0, n).map(lambda k: list(p[:k])))
+    )
+    levels = [float(v) for v in problem.drone.speed_levels_ms]
+    speeds = data.draw(
+        st.lists(st.sampled_from(levels), min_size=len(order) + 1, max_size=len(order) + 1)
+    )
+    return order, speeds

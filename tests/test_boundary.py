@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import uavplan
-from tests.helpers import EXAMPLES, local_problem, run_cli
+from tests.helpers import EXAMPLES, hide_package, local_problem, run_cli
 from uavplan import errors
 from uavplan.cli import main
 from uavplan.errors import (
@@ -95,10 +95,7 @@ def test_one_require_names_the_pip_extra(
 def test_power_show_png_without_matplotlib_names_the_extra(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    for name in list(sys.modules):
-        if name == "matplotlib" or name.startswith("matplotlib."):
-            monkeypatch.delitem(sys.modules, name)
-    monkeypatch.setitem(sys.modules, "matplotlib", None)
+    hide_package(monkeypatch, "matplotlib")
     capsys.readouterr()
     out = tmp_path / "c.png"
     res = run_cli("power", "show", "quad-1kg", "--png", str(out))

@@ -4,25 +4,14 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Any
 
 import pytest
 
 import uavplan
-from tests.helpers import DATA, EXAMPLES
+from tests.helpers import DATA, EXAMPLES, rounded
 from uavplan.cli import main
 from uavplan.formats.geojson import to_geojson
 from uavplan.problem import Problem
-
-
-def _rounded(x: Any) -> Any:
-    if isinstance(x, float):
-        return round(x, 6)
-    if isinstance(x, list):
-        return [_rounded(v) for v in x]
-    if isinstance(x, dict):
-        return {k: _rounded(v) for k, v in x.items() if k != "method"}
-    return x
 
 
 def test_geojson_features(campus: Problem) -> None:
@@ -80,4 +69,6 @@ def test_geojson_golden(example: str, extra: list[str], tmp_path: Path) -> None:
         == 0
     )
     expected = json.loads((DATA / "golden" / f"{example}.geojson").read_text())
-    assert _rounded(json.loads(out.read_text())) == _rounded(expected)
+    assert rounded(json.loads(out.read_text()), drop=("method",)) == rounded(
+        expected, drop=("method",)
+    )

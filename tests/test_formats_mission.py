@@ -16,8 +16,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import uavplan
-from tests.helpers import DATA, EXAMPLES, run_cli
-from tests.strategies import problems
+from tests.helpers import DATA, EXAMPLES, rounded, run_cli
+from tests.strategies import draw_order_and_speeds, problems
 from uavplan.cli import main
 from uavplan.formats import mavlink_items as mi
 from uavplan.formats import qgc, wpl
@@ -396,14 +396,7 @@ def test_wpl_round_trips_through_pymavlink(campus: Problem, tmp_path: Path) -> N
 def test_wpl_and_qgc_round_trip_random_plans(problem: Problem, data: st.DataObject) -> None:
     """Any judged plan, any order and speeds: pymavlink reads back exactly our items, and the
     .plan file holds the same items."""
-    n = problem.n
-    order = data.draw(
-        st.permutations(range(n)).flatmap(lambda p: st.integers(0, n).map(lambda k: list(p[:k])))
-    )
-    levels = [float(v) for v in problem.drone.speed_levels_ms]
-    speeds = data.draw(
-        st.lists(st.sampled_from(levels), min_size=len(order) + 1, max_size=len(order) + 1)
-    )
+    order, speeds = draw_order_and_speeds(data, problem)
     plan = uavplan.evaluate(problem, order, speeds)
     release = data.draw(st.sampled_from(["gripper", "winch", "servo", "none"]))
     options = MissionOptions(
@@ -504,16 +497,6 @@ def test_wpl_is_ardupilot_only(campus: Problem, tmp_path: Path) -> None:
     assert text.splitlines()[1].split("\t")[3] == "16"  # home at seq 0
 
 
-def _rounded(x: Any) -> Any:
-    if isinstance(x, float):
-        return round(x, 6)
-    if isinstance(x, list):
-        return [_rounded(v) for v in x]
-    if isinstance(x, dict):
-        return {k: _rounded(v) for k, v in x.items()}
-    return x
-
-
 @pytest.mark.parametrize(
     ("example", "golden", "extra"),
     [
@@ -530,7 +513,7 @@ def test_qgc_golden_files(example: str, golden: str, extra: list[str], tmp_path:
     out = tmp_path / golden
     assert main(["export", str(plan_json), "--problem", str(problem), "-o", str(out), *extra]) == 0
     expected = json.loads((DATA / "golden" / golden).read_text())
-    assert _rounded(json.loads(out.read_text())) == _rounded(expected)
+    assert rounded(json.loads(out.read_text())) == rounded(expected)
 
 
 def test_local_frame_without_origin_is_refused(

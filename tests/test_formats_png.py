@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 import uavplan
-from tests.helpers import EXAMPLES, run_cli
+from tests.helpers import EXAMPLES, hide_package, run_cli
 from uavplan.cli import main
 from uavplan.formats.png import draw
 from uavplan.problem import Problem
@@ -60,12 +60,7 @@ def test_png_unwritable(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> N
 def test_missing_optional_package_names_the_extra(
     module: str, fmt: str, extra: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    import sys
-
-    for name in list(sys.modules):
-        if name == module or name.startswith(module + "."):
-            monkeypatch.delitem(sys.modules, name)
-    monkeypatch.setitem(sys.modules, module, None)  # import raises ImportError
+    hide_package(monkeypatch, module)  # import raises ImportError
     out = tmp_path / f"plan.{fmt}"
     res = run_cli("export", str(EXAMPLES / "five_stops_local.json"), "-f", fmt, "-o", str(out))
     assert res.code == 2
@@ -77,12 +72,8 @@ def test_missing_optional_package_names_the_extra(
 def test_plan_with_a_missing_extra_writes_nothing(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    import sys
 
-    for name in list(sys.modules):
-        if name == "plotly" or name.startswith("plotly."):
-            monkeypatch.delitem(sys.modules, name)
-    monkeypatch.setitem(sys.modules, "plotly", None)
+    hide_package(monkeypatch, "plotly")
     args = ["plan", str(EXAMPLES / "five_stops_local.json"), "--method", "greedy"]
     outs = ["-o", str(tmp_path / "p.json"), "--png", str(tmp_path / "p.png")]
     assert main([*args, *outs, "--html", str(tmp_path / "p.html")]) == 2

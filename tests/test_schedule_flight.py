@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 
 import uavplan
 from tests.helpers import DATA, EXAMPLES
-from tests.strategies import problems
+from tests.strategies import draw_order_and_speeds, problems
 from uavplan.cli import main
 from uavplan.flight.missions import nav_steps, read_mission
 from uavplan.flight.predict import predict
@@ -78,14 +78,7 @@ def test_agreement_holds_for_random_plans(
         "min_hold_s": data.draw(st.sampled_from([0.0, 2.0, 3.7])),
     }
     p = problem_from_dict(doc)
-    n = p.n
-    order = data.draw(
-        st.permutations(range(n)).flatmap(lambda q: st.integers(0, n).map(lambda k: list(q[:k])))
-    )
-    levels = [float(v) for v in p.drone.speed_levels_ms]
-    speeds = data.draw(
-        st.lists(st.sampled_from(levels), min_size=len(order) + 1, max_size=len(order) + 1)
-    )
+    order, speeds = draw_order_and_speeds(data, p)
     plan = uavplan.evaluate(p, order, speeds)
     assume(plan.feasible)
     assert p.flight is not None
