@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import uavplan
-from tests.helpers import EXAMPLES, hide_package, local_problem, run_cli
+from tests.helpers import EXAMPLES, CliRun, hide_package, local_problem, run_cli
 from uavplan import errors
 from uavplan.cli import main
 from uavplan.errors import (
@@ -43,9 +43,9 @@ def write(tmp_path: Path, doc: Any, name: str = "p.json") -> Path:
     return path
 
 
-def one_error_line(capsys: pytest.CaptureFixture[str]) -> str:
+def one_error_line(run: pytest.CaptureFixture[str] | CliRun) -> str:
     """The one line on standard error (asserting there is exactly one, and no traceback)."""
-    err = capsys.readouterr().err
+    err = run.err if isinstance(run, CliRun) else run.readouterr().err
     assert "Traceback" not in err
     lines = err.splitlines()
     assert len(lines) == 1, err
@@ -107,19 +107,16 @@ def test_power_show_png_without_matplotlib_names_the_extra(
 # -- one command-line boundary -------------------------------------------------------------
 
 
-def test_solver_error_is_one_line_and_exit_2(
-    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
-) -> None:
+def test_solver_error_is_one_line_and_exit_2(monkeypatch: pytest.MonkeyPatch) -> None:
     from uavplan import cli
 
     def broken(*_a: Any, **_k: Any) -> Any:
         raise SolverError("exact: returned an infeasible plan (energy over budget)")
 
     monkeypatch.setattr(cli, "solve_judged", broken)
-    assert main(["plan", str(FIVE), "--method", "greedy"]) == 2
-    assert one_error_line(capsys) == (
-        "error: exact: returned an infeasible plan (energy over budget)"
-    )
+    res = run_cli("plan", str(FIVE), "--method", "greedy")
+    assert res.code == 2
+    assert one_error_line(res) == "error: exact: returned an infeasible plan (energy over budget)"
 
 
 def test_an_error_that_is_not_ours_is_a_bug_and_propagates(
@@ -187,13 +184,15 @@ def test_huge_and_non_finite_numbers_in_a_plan_file_are_refused(
     doc = json.loads(plan.read_text())
     doc["legs"][0]["speed_ms"] = HUGE
     edited = write(tmp_path, doc, "edited.json")
-    assert main(["export", str(edited), "--problem", str(FIVE), "-f", "wpl"]) == 2
-    assert "speed_ms: must all be finite numbers" in one_error_line(capsys)
+    res = run_cli("export", str(edited), "--problem", str(FIVE), "-f", "wpl")
+    assert res.code == 2
+    assert "speed_ms: must all be finite numbers" in one_error_line(res)
     doc = json.loads(plan.read_text())
     doc["energy_wh"] = HUGE
     edited = write(tmp_path, doc, "edited2.json")
-    assert main(["export", str(edited), "--problem", str(FIVE), "-f", "wpl"]) == 2
-    assert "energy_wh: must be a finite number" in one_error_line(capsys)
+    res = run_cli("export", str(edited), "--problem", str(FIVE), "-f", "wpl")
+    assert res.code == 2
+    assert "energy_wh: must be a finite number" in one_error_line(res)
 
 
 DEEP = "[" * 100_000 + "]" * 100_000
@@ -224,16 +223,16 @@ def test_deeply_nested_json_is_one_line_in_every_reader(
         assert "nested too deeply" in one_error_line(capsys), args
 
 
-def test_seed_and_iterations_out_of_range_are_refused_at_every_boundary(
-    capsys: pytest.CaptureFixture[str], tmp_path: Path
-) -> None:
+def test_seed_and_iterations_out_of_range_are_refused_at_every_boundary(tmp_path: Path) -> None:
     big = "99999999999999999999999"
     for option in ("--seed", "--iterations"):
         for value in (big, "-1"):
-            assert main(["plan", str(FIVE), "--method", "anneal", option, value]) == 2
-            assert one_error_line(capsys).startswith(f"error: {option}: must be an integer")
-    assert main(["bench", "run", "--suite", str(tmp_path), "--seed", big]) == 2
-    assert one_error_line(capsys).startswith("error: --seed: must be an integer")
+            res = run_cli("plan", str(FIVE), "--method", "anneal", option, value)
+            assert res.code == 2
+            assert one_error_line(res).startswith(f"error: {option}: must be an integer")
+    res = run_cli("bench", "run", "--suite", str(tmp_path), "--seed", big)
+    assert res.code == 2
+    assert one_error_line(res).startswith("error: --seed: must be an integer")
     p = uavplan.load_problem(FIVE)
     with pytest.raises(OptionError, match="seed: must be an integer"):
         uavplan.solve(p, "anneal", seed=int(big))
@@ -244,14 +243,13 @@ def test_seed_and_iterations_out_of_range_are_refused_at_every_boundary(
 
 
 @pytest.mark.parametrize("field", ["id", "app"])
-def test_a_lone_surrogate_is_refused_at_load_naming_the_field(
-    field: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
+def test_a_lone_surrogate_is_refused_at_load_naming_the_field(field: str, tmp_path: Path) -> None:
     doc = five_doc()
     doc["waypoints"][1][field] = "B\ud800"
     f = write(tmp_path, doc)
-    assert main(["plan", str(f), "--method", "greedy"]) == 2
-    line = one_error_line(capsys)
+    res = run_cli("plan", str(f), "--method", "greedy")
+    assert res.code == 2
+    line = one_error_line(res)
     assert line.startswith(f"error: waypoints[1].{field}: ") and "lone surrogate" in line
     with pytest.raises(ProblemError, match="surrogate"):
         problem_from_dict(doc)
@@ -265,14 +263,13 @@ def test_a_lone_surrogate_is_refused_at_load_naming_the_field(
         ("y_m", -1.5e7, "waypoints[0].y_m: must be within ±1e+07 m, got -1.5e+07"),
     ],
 )
-def test_coordinates_are_bounded(
-    where: str, value: float, message: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
+def test_coordinates_are_bounded(where: str, value: float, message: str, tmp_path: Path) -> None:
     doc = five_doc()
     doc["waypoints"][0][where] = value
     f = write(tmp_path, doc)
-    assert main(["evaluate", str(f), "--order", "A", "--speeds", "5", "--json"]) == 2
-    assert message in one_error_line(capsys)
+    res = run_cli("evaluate", str(f), "--order", "A", "--speeds", "5", "--json")
+    assert res.code == 2
+    assert message in one_error_line(res)
 
 
 def test_coordinates_built_in_code_are_bounded_too() -> None:
@@ -283,17 +280,16 @@ def test_coordinates_built_in_code_are_bounded_too() -> None:
 
 
 @pytest.mark.parametrize(("lat", "lon"), [(90.5, 0.1), (0.1, -180.5)])
-def test_latitude_and_longitude_are_in_range(
-    lat: float, lon: float, tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
+def test_latitude_and_longitude_are_in_range(lat: float, lon: float, tmp_path: Path) -> None:
     doc = json.loads((EXAMPLES / "campus_deliveries.json").read_text())
     doc["waypoints"][0].update(lat=lat, lon=lon)
-    assert main(["plan", str(write(tmp_path, doc)), "--method", "greedy"]) == 2
-    line = one_error_line(capsys)
+    res = run_cli("plan", str(write(tmp_path, doc)), "--method", "greedy")
+    assert res.code == 2
+    line = one_error_line(res)
     assert "waypoints[0].lat" in line if lat > 90 else "waypoints[0].lon" in line
 
 
-def test_json_we_write_is_strict_json(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_json_we_write_is_strict_json(tmp_path: Path) -> None:
     def strict(text: str) -> Any:
         def refuse(name: str) -> None:
             raise AssertionError(f"{name} in output")
@@ -302,8 +298,9 @@ def test_json_we_write_is_strict_json(tmp_path: Path, capsys: pytest.CaptureFixt
 
     # absurd and non-finite speeds are violations, and every figure stays finite
     for speeds in ("1e300", "inf", "nan", "-5"):
-        assert main(["evaluate", str(FIVE), "--order", "C,A", "--speeds", speeds, "--json"]) == 0
-        doc = strict(capsys.readouterr().out)
+        res = run_cli("evaluate", str(FIVE), "--order", "C,A", "--speeds", speeds, "--json")
+        assert res.code == 0
+        doc = strict(res.out)
         assert not doc["feasible"] and doc["violations"]
     with pytest.raises(OutputError, match=r"legs\[1\]\.energy_wh: is not a finite number"):
         dumps_json({"legs": [{"energy_wh": 1.0}, {"energy_wh": float("inf")}]})
@@ -324,14 +321,14 @@ def test_a_tiny_speed_step_is_refused_before_any_array_is_built(
     )
 
 
-def test_a_range_of_simulated_speeds_is_counted_before_it_is_built(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
+def test_a_range_of_simulated_speeds_is_counted_before_it_is_built(tmp_path: Path) -> None:
     out = tmp_path / "t.csv"
-    assert main(["power", "simulate", "--speeds", "0:1e9:1e-9", "-o", str(out)]) == 2
-    assert "more than 10000 values" in one_error_line(capsys)
-    assert main(["power", "simulate", "--speeds", "0:inf:1", "-o", str(out)]) == 2
-    assert "--speeds: expected numbers" in one_error_line(capsys)
+    res = run_cli("power", "simulate", "--speeds", "0:1e9:1e-9", "-o", str(out))
+    assert res.code == 2
+    assert "more than 10000 values" in one_error_line(res)
+    res = run_cli("power", "simulate", "--speeds", "0:inf:1", "-o", str(out))
+    assert res.code == 2
+    assert "--speeds: expected numbers" in one_error_line(res)
     assert not out.exists()
 
 
@@ -390,8 +387,9 @@ def test_a_speed_that_is_not_a_level_is_a_violation_and_cannot_be_exported(
     doc = res.json()
     assert not doc["feasible"]
     assert "leg depot->C: speed 7.3 m/s is not one of the speed levels" in doc["violations"][0]
-    assert main(["evaluate", str(FIVE), "--order", "C,A", "--speeds", "7.5", "--json"]) == 0
-    assert json.loads(capsys.readouterr().out)["feasible"]
+    res = run_cli("evaluate", str(FIVE), "--order", "C,A", "--speeds", "7.5", "--json")
+    assert res.code == 0
+    assert json.loads(res.out)["feasible"]
     plan = tmp_path / "plan.json"
     assert main(["plan", str(FIVE), "--method", "greedy", "-o", str(plan)]) == 0
     capsys.readouterr()
@@ -401,8 +399,9 @@ def test_a_speed_that_is_not_a_level_is_a_violation_and_cannot_be_exported(
     f = write(tmp_path, edited, "edited.json")
     out = tmp_path / "m.plan"
     origin = ["--origin", "52.2,0.12"]
-    assert main(["export", str(f), "--problem", str(FIVE), *origin, "-o", str(out)]) == 2
-    line = one_error_line(capsys)
+    res = run_cli("export", str(f), "--problem", str(FIVE), *origin, "-o", str(out))
+    assert res.code == 2
+    line = one_error_line(res)
     assert "infeasible" in line and "not one of the speed levels" in line
     assert not out.exists()
 
@@ -439,53 +438,53 @@ def test_evaluate_refuses_indices_that_are_not_integers(index: Any) -> None:
     ],
 )
 def test_ids_that_order_cannot_name_are_refused_at_load(
-    wid: str, message: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+    wid: str, message: str, tmp_path: Path
 ) -> None:
     doc = five_doc()
     doc["waypoints"][0]["id"] = wid
-    assert main(["plan", str(write(tmp_path, doc)), "--method", "greedy"]) == 2
-    assert message in one_error_line(capsys)
+    res = run_cli("plan", str(write(tmp_path, doc)), "--method", "greedy")
+    assert res.code == 2
+    assert message in one_error_line(res)
 
 
 # -- the other readers ----------------------------------------------------------------------
 
 
-def test_a_malformed_results_file_is_one_line(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
+def test_a_malformed_results_file_is_one_line(tmp_path: Path) -> None:
     folder = tmp_path / "r"
     folder.mkdir()
     row = {"instance": "n05/M_A1", "method": "greedy", "order": ["a"], "speeds_ms": [5.0, 5.0]}
     (folder / "results.json").write_text(json.dumps({"results": [row]}))
-    assert main(["bench", "check", str(folder)]) == 2
-    assert "results[0].feasible: missing or of the wrong type" in one_error_line(capsys)
+    res = run_cli("bench", "check", str(folder))
+    assert res.code == 2
+    assert "results[0].feasible: missing or of the wrong type" in one_error_line(res)
     (folder / "results.json").write_text('{"results": [1e999]}')
-    assert main(["bench", "report", str(folder)]) == 2
-    assert "results[0]: must be an object" in one_error_line(capsys)
+    res = run_cli("bench", "report", str(folder))
+    assert res.code == 2
+    assert "results[0]: must be an object" in one_error_line(res)
 
 
-def test_profile_names_that_no_file_can_have_are_one_line(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
+def test_profile_names_that_no_file_can_have_are_one_line(tmp_path: Path) -> None:
     for name in ("x" * 5000 + ".json", "../profiles/quad-1kg", "a\x00b.json"):
         doc = five_doc()
         doc["drone"]["profile"] = name
-        assert main(["plan", str(write(tmp_path, doc)), "--method", "greedy"]) == 2
-        assert "drone.profile: unknown profile" in one_error_line(capsys)
+        res = run_cli("plan", str(write(tmp_path, doc)), "--method", "greedy")
+        assert res.code == 2
+        assert "drone.profile: unknown profile" in one_error_line(res)
 
 
-def test_mission_and_vehicle_numbers_are_checked(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
+def test_mission_and_vehicle_numbers_are_checked(tmp_path: Path) -> None:
     args = ["export", str(FIVE), "--origin", "52.2,0.12", "-f", "qgc"]
-    assert main([*args, "--home-alt", "nan"]) == 2
-    assert one_error_line(capsys).startswith("error: --home-alt: must be in")
+    res = run_cli(*args, "--home-alt", "nan")
+    assert res.code == 2
+    assert one_error_line(res).startswith("error: --home-alt: must be in")
     vehicle = write(tmp_path, {"empty_mass_kg": HUGE, "battery_wh": 50}, "vehicle.json")
     log = tmp_path / "a.csv"
     log.write_text("t\n")
     out = tmp_path / "p.json"
-    assert main(["power", "fit-logs", str(log), "--vehicle", str(vehicle), "-o", str(out)]) == 2
-    assert "empty_mass_kg: must be finite" in one_error_line(capsys)
+    res = run_cli("power", "fit-logs", str(log), "--vehicle", str(vehicle), "-o", str(out))
+    assert res.code == 2
+    assert "empty_mass_kg: must be finite" in one_error_line(res)
     assert not out.exists()
 
 
@@ -504,7 +503,7 @@ def quad_profile() -> dict[str, Any]:
     ],
 )
 def test_a_profile_no_drone_can_have_is_one_line(
-    change: tuple[str, ...], message: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+    change: tuple[str, ...], message: str, tmp_path: Path
 ) -> None:
     prof = quad_profile()
     node: Any = prof
@@ -512,13 +511,12 @@ def test_a_profile_no_drone_can_have_is_one_line(
         node = node[k]
     node[change[-1]] = 0
     f = write(tmp_path, prof, "prof.json")
-    assert main(["power", "show", str(f)]) == 2
-    assert message in one_error_line(capsys)
+    res = run_cli("power", "show", str(f))
+    assert res.code == 2
+    assert message in one_error_line(res)
 
 
-def test_odd_profile_metadata_and_huge_speed_caps_still_show(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
+def test_odd_profile_metadata_and_huge_speed_caps_still_show(tmp_path: Path) -> None:
     prof = quad_profile()
     prof["power_model"]["params"]["v_cap_ms"]["value"] = 1e300
     prof["power_model"]["params"]["max_thrust_n"]["value"] = 1e200  # max speed ~1e100 m/s
@@ -530,46 +528,46 @@ def test_odd_profile_metadata_and_huge_speed_caps_still_show(
     assert "quad-1kg (physics)" in out
     prof["name"] = "quad\ud800"
     f = write(tmp_path, prof, "prof.json")
-    assert main(["power", "show", str(f)]) == 2
-    assert "name must be a string of valid Unicode" in one_error_line(capsys)
+    res = run_cli("power", "show", str(f))
+    assert res.code == 2
+    assert "name must be a string of valid Unicode" in one_error_line(res)
 
 
-def test_a_speed_so_slow_it_rounds_to_zero_is_refused(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
+def test_a_speed_so_slow_it_rounds_to_zero_is_refused(tmp_path: Path) -> None:
     doc = five_doc()
     doc["drone"]["v_min_ms"] = 5e-324
-    assert main(["plan", str(write(tmp_path, doc)), "--method", "greedy"]) == 2
-    assert one_error_line(capsys).startswith("error: drone.v_min_ms: must be >= 0.01 m/s")
+    res = run_cli("plan", str(write(tmp_path, doc)), "--method", "greedy")
+    assert res.code == 2
+    assert one_error_line(res).startswith("error: drone.v_min_ms: must be >= 0.01 m/s")
 
 
-def test_a_qgc_item_of_the_wrong_shape_is_one_line(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
+def test_a_qgc_item_of_the_wrong_shape_is_one_line(tmp_path: Path) -> None:
     data = Path(__file__).parent / "data"
     doc = json.loads((data / "qgroundcontrol_sample.plan").read_text())
     nav = next(i for i in doc["mission"]["items"] if i.get("command") == 16)
     nav["frame"] = [3]
     f = write(tmp_path, doc, "m.plan")
     csv = data / "qgroundcontrol_sample_requests.csv"
-    assert main(["import-plan", str(f), "--requests", str(csv)]) == 2
-    assert "frame: NAV_WAYPOINT in frame [3]" in one_error_line(capsys)
+    res = run_cli("import-plan", str(f), "--requests", str(csv))
+    assert res.code == 2
+    assert "frame: NAV_WAYPOINT in frame [3]" in one_error_line(res)
     nav["frame"] = 3
     nav["params"][4] = HUGE
     f = write(tmp_path, doc, "m.plan")
-    assert main(["import-plan", str(f), "--requests", str(csv)]) == 2
-    assert "latitude is 99999" in one_error_line(capsys)
+    res = run_cli("import-plan", str(f), "--requests", str(csv))
+    assert res.code == 2
+    assert "latitude is 99999" in one_error_line(res)
 
 
-def test_bench_generate_refuses_bad_seeds_and_unwritable_folders(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
-    assert main(["bench", "generate", "--out", str(tmp_path / "g"), "--seed", "-5"]) == 2
-    assert one_error_line(capsys).startswith("error: --seed: must be an integer")
+def test_bench_generate_refuses_bad_seeds_and_unwritable_folders(tmp_path: Path) -> None:
+    res = run_cli("bench", "generate", "--out", str(tmp_path / "g"), "--seed", "-5")
+    assert res.code == 2
+    assert one_error_line(res).startswith("error: --seed: must be an integer")
     blocker = tmp_path / "file"
     blocker.write_text("")
-    assert main(["bench", "generate", "--out", str(blocker / "sub")]) == 2
-    assert one_error_line(capsys).startswith(f"error: --out: cannot write into {blocker}")
+    res = run_cli("bench", "generate", "--out", str(blocker / "sub"))
+    assert res.code == 2
+    assert one_error_line(res).startswith(f"error: --out: cannot write into {blocker}")
 
 
 def test_a_file_name_too_long_for_the_file_system_is_one_line(

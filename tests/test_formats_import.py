@@ -119,13 +119,15 @@ def test_bad_plans(mutate: Any, message: str, tmp_path: Path) -> None:
     assert not out.exists()
 
 
-def test_not_json_and_missing_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_not_json_and_missing_file(tmp_path: Path) -> None:
     bad = tmp_path / "bad.plan"
     bad.write_text("QGC WPL 110\n")
-    assert main(["import-plan", str(bad), "--requests", str(REQUESTS)]) == 2
-    assert "not a QGroundControl plan" in capsys.readouterr().err
-    assert main(["import-plan", str(tmp_path / "none.plan"), "--requests", str(REQUESTS)]) == 2
-    assert "cannot be read" in capsys.readouterr().err
+    res = run_cli("import-plan", str(bad), "--requests", str(REQUESTS))
+    assert res.code == 2
+    assert "not a QGroundControl plan" in res.err
+    res = run_cli("import-plan", str(tmp_path / "none.plan"), "--requests", str(REQUESTS))
+    assert res.code == 2
+    assert "cannot be read" in res.err
 
 
 @pytest.mark.parametrize(

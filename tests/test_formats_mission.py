@@ -564,8 +564,9 @@ def test_plan_json_must_match_its_problem(
     campus: Problem, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     plan_json = _plan_json(campus_plan(campus), tmp_path)
-    assert main(["export", str(plan_json)]) == 2
-    assert "--problem" in capsys.readouterr().err
+    res = run_cli("export", str(plan_json))
+    assert res.code == 2
+    assert "--problem" in res.err
     assert (
         main(["export", str(plan_json), "--problem", str(EXAMPLES / "five_stops_local.json")]) == 2
     )
@@ -588,12 +589,11 @@ def test_export_reads_the_evaluated_plan(campus: Problem, tmp_path: Path) -> Non
     assert again.legs == plan.legs and again.stops == plan.stops
 
 
-def test_unwritable_output_is_one_line(
-    campus: Problem, tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
+def test_unwritable_output_is_one_line(campus: Problem, tmp_path: Path) -> None:
     out = tmp_path / "missing-dir" / "x.plan"
-    assert main(["export", str(EXAMPLES / "campus_deliveries.json"), "-o", str(out)]) == 2
-    assert "cannot write" in capsys.readouterr().err
+    res = run_cli("export", str(EXAMPLES / "campus_deliveries.json"), "-o", str(out))
+    assert res.code == 2
+    assert "cannot write" in res.err
     with pytest.raises(FormatError):
         qgc.read_plan({"fileType": "Plan"})
 

@@ -70,12 +70,13 @@ def test_missing_optional_package_names_the_extra(
 
 
 def test_plan_with_a_missing_extra_writes_nothing(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
 
     hide_package(monkeypatch, "plotly")
     args = ["plan", str(EXAMPLES / "five_stops_local.json"), "--method", "greedy"]
     outs = ["-o", str(tmp_path / "p.json"), "--png", str(tmp_path / "p.png")]
-    assert main([*args, *outs, "--html", str(tmp_path / "p.html")]) == 2
-    assert "uavplan[html]" in capsys.readouterr().err
+    res = run_cli(*args, *outs, "--html", str(tmp_path / "p.html"))
+    assert res.code == 2
+    assert "uavplan[html]" in res.err
     assert list(tmp_path.iterdir()) == []

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tests.helpers import run_cli
 from uavplan import power
 from uavplan.cli import main
 from uavplan.power.fit import (
@@ -137,9 +138,10 @@ def test_bad_current_curve_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture
     assert not out.exists()
 
 
-def test_show_unknown_profile_exits_2(capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(["power", "show", "no-such-drone"]) == 2
-    assert "unknown profile" in capsys.readouterr().err
+def test_show_unknown_profile_exits_2() -> None:
+    res = run_cli("power", "show", "no-such-drone")
+    assert res.code == 2
+    assert "unknown profile" in res.err
 
 
 def test_simulate_a_tiny_grid_matches_the_shipped_traces(tmp_path: Path) -> None:
@@ -173,10 +175,11 @@ def test_simulate_a_tiny_grid_matches_the_shipped_traces(tmp_path: Path) -> None
         assert float(r["thrust_fraction"]) == pytest.approx(float(ref["thrust_fraction"]), rel=1e-6)
 
 
-def test_simulate_rejects_bad_ranges(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+def test_simulate_rejects_bad_ranges(tmp_path: Path) -> None:
     out = tmp_path / "t.csv"
-    assert main(["power", "simulate", "--speeds", "8:3:1", "-o", str(out)]) == 2
-    assert "--speeds" in capsys.readouterr().err
+    res = run_cli("power", "simulate", "--speeds", "8:3:1", "-o", str(out))
+    assert res.code == 2
+    assert "--speeds" in res.err
     assert main(["power", "simulate", "--vehicle", "x", "-o", str(out)]) == 2
     assert not out.exists()
 
@@ -193,18 +196,20 @@ def test_parse_range_accepts_numbers_and_ranges() -> None:
 
 
 def test_missing_optional_packages_name_their_extra(
-    monkeypatch: pytest.MonkeyPatch, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
 ) -> None:
     import sys
 
     monkeypatch.setitem(sys.modules, "rotorpy", None)
     out = tmp_path / "t.csv"
-    assert main(["power", "simulate", "--speeds", "3", "--payloads", "0", "-o", str(out)]) == 2
-    assert "uavplan[sim]" in capsys.readouterr().err
+    res = run_cli("power", "simulate", "--speeds", "3", "--payloads", "0", "-o", str(out))
+    assert res.code == 2
+    assert "uavplan[sim]" in res.err
     assert not out.exists()
     monkeypatch.setitem(sys.modules, "pyulog", None)
     log = tmp_path / "a.ulg"
     log.write_bytes(b"ULog")
     args = ["power", "fit-logs", str(log), "--payload-kg", "0", "--empty-mass-kg", "1"]
-    assert main([*args, "--battery-wh", "5", "-o", str(tmp_path / "p.json")]) == 2
-    assert "uavplan[fit]" in capsys.readouterr().err
+    res = run_cli(*args, "--battery-wh", "5", "-o", str(tmp_path / "p.json"))
+    assert res.code == 2
+    assert "uavplan[fit]" in res.err
