@@ -8,8 +8,7 @@ from pathlib import Path
 import pytest
 
 import uavplan
-from tests.helpers import DATA, EXAMPLES, rounded
-from uavplan.cli import main
+from tests.helpers import DATA, EXAMPLES, rounded, run_cli
 from uavplan.formats.geojson import to_geojson
 from uavplan.problem import Problem
 
@@ -52,22 +51,10 @@ def test_geojson_golden(example: str, extra: list[str], tmp_path: Path) -> None:
     problem = EXAMPLES / f"{example}.json"
     plan_json = DATA / "golden" / f"{example}.plan.json"
     out = tmp_path / "out.geojson"
-    assert (
-        main(
-            [
-                "export",
-                str(plan_json),
-                "--problem",
-                str(problem),
-                "-f",
-                "geojson",
-                "-o",
-                str(out),
-                *extra,
-            ]
-        )
-        == 0
+    res = run_cli(
+        "export", str(plan_json), "--problem", str(problem), "-f", "geojson", "-o", str(out), *extra
     )
+    assert res.code == 0
     expected = json.loads((DATA / "golden" / f"{example}.geojson").read_text())
     assert rounded(json.loads(out.read_text()), drop=("method",)) == rounded(
         expected, drop=("method",)

@@ -14,8 +14,7 @@ from typing import Any
 import pytest
 
 import uavplan
-from tests.helpers import EXAMPLES
-from uavplan.cli import main
+from tests.helpers import EXAMPLES, run_cli
 from uavplan.formats.html import PLOT_DIV_ID, to_html
 from uavplan.problem import Problem
 
@@ -119,23 +118,19 @@ def test_page_in_headless_chromium(example: str, browser: Any, tmp_path: Path) -
     problem = uavplan.load_problem(EXAMPLES / example)
     out = tmp_path / "plan.html"
     png = tmp_path / "plan.png"
-    assert (
-        main(
-            [
-                "plan",
-                str(EXAMPLES / example),
-                "--method",
-                "exact",
-                "--html",
-                str(out),
-                "--png",
-                str(png),
-                "-o",
-                str(tmp_path / "plan.json"),
-            ]
-        )
-        == 0
+    res = run_cli(
+        "plan",
+        str(EXAMPLES / example),
+        "--method",
+        "exact",
+        "--html",
+        str(out),
+        "--png",
+        str(png),
+        "-o",
+        str(tmp_path / "plan.json"),
     )
+    assert res.code == 0
     plan = uavplan.solve(problem, "exact")
     shot = tmp_path / "screenshot.png"
     page, errors, blocked = _load(browser, out, shot)
@@ -173,20 +168,16 @@ def test_page_in_headless_chromium(example: str, browser: Any, tmp_path: Path) -
 
 def test_export_format_html_no_tiles(browser: Any, tmp_path: Path) -> None:
     out = tmp_path / "page.html"
-    assert (
-        main(
-            [
-                "export",
-                str(EXAMPLES / "campus_deliveries.json"),
-                "-f",
-                "html",
-                "--no-tiles",
-                "-o",
-                str(out),
-            ]
-        )
-        == 0
+    res = run_cli(
+        "export",
+        str(EXAMPLES / "campus_deliveries.json"),
+        "-f",
+        "html",
+        "--no-tiles",
+        "-o",
+        str(out),
     )
+    assert res.code == 0
     page, errors, blocked = _load(browser, out, tmp_path / "shot.png")
     assert errors == [] and blocked == []
     page.close()

@@ -57,7 +57,7 @@ def test_import_then_export_keeps_the_positions(tmp_path: Path) -> None:
     assert {(w.lat, w.lon) for w in again.waypoints} == placed
 
 
-def test_sidecar_json_keyed_by_id(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_sidecar_json_keyed_by_id(tmp_path: Path) -> None:
     side = tmp_path / "req.json"
     side.write_text(
         json.dumps(
@@ -68,22 +68,11 @@ def test_sidecar_json_keyed_by_id(tmp_path: Path, capsys: pytest.CaptureFixture[
             }
         )
     )
-    assert (
-        main(
-            [
-                "import-plan",
-                str(SAMPLE),
-                "--requests",
-                str(side),
-                "--name",
-                "x",
-                "--drone",
-                "quad-1kg",
-            ]
-        )
-        == 0
+    res = run_cli(
+        "import-plan", str(SAMPLE), "--requests", str(side), "--name", "x", "--drone", "quad-1kg"
     )
-    doc = json.loads(capsys.readouterr().out)
+    assert res.code == 0
+    doc = json.loads(res.out)
     assert doc["name"] == "x"
     assert [w["id"] for w in doc["waypoints"]] == ["wp2", "four", "wp5"]
 

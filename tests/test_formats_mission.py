@@ -291,25 +291,21 @@ def test_qgc_export_is_accepted_by_mavsdk(
     plan = campus_plan(campus)
     options = MissionOptions(altitude_m=35.0, min_hold_s=3.0)
     out = tmp_path / "campus.plan"
-    assert (
-        main(
-            [
-                "export",
-                str(_plan_json(plan, tmp_path)),
-                "--problem",
-                str(EXAMPLES / "campus_deliveries.json"),
-                "--format",
-                "qgc",
-                "-o",
-                str(out),
-                "--altitude",
-                "35",
-                "--min-hold",
-                "3",
-            ]
-        )
-        == 0
+    res = run_cli(
+        "export",
+        str(_plan_json(plan, tmp_path)),
+        "--problem",
+        str(EXAMPLES / "campus_deliveries.json"),
+        "--format",
+        "qgc",
+        "-o",
+        str(out),
+        "--altitude",
+        "35",
+        "--min-hold",
+        "3",
     )
+    assert res.code == 0
     imported = mavsdk_mission_raw.import_qgroundcontrol_mission(str(out))
     assert_items_equal(mi.mission_items(plan, options), imported.mission_items)
     doc = json.loads(out.read_text())
@@ -362,23 +358,19 @@ def test_wpl_round_trips_through_pymavlink(campus: Problem, tmp_path: Path) -> N
     plan = campus_plan(campus)
     options = MissionOptions(home_alt_m=12.5, firmware="ardupilot")  # WPL is ArduPilot's
     out = tmp_path / "campus.waypoints"
-    assert (
-        main(
-            [
-                "export",
-                str(_plan_json(plan, tmp_path)),
-                "--problem",
-                str(EXAMPLES / "campus_deliveries.json"),
-                "-f",
-                "wpl",
-                "-o",
-                str(out),
-                "--home-alt",
-                "12.5",
-            ]
-        )
-        == 0
+    res = run_cli(
+        "export",
+        str(_plan_json(plan, tmp_path)),
+        "--problem",
+        str(EXAMPLES / "campus_deliveries.json"),
+        "-f",
+        "wpl",
+        "-o",
+        str(out),
+        "--home-alt",
+        "12.5",
     )
+    assert res.code == 0
     assert out.read_text().startswith("QGC WPL 110\n")
     loaded = _load_wpl(out)
     home = loaded[0]
@@ -516,26 +508,20 @@ def test_qgc_golden_files(example: str, golden: str, extra: list[str], tmp_path:
     assert rounded(json.loads(out.read_text())) == rounded(expected)
 
 
-def test_local_frame_without_origin_is_refused(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
+def test_local_frame_without_origin_is_refused(tmp_path: Path) -> None:
     out = tmp_path / "x.plan"
     for fmt in ("qgc", "wpl", "mavlink", "geojson"):
-        assert (
-            main(
-                [
-                    "export",
-                    str(EXAMPLES / "five_stops_local.json"),
-                    "-f",
-                    fmt,
-                    "-o",
-                    str(out),
-                    *(["--firmware", "px4"] if fmt == "mavlink" else []),
-                ]
-            )
-            == 2
+        res = run_cli(
+            "export",
+            str(EXAMPLES / "five_stops_local.json"),
+            "-f",
+            fmt,
+            "-o",
+            str(out),
+            *(["--firmware", "px4"] if fmt == "mavlink" else []),
         )
-        err = capsys.readouterr().err
+        assert res.code == 2
+        err = res.err
         assert err.count("\n") == 1 and "--origin LAT,LON" in err and "Traceback" not in err
     assert not out.exists() and list(tmp_path.iterdir()) == []
 

@@ -34,22 +34,13 @@ def test_png_draws_one_marker_per_stop(campus: Problem) -> None:
     assert len(fig.axes) == 4
 
 
-def test_png_unwritable(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_png_unwritable(tmp_path: Path) -> None:
     out = tmp_path / "no-such-dir" / "p.png"
-    assert (
-        main(
-            [
-                "plan",
-                str(EXAMPLES / "five_stops_local.json"),
-                "--method",
-                "greedy",
-                "--png",
-                str(out),
-            ]
-        )
-        == 2
+    res = run_cli(
+        "plan", str(EXAMPLES / "five_stops_local.json"), "--method", "greedy", "--png", str(out)
     )
-    err = capsys.readouterr().err
+    assert res.code == 2
+    err = res.err
     assert "cannot write" in err and err.count("\n") == 1
 
 

@@ -147,23 +147,19 @@ def test_show_unknown_profile_exits_2() -> None:
 def test_simulate_a_tiny_grid_matches_the_shipped_traces(tmp_path: Path) -> None:
     pytest.importorskip("rotorpy", reason="RotorPy not installed: pip install 'uavplan[sim]'")
     out = tmp_path / "t.csv"
-    assert (
-        main(
-            [
-                "power",
-                "simulate",
-                "--vehicle",
-                "crazyflie",
-                "--speeds",
-                "3,8",
-                "--payloads",
-                "0.01",
-                "-o",
-                str(out),
-            ]
-        )
-        == 0
+    res = run_cli(
+        "power",
+        "simulate",
+        "--vehicle",
+        "crazyflie",
+        "--speeds",
+        "3,8",
+        "--payloads",
+        "0.01",
+        "-o",
+        str(out),
     )
+    assert res.code == 0
     new = list(csv.DictReader(out.read_text().splitlines()))
     old = {
         (r["payload_kg"], r["speed_ms"]): r

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tests.helpers import ulog_bytes
+from tests.helpers import run_cli, ulog_bytes
 from uavplan import power
 from uavplan.cli import main
 from uavplan.power.logs import find_segments, fit_segments, read_cmu_csv
@@ -154,24 +154,20 @@ def test_fit_logs_command_on_cmu_csv(tmp_path: Path) -> None:
     path = tmp_path / "flights.csv"
     write_cmu_csv(path, np.random.default_rng(2))
     out = tmp_path / "m100.json"
-    assert (
-        main(
-            [
-                "power",
-                "fit-logs",
-                str(path),
-                "--empty-mass-kg",
-                str(EMPTY_KG),
-                "--battery-wh",
-                "130",
-                "--name",
-                "m100",
-                "-o",
-                str(out),
-            ]
-        )
-        == 0
+    res = run_cli(
+        "power",
+        "fit-logs",
+        str(path),
+        "--empty-mass-kg",
+        str(EMPTY_KG),
+        "--battery-wh",
+        "130",
+        "--name",
+        "m100",
+        "-o",
+        str(out),
     )
+    assert res.code == 0
     prof = power.load_profile(str(out))
     assert prof.raw["power_model"]["type"] == "poly"
     assert prof.max_takeoff_mass_kg == pytest.approx(EMPTY_KG + 0.5)
@@ -251,9 +247,7 @@ def test_fit_logs_command_on_ulog_files(tmp_path: Path) -> None:
             )
 
 
-def test_ulog_sidecar_payload_and_errors(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
+def test_ulog_sidecar_payload_and_errors(tmp_path: Path) -> None:
     pytest.importorskip("pyulog", reason="pyulog not installed: pip install 'uavplan[fit]'")
     rng = np.random.default_rng(4)
     paths = []
@@ -263,69 +257,49 @@ def test_ulog_sidecar_payload_and_errors(
         (tmp_path / f"f{k}.json").write_text(json.dumps({"payload_kg": pay}))
         paths.append(str(p))
     out = tmp_path / "o.json"
-    assert (
-        main(
-            [
-                "power",
-                "fit-logs",
-                *paths,
-                "--empty-mass-kg",
-                "3.68",
-                "--battery-wh",
-                "100",
-                "-o",
-                str(out),
-            ]
-        )
-        == 0
+    res = run_cli(
+        "power",
+        "fit-logs",
+        *paths,
+        "--empty-mass-kg",
+        "3.68",
+        "--battery-wh",
+        "100",
+        "-o",
+        str(out),
     )
+    assert res.code == 0
     # a log that is not a ULog file
     bad = tmp_path / "bad.ulg"
     bad.write_bytes(b"not a log")
     out2 = tmp_path / "o2.json"
-    assert (
-        main(
-            [
-                "power",
-                "fit-logs",
-                str(bad),
-                "--payload-kg",
-                "0",
-                "--empty-mass-kg",
-                "1",
-                "--battery-wh",
-                "10",
-                "-o",
-                str(out2),
-            ]
-        )
-        == 2
+    res = run_cli(
+        "power",
+        "fit-logs",
+        str(bad),
+        "--payload-kg",
+        "0",
+        "--empty-mass-kg",
+        "1",
+        "--battery-wh",
+        "10",
+        "-o",
+        str(out2),
     )
-    err = capsys.readouterr().err
+    assert res.code == 2
+    err = res.err
     assert "bad.ulg" in err and err.count("\n") == 1
     assert not out2.exists()
     # no payload given and no sidecar
     (tmp_path / "f0.json").unlink()
-    assert (
-        main(
-            [
-                "power",
-                "fit-logs",
-                paths[0],
-                "--empty-mass-kg",
-                "1",
-                "--battery-wh",
-                "10",
-                "-o",
-                str(out2),
-            ]
-        )
-        == 2
+    res = run_cli(
+        "power", "fit-logs", paths[0], "--empty-mass-kg", "1", "--battery-wh", "10", "-o", str(out2)
     )
-    assert "sidecar" in capsys.readouterr().err
+    assert res.code == 2
+    assert "sidecar" in res.err
 
 
-def test_fit_logs_needs_two_payloads(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_fit_logs_needs_two_payloads(tmp_path: Path) -> None:
     path = tmp_path / "flights.csv"
     rng = np.random.default_rng(5)
     write_cmu_csv(path, rng)
@@ -334,20 +308,16 @@ def test_fit_logs_needs_two_payloads(tmp_path: Path, capsys: pytest.CaptureFixtu
         w = csv.DictWriter(fh, list(rows[0]))
         w.writeheader()
         w.writerows(r for r in rows if r["payload"] == "0")
-    assert (
-        main(
-            [
-                "power",
-                "fit-logs",
-                str(path),
-                "--empty-mass-kg",
-                "3.68",
-                "--battery-wh",
-                "1",
-                "-o",
-                str(tmp_path / "x.json"),
-            ]
-        )
-        == 2
+    res = run_cli(
+        "power",
+        "fit-logs",
+        str(path),
+        "--empty-mass-kg",
+        "3.68",
+        "--battery-wh",
+        "1",
+        "-o",
+        str(tmp_path / "x.json"),
     )
-    assert "2 payloads" in capsys.readouterr().err
+    assert res.code == 2
+    assert "2 payloads" in res.err
