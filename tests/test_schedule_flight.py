@@ -17,6 +17,7 @@ from tests.strategies import draw_order_and_speeds, problems
 from uavplan.cli import main
 from uavplan.flight.missions import nav_steps, read_mission
 from uavplan.flight.predict import predict
+from uavplan.flight.traces import SAME_PLACE_M
 from uavplan.formats import FormatError
 from uavplan.formats.mavlink_items import to_json
 from uavplan.formats.mission import MissionOptions
@@ -81,6 +82,10 @@ def test_agreement_holds_for_random_plans(
     order, speeds = draw_order_and_speeds(data, p)
     plan = uavplan.evaluate(p, order, speeds)
     assume(plan.feasible)
+    # the flight model takes points closer than SAME_PLACE_M for one place (no leg flown),
+    # and the mission stores positions at 1e-7 degrees: a leg shorter than that is flown as
+    # no leg at all, which the plan (judging the exact distance) cannot know
+    assume(all(g.distance_m >= SAME_PLACE_M for g in plan.legs))
     assert p.flight is not None
     model = flown_by_the_model(plan, firmware, p.flight.min_hold_s)
     # positions pass through degrees x 1e7 (about 1 cm) in the mission: a few ms per leg,
