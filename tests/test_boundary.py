@@ -117,7 +117,7 @@ def test_solver_error_is_one_line_and_exit_2(
     def broken(*_a: Any, **_k: Any) -> Any:
         raise SolverError("exact: returned an infeasible plan (energy over budget)")
 
-    monkeypatch.setattr(cli, "solve", broken)
+    monkeypatch.setattr(cli, "solve_judged", broken)
     assert main(["plan", str(FIVE), "--method", "greedy"]) == 2
     assert one_error_line(capsys) == (
         "error: exact: returned an infeasible plan (energy over budget)"
@@ -132,7 +132,7 @@ def test_an_error_that_is_not_ours_is_a_bug_and_propagates(
     def broken(*_a: Any, **_k: Any) -> Any:
         raise ValueError("a bug")
 
-    monkeypatch.setattr(cli, "solve", broken)
+    monkeypatch.setattr(cli, "solve_judged", broken)
     with pytest.raises(ValueError, match="a bug"):
         main(["plan", str(FIVE), "--method", "greedy"])
 

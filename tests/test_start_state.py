@@ -449,3 +449,20 @@ def test_pure_python_honours_a_start_state(tmp_path: Path) -> None:
         order, speeds, energy, optimal = pure[m]
         assert (order, speeds, optimal) == (list(plan.order), list(plan.speeds_ms), plan.optimal), m
         assert energy == pytest.approx(plan.energy_wh, rel=1e-12), m
+
+
+def test_flight_timing_from_a_start_state_has_no_take_off() -> None:
+    doc = {k: v for k, v in BASE.items() if k != "start"}
+    doc = {**doc, "timing": "flight", "flight": {"firmware": "ardupilot"}}
+    grounded = problem_from_dict(doc)
+    d = grounded.drone
+    airborne = problem_from_dict(
+        {**doc, "start": {"x_m": 0.0, "y_m": 0.0, "energy_wh": d.battery_wh * d.initial_charge}}
+    )
+    a = evaluate(grounded, ["w"], [8.0, 8.0])
+    b = evaluate(airborne, ["w"], [8.0, 8.0])
+    # from the depot the first leg waits for the climb and pays for it; in the air it does not
+    assert a.legs[0].depart_s > 0 and b.legs[0].depart_s == 0.0
+    assert a.legs[0].energy_wh > b.legs[0].energy_wh
+    assert [g.energy_wh for g in a.legs[1:]] == [g.energy_wh for g in b.legs[1:]]
+    assert a.duration_s - b.duration_s == pytest.approx(a.legs[0].depart_s)

@@ -21,6 +21,8 @@ from rich.table import Table
 from uavplan._files import write_text_atomic
 from uavplan.bench.cli import bench_app
 from uavplan.errors import OptionError, UavplanError
+from uavplan.flight.cli import flight_app
+from uavplan.flight.planning import solve_judged
 from uavplan.jsonio import dumps_json
 from uavplan.power.cli import power_app
 from uavplan.problem import Problem, load_problem
@@ -31,7 +33,7 @@ except ImportError:  # pragma: no cover - older typer uses click itself
     from click import exceptions as click_exc  # type: ignore[no-redef]
 from uavplan.schedule import Plan, evaluate
 from uavplan.service.cli import serve_app
-from uavplan.solvers import METHODS, check_arguments, solve
+from uavplan.solvers import METHODS, check_arguments
 
 DEFAULT_EXAMPLE = "campus_deliveries.json"
 
@@ -44,6 +46,7 @@ app = typer.Typer(
 app.add_typer(bench_app, name="bench")
 app.add_typer(power_app, name="power")
 app.add_typer(serve_app, name="serve")
+app.add_typer(flight_app, name="flight")
 
 
 UserError = OptionError
@@ -174,7 +177,7 @@ def plan_cmd(
     )
     prob = _load(problem)
     _warn_if_compiling(method, prob.n)
-    plan = solve(prob, method, time_limit_s=time_limit, seed=seed, **options)
+    plan = solve_judged(prob, method, time_limit_s=time_limit, seed=seed, **options)
     doc = plan.to_dict()
     if html is not None or png is not None:
         _write_pictures(plan, html, png)
@@ -268,7 +271,14 @@ def export_cmd(
     release: Annotated[
         str, typer.Option("--release", help="Payload release: gripper, winch, servo or none.")
     ] = "gripper",
-    firmware: Annotated[str, typer.Option("--firmware", help="px4 or ardupilot.")] = "px4",
+    firmware: Annotated[
+        str | None,
+        typer.Option(
+            "--firmware",
+            help="px4 or ardupilot; default from the format (wpl: ardupilot, qgc: px4;"
+            " mavlink: required).",
+        ),
+    ] = None,
     vehicle: Annotated[
         str, typer.Option("--vehicle", help="MAV_TYPE name, e.g. quadrotor, hexarotor.")
     ] = "quadrotor",
@@ -301,7 +311,7 @@ def export_cmd(
     if plan_doc_kind(plan_file) == "problem":
         if problem is not None:
             raise UserError(f"--problem: {plan_file} is itself a problem; give one or the other")
-        plan = solve(load_problem(plan_file), "auto", time_limit_s=1.0, seed=0)
+        plan = solve_judged(load_problem(plan_file), "auto", time_limit_s=1.0, seed=0)
     else:
         if problem is None:
             raise UserError(

@@ -22,10 +22,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from uavplan import geo
+from uavplan.bays import BayError, PayloadBay, bays_from_json, check_bay_refs
 from uavplan.errors import (
     ProblemError,  # also importable from here, its former home
     ProfileError,
 )
+from uavplan.flight.errors import FlightError
+from uavplan.flight.spec import TIMINGS, FlightSpec, spec_from_json
 from uavplan.jsonio import as_finite, read_json
 from uavplan.power.kernel import max_speed_at, power_at
 from uavplan.power.models import KernelPowerModel
@@ -58,6 +61,7 @@ class Waypoint:
     app: the user application that asked for the visit.
     service_s: hover time at the waypoint, seconds (costs hover energy).
     lat, lon: WGS84 position (degrees) when the problem was given in WGS84.
+    bay: the payload bay its parcel sits in (:mod:`uavplan.bays`), if the problem lists bays.
     """
 
     id: str
@@ -69,6 +73,7 @@ class Waypoint:
     service_s: float = 0.0
     lat: float | None = None
     lon: float | None = None
+    bay: str | None = None
 
 
 @dataclass(frozen=True)
@@ -177,7 +182,11 @@ class Problem:
     ``leg_distances_m`` is the matrix the plan's legs fly (m, read-only): the same, except
     that row 0 holds the distances *from the start position* (``[0, 0]`` is start to depot)
     while column 0 keeps the distances *to the depot*; without a start state it is
-    ``distances_m`` itself.
+    ``distances_m`` itself. ``payload_bays`` lists the drone's payload bays
+    (:mod:`uavplan.bays`), empty if the problem gives none. ``timing`` is ``cruise`` (the
+    paper's ``l / V``; the default) or ``flight`` (legs, stops, take-off and landing as the
+    autopilot of ``flight`` flies them, :mod:`uavplan.flight.spec`). ``start`` is the state
+    the plan begins in when it does not depart the depot (:class:`Start`).
     """
 
     name: str
@@ -185,6 +194,9 @@ class Problem:
     waypoints: tuple[Waypoint, ...]
     drone: Drone
     frame: str = "local"
+    payload_bays: tuple[PayloadBay, ...] = ()
+    timing: str = "cruise"
+    flight: FlightSpec | None = None
     start: Start | None = None
     distances_m: NDArray[np.float64] = field(init=False, repr=False, compare=False)
     leg_distances_m: NDArray[np.float64] = field(init=False, repr=False, compare=False)
@@ -285,17 +297,25 @@ class Problem:
             }
             if w.service_s:
                 item["service_s"] = w.service_s
+            if w.bay is not None:
+                item["bay"] = w.bay
             wps.append(item)
-        out: dict[str, Any] = {"name": self.name, "depot": depot, "waypoints": wps, "drone": drone}
+        doc: dict[str, Any] = {"name": self.name, "depot": depot, "waypoints": wps, "drone": drone}
+        if self.payload_bays:
+            doc["payload_bays"] = [b.to_dict() for b in self.payload_bays]
+        if self.timing != "cruise":
+            doc["timing"] = self.timing
+        if self.flight is not None:
+            doc["flight"] = self.flight.to_dict()
         if self.start is not None:
             st = self.start
-            out["start"] = {
+            doc["start"] = {
                 **({"lat": st.lat, "lon": st.lon} if wgs else {"x_m": st.x_m, "y_m": st.y_m}),
                 "time_s": st.time_s,
                 "carried_kg": st.carried_kg,
                 "energy_wh": st.energy_wh,
             }
-        return out
+        return doc
 
 
 # ---------------------------------------------------------------------------------------
@@ -332,6 +352,17 @@ def validate(problem: Problem) -> None:
         if w.service_s < 0:
             raise ProblemError(f"{where}.service_s: must be >= 0 seconds, got {w.service_s:g}")
         _check_text(w.app, f"{where}.app")
+    try:
+        check_bay_refs(problem.payload_bays, [(w.id, w.bay) for w in problem.waypoints])
+    except BayError as exc:
+        raise ProblemError(str(exc)) from None
+    if problem.timing not in TIMINGS:
+        raise ProblemError(f"timing: unknown {problem.timing!r} (known: {', '.join(TIMINGS)})")
+    if problem.timing == "flight" and problem.flight is None:
+        raise ProblemError(
+            "flight: missing; flight timing needs the autopilot, e.g."
+            ' "flight": {"firmware": "ardupilot"}'
+        )
     for name in (
         "empty_mass_kg",
         "max_takeoff_mass_kg",
@@ -525,9 +556,19 @@ def _check_id(x: str, where: str) -> None:
 # ---------------------------------------------------------------------------------------
 # Reading problem JSON.
 
-_TOP = {"name", "depot", "waypoints", "drone", "description", "start"}
+_TOP = {
+    "name",
+    "depot",
+    "waypoints",
+    "drone",
+    "description",
+    "payload_bays",
+    "timing",
+    "flight",
+    "start",
+}
 _START = {"lat", "lon", "x_m", "y_m", "time_s", "carried_kg", "energy_wh"}
-_WP = {"id", "lat", "lon", "x_m", "y_m", "payload_kg", "deadline_s", "app", "service_s"}
+_WP = {"id", "lat", "lon", "x_m", "y_m", "payload_kg", "deadline_s", "app", "service_s", "bay"}
 _DRONE = {
     "profile",
     "empty_mass_kg",
@@ -717,17 +758,34 @@ def problem_from_dict(data: Any, default_name: str = "problem") -> Problem:
                 service_s=_number(obj, "service_s", where, 0.0),
                 lat=lat,
                 lon=lon,
+                bay=_bay_ref(obj, where),
             )
         )
     start = _start_from_dict(top["start"], frame, a, b) if "start" in top else None
     if frame == "local":
         depot = Depot(0.0, 0.0)
+    try:
+        bays = bays_from_json(top["payload_bays"]) if "payload_bays" in top else ()
+    except BayError as exc:
+        raise ProblemError(str(exc)) from None
+    timing = top.get("timing", "cruise")
+    if not isinstance(timing, str):
+        raise ProblemError(f"timing: must be cruise or flight, got {timing!r}")
+    try:
+        flight = spec_from_json(top["flight"]) if "flight" in top else None
+        if flight is None and timing == "flight":
+            flight = _profile_flight(top["drone"])
+    except FlightError as exc:
+        raise ProblemError(str(exc)) from None
     return Problem(
         name=name,
         depot=depot,
         waypoints=tuple(wps),
         drone=resolve_drone(top["drone"]),
         frame=frame,
+        payload_bays=bays,
+        timing=timing,
+        flight=flight,
         start=start,
     )
 
@@ -757,6 +815,33 @@ def _start_from_dict(raw: Any, frame: str, a: float, b: float) -> Start:
         lat=lat,
         lon=lon,
     )
+
+
+def _profile_flight(spec: Any) -> FlightSpec | None:
+    """The flight model of the drone's profile (its ``flight`` section), if it has one."""
+    ref = (
+        spec
+        if isinstance(spec, str)
+        else spec.get("profile")
+        if isinstance(spec, Mapping)
+        else None
+    )
+    if not isinstance(ref, str):
+        return None
+    try:
+        raw = load_profile(ref).raw.get("flight")
+    except ProfileError:
+        return None
+    return spec_from_json(raw) if raw is not None else None
+
+
+def _bay_ref(obj: Mapping[str, Any], where: str) -> str | None:
+    if "bay" not in obj:
+        return None
+    x = obj["bay"]
+    if not isinstance(x, str) or not x:
+        raise ProblemError(f"{where}.bay: must be a bay id (a non-empty string), got {x!r}")
+    return x
 
 
 def load_problem(path: str | Path) -> Problem:

@@ -101,7 +101,8 @@ def test_flight_is_tracked_by_mission_current(tmp_path: Path) -> None:
         flight = svc.flight
         assert flight is not None
         nav = [it.seq for it in items if it.command == MAV_CMD_NAV_WAYPOINT]
-        assert [s.seq for s in flight.stops] == nav
+        # one NAV_WAYPOINT per stop, then the one at the depot that begins the return
+        assert [s.seq for s in flight.stops] == nav[:-1]
         # what is loaded: drops positive, the pickup negative, in flight order
         by_id = {r["id"]: r for r in svc.journal.requests()}
         assert vehicle.releases[0] == [by_id[s.request_id]["payload_kg"] for s in flight.stops]
@@ -124,10 +125,10 @@ def test_flight_is_tracked_by_mission_current(tmp_path: Path) -> None:
     asyncio.run(scenario())
     rows = _by_ref(svc)
     # every met flag agrees with the recorded arrival (the moment the vehicle moved past the
-    # stop, less the hold there)
+    # stop's waypoint, which holds 0 s: the hover comes after the release)
     for r in rows.values():
         assert r["met"] == int(r["arrived_at"] <= r["deadline"] + 1e-6)
-        assert r["arrived_at"] == pytest.approx(r["updated"] - 2.0)
+        assert r["arrived_at"] == pytest.approx(r["updated"])
     kinds = [e["kind"] for e in svc.journal.events()]
     assert kinds.count("delivered") == 3 and kinds[-1] == "landed"
     assert "energy_drift" not in kinds

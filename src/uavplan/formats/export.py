@@ -23,6 +23,8 @@ def render_text(plan: Plan, fmt: str, options: MissionOptions, *, show_tiles: bo
     ``html``). Raises :class:`FormatError` for an unknown format or a plan with a start
     state."""
     refuse_start_state(plan, f"--format {fmt}")
+    if fmt in ("qgc", "wpl", "mavlink"):
+        options = options.for_plan(plan, fmt)
     if fmt == "qgc":
         from uavplan.formats.qgc import to_plan_text
 
@@ -74,6 +76,8 @@ def export(
 
         write_png(plan, output)
         return None
+    if fmt in ("qgc", "wpl", "mavlink"):
+        options = options.for_plan(plan, fmt)
     text = render_text(plan, fmt, options, show_tiles=show_tiles)
     if output is None:
         if fmt not in TEXT_FORMATS:

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+from uavplan.bays import BayError, PayloadBay, bays_from_json
 from uavplan.errors import ProblemError, UavplanError
 from uavplan.formats import FormatError
 from uavplan.formats.mission import RELEASES, MissionOptions
@@ -84,6 +85,11 @@ class AutopilotSection:
     sim_speedup: how much faster than real time the simulated vehicle flies (and the service's
         clock runs with it).
     upload_timeout_s, upload_retries: per-message timeout (s) and retries of the mission upload.
+    bays: the payload bays (``[[autopilot.bays]]``: ``id`` and ``servo`` + ``pwm``, or
+        ``gripper``); each holds one parcel, so a sortie loads at most one delivery per bay
+        and each loaded parcel is released from its own bay. Default: eight servo bays on
+        outputs 9-16 opened at 1900 us. With an empty list the ``release`` action releases
+        everything at once, so a sortie then loads at most one delivery.
     """
 
     connection: str = "sim"
@@ -94,6 +100,7 @@ class AutopilotSection:
     sim_speedup: float = 20.0
     upload_timeout_s: float = 1.0
     upload_retries: int = 3
+    bays: tuple[PayloadBay, ...] = field(default_factory=lambda: DEFAULT_BAYS)
 
     def mission_options(self, firmware: str) -> MissionOptions:
         """Mission options for the resolved firmware (``ardupilot`` or ``px4``)."""
@@ -205,9 +212,30 @@ _AUTOPILOT_KEYS = {
     "sim_speedup",
     "upload_timeout_s",
     "upload_retries",
+    "bays",
 }
 _APP_KEYS = {"name", "token_sha256", "operator"}
 _CONNECTION = re.compile(r"^(sim|udpin://.+:\d+|udpout://.+:\d+|tcp://.+:\d+|serial://.+)$")
+
+
+DEFAULT_BAYS: tuple[PayloadBay, ...] = tuple(
+    PayloadBay(id=f"bay{k + 1}", kind="servo", channel=9 + k, pwm=1900) for k in range(8)
+)
+"""The embedded default: eight servo bays on outputs 9-16, opened at 1900 us."""
+
+
+def _bays(a: Mapping[str, Any]) -> tuple[PayloadBay, ...]:
+    """``[[autopilot.bays]]``, validated as a problem's ``payload_bays``."""
+    if "bays" not in a:
+        return DEFAULT_BAYS
+    raw = a["bays"]
+    if isinstance(raw, list) and not raw:
+        return ()
+    try:
+        return bays_from_json(raw)
+    except BayError as exc:
+        msg = f"autopilot.{exc}".replace("autopilot.payload_bays", "autopilot.bays")
+        raise ConfigError(msg) from None
 
 
 def config_from_dict(doc: Mapping[str, Any], path: Path | None = None) -> Config:
@@ -299,6 +327,7 @@ def config_from_dict(doc: Mapping[str, Any], path: Path | None = None) -> Config
         sim_speedup=_num(a, "autopilot", "sim_speedup", 20.0),
         upload_timeout_s=_num(a, "autopilot", "upload_timeout_s", 1.0),
         upload_retries=_int(a, "autopilot", "upload_retries", 3, least=0),
+        bays=_bays(a),
     )
     try:
         autopilot.mission_options("px4")

@@ -30,6 +30,8 @@ from typing import Any
 from uavplan import geo
 from uavplan.formats.mavlink_items import (
     MAV_CMD_DO_CHANGE_SPEED,
+    MAV_CMD_NAV_LAND,
+    MAV_CMD_NAV_LOITER_TIME,
     MAV_CMD_NAV_RETURN_TO_LAUNCH,
     MAV_CMD_NAV_TAKEOFF,
     MAV_CMD_NAV_WAYPOINT,
@@ -291,6 +293,13 @@ class SimVehicle:
                     if stop_k < len(self.releases):
                         self.mass_kg -= self.releases[stop_k]
                 stop_k += 1
+            elif cmd == MAV_CMD_NAV_LOITER_TIME:
+                await self._hold(float(item.param1))
+            elif cmd == MAV_CMD_NAV_LAND:
+                if item.x != 0 or item.y != 0:
+                    x, y = geo.to_local(item.x / 1e7, item.y / 1e7, self.depot[0], self.depot[1])
+                    await self._goto(x, y)
+                await self._climb(0.0)
             elif cmd == MAV_CMD_NAV_RETURN_TO_LAUNCH:
                 await self._goto(0.0, 0.0)
                 await self._climb(0.0)

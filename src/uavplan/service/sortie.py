@@ -83,25 +83,32 @@ def build_problem(
     drone: dict[str, Any] = {"profile": spec} if isinstance(spec, str) else dict(spec)
     drone["initial_charge"] = min(max(start.charge, 1e-6), 1.0)
     lat, lon = config.depot
-    return problem_from_dict(
-        {
-            "name": name,
-            "depot": {"lat": lat, "lon": lon},
-            "waypoints": [
-                {
-                    "id": r["id"],
-                    "lat": r["lat"],
-                    "lon": r["lon"],
-                    "payload_kg": r["payload_kg"],
-                    "deadline_s": max(0.0, float(r["deadline"]) - start.time_s),
-                    "app": r["app"],
-                    "service_s": r["service_s"],
-                }
-                for r in rows
-            ],
-            "drone": drone,
+    bays = config.autopilot.bays
+    waypoints: list[dict[str, Any]] = []
+    k = 0
+    for r in rows:
+        wp: dict[str, Any] = {
+            "id": r["id"],
+            "lat": r["lat"],
+            "lon": r["lon"],
+            "payload_kg": r["payload_kg"],
+            "deadline_s": max(0.0, float(r["deadline"]) - start.time_s),
+            "app": r["app"],
+            "service_s": r["service_s"],
         }
-    )
+        if bays and float(r["payload_kg"]) > 0 and k < len(bays):
+            wp["bay"] = bays[k].id  # each loaded parcel sits in a bay of its own
+            k += 1
+        waypoints.append(wp)
+    doc: dict[str, Any] = {
+        "name": name,
+        "depot": {"lat": lat, "lon": lon},
+        "waypoints": waypoints,
+        "drone": drone,
+    }
+    if bays:
+        doc["payload_bays"] = [b.to_dict() for b in bays]
+    return problem_from_dict(doc)
 
 
 def plan_sortie(
@@ -124,10 +131,17 @@ def plan_sortie(
     loaded: list[dict[str, Any]] = []
     deferred: list[tuple[dict[str, Any], str]] = []
     mass = 0.0
+    bays = config.autopilot.bays
+    room = len(bays) if bays else 1  # without bays one release drops everything at once
+    deliveries = 0
     for r in order:
         row = dict(r)
         if len(loaded) >= svc.max_stops:
             deferred.append((row, f"sortie full: at most {svc.max_stops} stops per sortie"))
+            continue
+        if float(row["payload_kg"]) > 0 and deliveries >= room:
+            what = f"all {room} payload bays are taken" if bays else "one release mechanism"
+            deferred.append((row, f"bays: {what}, each holding one parcel"))
             continue
         m = abs(float(row["payload_kg"]))
         if mass + m > capacity + 1e-12:
@@ -146,6 +160,8 @@ def plan_sortie(
             continue
         loaded.append(row)
         mass += m
+        if float(row["payload_kg"]) > 0:
+            deliveries += 1
     plan: Plan | None = None
     while loaded:
         problem = build_problem(loaded, config, start)
