@@ -72,7 +72,6 @@ SPEED_LIMIT_MS = 1e6
 that every figure of the plan stays finite."""
 
 
-
 @dataclass(frozen=True)
 class Leg:
     """One flight between two stops ("depot" for the depot, "start" for a start state's
