@@ -4,25 +4,13 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Any
 
 import pytest
 
 import uavplan
-from tests.conftest import DATA, EXAMPLES
-from uavplan.cli import main
+from tests.helpers import DATA, EXAMPLES, rounded, run_cli
 from uavplan.formats.geojson import to_geojson
 from uavplan.problem import Problem
-
-
-def _rounded(x: Any) -> Any:
-    if isinstance(x, float):
-        return round(x, 6)
-    if isinstance(x, list):
-        return [_rounded(v) for v in x]
-    if isinstance(x, dict):
-        return {k: _rounded(v) for k, v in x.items() if k != "method"}
-    return x
 
 
 def test_geojson_features(campus: Problem) -> None:
@@ -63,21 +51,11 @@ def test_geojson_golden(example: str, extra: list[str], tmp_path: Path) -> None:
     problem = EXAMPLES / f"{example}.json"
     plan_json = DATA / "golden" / f"{example}.plan.json"
     out = tmp_path / "out.geojson"
-    assert (
-        main(
-            [
-                "export",
-                str(plan_json),
-                "--problem",
-                str(problem),
-                "-f",
-                "geojson",
-                "-o",
-                str(out),
-                *extra,
-            ]
-        )
-        == 0
+    res = run_cli(
+        "export", str(plan_json), "--problem", str(problem), "-f", "geojson", "-o", str(out), *extra
     )
+    assert res.code == 0
     expected = json.loads((DATA / "golden" / f"{example}.geojson").read_text())
-    assert _rounded(json.loads(out.read_text())) == _rounded(expected)
+    assert rounded(json.loads(out.read_text()), drop=("method",)) == rounded(
+        expected, drop=("method",)
+    )

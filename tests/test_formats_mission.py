@@ -16,7 +16,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import uavplan
-from tests.conftest import DATA, EXAMPLES, problems
+from tests.helpers import DATA, EXAMPLES, rounded, run_cli
+from tests.strategies import draw_order_and_speeds, problems
 from uavplan.cli import main
 from uavplan.formats import mavlink_items as mi
 from uavplan.formats import qgc, wpl
@@ -290,25 +291,21 @@ def test_qgc_export_is_accepted_by_mavsdk(
     plan = campus_plan(campus)
     options = MissionOptions(altitude_m=35.0, min_hold_s=3.0)
     out = tmp_path / "campus.plan"
-    assert (
-        main(
-            [
-                "export",
-                str(_plan_json(plan, tmp_path)),
-                "--problem",
-                str(EXAMPLES / "campus_deliveries.json"),
-                "--format",
-                "qgc",
-                "-o",
-                str(out),
-                "--altitude",
-                "35",
-                "--min-hold",
-                "3",
-            ]
-        )
-        == 0
+    res = run_cli(
+        "export",
+        str(_plan_json(plan, tmp_path)),
+        "--problem",
+        str(EXAMPLES / "campus_deliveries.json"),
+        "--format",
+        "qgc",
+        "-o",
+        str(out),
+        "--altitude",
+        "35",
+        "--min-hold",
+        "3",
     )
+    assert res.code == 0
     imported = mavsdk_mission_raw.import_qgroundcontrol_mission(str(out))
     assert_items_equal(mi.mission_items(plan, options), imported.mission_items)
     doc = json.loads(out.read_text())
@@ -361,23 +358,19 @@ def test_wpl_round_trips_through_pymavlink(campus: Problem, tmp_path: Path) -> N
     plan = campus_plan(campus)
     options = MissionOptions(home_alt_m=12.5, firmware="ardupilot")  # WPL is ArduPilot's
     out = tmp_path / "campus.waypoints"
-    assert (
-        main(
-            [
-                "export",
-                str(_plan_json(plan, tmp_path)),
-                "--problem",
-                str(EXAMPLES / "campus_deliveries.json"),
-                "-f",
-                "wpl",
-                "-o",
-                str(out),
-                "--home-alt",
-                "12.5",
-            ]
-        )
-        == 0
+    res = run_cli(
+        "export",
+        str(_plan_json(plan, tmp_path)),
+        "--problem",
+        str(EXAMPLES / "campus_deliveries.json"),
+        "-f",
+        "wpl",
+        "-o",
+        str(out),
+        "--home-alt",
+        "12.5",
     )
+    assert res.code == 0
     assert out.read_text().startswith("QGC WPL 110\n")
     loaded = _load_wpl(out)
     home = loaded[0]
@@ -395,14 +388,7 @@ def test_wpl_round_trips_through_pymavlink(campus: Problem, tmp_path: Path) -> N
 def test_wpl_and_qgc_round_trip_random_plans(problem: Problem, data: st.DataObject) -> None:
     """Any judged plan, any order and speeds: pymavlink reads back exactly our items, and the
     .plan file holds the same items."""
-    n = problem.n
-    order = data.draw(
-        st.permutations(range(n)).flatmap(lambda p: st.integers(0, n).map(lambda k: list(p[:k])))
-    )
-    levels = [float(v) for v in problem.drone.speed_levels_ms]
-    speeds = data.draw(
-        st.lists(st.sampled_from(levels), min_size=len(order) + 1, max_size=len(order) + 1)
-    )
+    order, speeds = draw_order_and_speeds(data, problem)
     plan = uavplan.evaluate(problem, order, speeds)
     release = data.draw(st.sampled_from(["gripper", "winch", "servo", "none"]))
     options = MissionOptions(
@@ -450,8 +436,9 @@ def test_mavlink_export_json(
     # the list differs by firmware: without --firmware it is refused
     assert main(args) == 2
     assert "--firmware: -f mavlink needs px4 or ardupilot" in capsys.readouterr().err
-    assert main([*args, "--firmware", "px4"]) == 0
-    doc = json.loads(capsys.readouterr().out)
+    res = run_cli(*args, "--firmware", "px4")
+    assert res.code == 0
+    doc = res.json()
     assert doc["firmware"] == "px4" and doc["autopilot"] == 12 and doc["home_item"] is False
     ours = mi.mission_items(plan, MissionOptions(firmware="px4"))
     assert len(doc["items"]) == len(ours)
@@ -476,8 +463,9 @@ def test_mavlink_export_json(
         assert d["param4"] is None if math.isnan(it.param4) else d["param4"] == it.param4
     assert doc["items"][0]["command"] == 22  # PX4: the take-off first, no home
     # ArduPilot: home first, at seq 0
-    assert main([*args, "--firmware", "ardupilot"]) == 0
-    ardu = json.loads(capsys.readouterr().out)
+    res = run_cli(*args, "--firmware", "ardupilot")
+    assert res.code == 0
+    ardu = res.json()
     assert ardu["firmware"] == "ardupilot" and ardu["home_item"] is True
     items = ardu["items"]
     assert len(items) == len(ours) + 1
@@ -501,16 +489,6 @@ def test_wpl_is_ardupilot_only(campus: Problem, tmp_path: Path) -> None:
     assert text.splitlines()[1].split("\t")[3] == "16"  # home at seq 0
 
 
-def _rounded(x: Any) -> Any:
-    if isinstance(x, float):
-        return round(x, 6)
-    if isinstance(x, list):
-        return [_rounded(v) for v in x]
-    if isinstance(x, dict):
-        return {k: _rounded(v) for k, v in x.items()}
-    return x
-
-
 @pytest.mark.parametrize(
     ("example", "golden", "extra"),
     [
@@ -527,29 +505,23 @@ def test_qgc_golden_files(example: str, golden: str, extra: list[str], tmp_path:
     out = tmp_path / golden
     assert main(["export", str(plan_json), "--problem", str(problem), "-o", str(out), *extra]) == 0
     expected = json.loads((DATA / "golden" / golden).read_text())
-    assert _rounded(json.loads(out.read_text())) == _rounded(expected)
+    assert rounded(json.loads(out.read_text())) == rounded(expected)
 
 
-def test_local_frame_without_origin_is_refused(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
+def test_local_frame_without_origin_is_refused(tmp_path: Path) -> None:
     out = tmp_path / "x.plan"
     for fmt in ("qgc", "wpl", "mavlink", "geojson"):
-        assert (
-            main(
-                [
-                    "export",
-                    str(EXAMPLES / "five_stops_local.json"),
-                    "-f",
-                    fmt,
-                    "-o",
-                    str(out),
-                    *(["--firmware", "px4"] if fmt == "mavlink" else []),
-                ]
-            )
-            == 2
+        res = run_cli(
+            "export",
+            str(EXAMPLES / "five_stops_local.json"),
+            "-f",
+            fmt,
+            "-o",
+            str(out),
+            *(["--firmware", "px4"] if fmt == "mavlink" else []),
         )
-        err = capsys.readouterr().err
+        assert res.code == 2
+        err = res.err
         assert err.count("\n") == 1 and "--origin LAT,LON" in err and "Traceback" not in err
     assert not out.exists() and list(tmp_path.iterdir()) == []
 
@@ -567,11 +539,10 @@ def test_local_frame_without_origin_is_refused(
         (["-f", "mavlink"], "--firmware: -f mavlink needs"),
     ],
 )
-def test_bad_export_options(
-    args: list[str], message: str, capsys: pytest.CaptureFixture[str]
-) -> None:
-    assert main(["export", str(EXAMPLES / "campus_deliveries.json"), *args]) == 2
-    err = capsys.readouterr().err
+def test_bad_export_options(args: list[str], message: str) -> None:
+    res = run_cli("export", str(EXAMPLES / "campus_deliveries.json"), *args)
+    assert res.code == 2
+    err = res.err
     assert message in err and err.count("\n") == 1
 
 
@@ -579,8 +550,9 @@ def test_plan_json_must_match_its_problem(
     campus: Problem, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     plan_json = _plan_json(campus_plan(campus), tmp_path)
-    assert main(["export", str(plan_json)]) == 2
-    assert "--problem" in capsys.readouterr().err
+    res = run_cli("export", str(plan_json))
+    assert res.code == 2
+    assert "--problem" in res.err
     assert (
         main(["export", str(plan_json), "--problem", str(EXAMPLES / "five_stops_local.json")]) == 2
     )
@@ -603,12 +575,11 @@ def test_export_reads_the_evaluated_plan(campus: Problem, tmp_path: Path) -> Non
     assert again.legs == plan.legs and again.stops == plan.stops
 
 
-def test_unwritable_output_is_one_line(
-    campus: Problem, tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
+def test_unwritable_output_is_one_line(campus: Problem, tmp_path: Path) -> None:
     out = tmp_path / "missing-dir" / "x.plan"
-    assert main(["export", str(EXAMPLES / "campus_deliveries.json"), "-o", str(out)]) == 2
-    assert "cannot write" in capsys.readouterr().err
+    res = run_cli("export", str(EXAMPLES / "campus_deliveries.json"), "-o", str(out))
+    assert res.code == 2
+    assert "cannot write" in res.err
     with pytest.raises(FormatError):
         qgc.read_plan({"fileType": "Plan"})
 

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 import uavplan
-from tests.conftest import EXAMPLES
+from tests.helpers import EXAMPLES, hide_package, run_cli
 from uavplan.cli import main
 from uavplan.formats.png import draw
 from uavplan.problem import Problem
@@ -34,22 +34,13 @@ def test_png_draws_one_marker_per_stop(campus: Problem) -> None:
     assert len(fig.axes) == 4
 
 
-def test_png_unwritable(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_png_unwritable(tmp_path: Path) -> None:
     out = tmp_path / "no-such-dir" / "p.png"
-    assert (
-        main(
-            [
-                "plan",
-                str(EXAMPLES / "five_stops_local.json"),
-                "--method",
-                "greedy",
-                "--png",
-                str(out),
-            ]
-        )
-        == 2
+    res = run_cli(
+        "plan", str(EXAMPLES / "five_stops_local.json"), "--method", "greedy", "--png", str(out)
     )
-    err = capsys.readouterr().err
+    assert res.code == 2
+    err = res.err
     assert "cannot write" in err and err.count("\n") == 1
 
 
@@ -58,37 +49,25 @@ def test_png_unwritable(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> N
     [("plotly", "html", "uavplan[html]"), ("matplotlib", "png", "uavplan[plot]")],
 )
 def test_missing_optional_package_names_the_extra(
-    module: str,
-    fmt: str,
-    extra: str,
-    tmp_path: Path,
-    monkeypatch: pytest.MonkeyPatch,
-    capsys: pytest.CaptureFixture[str],
+    module: str, fmt: str, extra: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    import sys
-
-    for name in list(sys.modules):
-        if name == module or name.startswith(module + "."):
-            monkeypatch.delitem(sys.modules, name)
-    monkeypatch.setitem(sys.modules, module, None)  # import raises ImportError
+    hide_package(monkeypatch, module)  # import raises ImportError
     out = tmp_path / f"plan.{fmt}"
-    assert main(["export", str(EXAMPLES / "five_stops_local.json"), "-f", fmt, "-o", str(out)]) == 2
-    err = capsys.readouterr().err
+    res = run_cli("export", str(EXAMPLES / "five_stops_local.json"), "-f", fmt, "-o", str(out))
+    assert res.code == 2
+    err = res.err
     assert extra in err and err.count("\n") == 1
     assert not out.exists()
 
 
 def test_plan_with_a_missing_extra_writes_nothing(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    import sys
 
-    for name in list(sys.modules):
-        if name == "plotly" or name.startswith("plotly."):
-            monkeypatch.delitem(sys.modules, name)
-    monkeypatch.setitem(sys.modules, "plotly", None)
+    hide_package(monkeypatch, "plotly")
     args = ["plan", str(EXAMPLES / "five_stops_local.json"), "--method", "greedy"]
     outs = ["-o", str(tmp_path / "p.json"), "--png", str(tmp_path / "p.png")]
-    assert main([*args, *outs, "--html", str(tmp_path / "p.html")]) == 2
-    assert "uavplan[html]" in capsys.readouterr().err
+    res = run_cli(*args, *outs, "--html", str(tmp_path / "p.html"))
+    assert res.code == 2
+    assert "uavplan[html]" in res.err
     assert list(tmp_path.iterdir()) == []
