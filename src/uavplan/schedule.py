@@ -37,7 +37,9 @@ energies are those of the flight model (:mod:`uavplan.flight`) for the mission
 
 - the first leg departs when the take-off climb to ``flight.altitude_m`` ends
   (:func:`uavplan.flight.phases.takeoff_s`); its energy includes the climb
-  (:func:`uavplan.flight.energy.takeoff_energy_j`, at the take-off mass);
+  (:func:`uavplan.flight.energy.takeoff_energy_j`, at the take-off mass); with a start
+  state the drone is already at altitude, holding its position: no take-off, and the first
+  leg departs at the start from rest, as every leg does;
 - a leg of ``l`` m at ``v`` m/s arrives (the deadline check) ``arrival_s(l, v)`` after its
   departure, comes to rest and settles ``leg_s(l, v)`` after it, and takes
   ``leg_energy_j(m, l, v)`` at its mass ``m``;
@@ -298,7 +300,7 @@ def evaluate(
     if spec is not None and fp is not None and problem.start is None:
         t = phases.takeoff_s(fp, spec.altitude_m)
         climb_wh = flight_energy.takeoff_energy_j(fp, kind, params, mass, spec.altitude_m) / 3600
-    else:
+    else:  # cruise timing, or a start state: already in the air, no take-off
         climb_wh = 0.0
     legs: list[Leg] = []
     stops: list[Stop] = []
