@@ -1,6 +1,7 @@
 """End to end: three applications submit eight requests over HTTP, the operator dispatches,
-the simulated vehicle (MAVSDK) flies the sortie over MAVLink, and every request ends
-delivered (with its time and met/missed) or deferred with its reason."""
+the simulated vehicle (MAVSDK) flies the sortie over MAVLink, a pickup arrives in flight and
+is served after a replan, and every request ends delivered (with its time and met/missed) or
+deferred with its reason. And a cancel in flight drops that stop from the flown mission."""
 
 from __future__ import annotations
 
@@ -57,7 +58,8 @@ def test_three_apps_eight_requests_one_sortie(tmp_path: Path) -> None:
         sortie = r.json()
         assert sortie["stops"] == 7 and sortie["deferred"] == 1
         assert sortie["firmware"] == "px4"
-        # a pickup arriving in flight: the in-flight replan is not available yet, so it waits
+        # a pickup arriving in flight: this flight can still serve it, so the remainder is
+        # planned again from where the drone is and the mission replaced in the air
         late = c.post(
             "/v1/requests",
             json={
@@ -79,19 +81,23 @@ def test_three_apps_eight_requests_one_sortie(tmp_path: Path) -> None:
         while time.monotonic() < end:
             rows = c.get("/v1/requests", headers=_h("operator")).json()["requests"]
             status = c.get("/v1/status", headers=_h("operator")).json()
-            done = all(x["status"] in FINAL for x in rows if x["ref"] != "late-pickup")
+            done = all(x["status"] in FINAL for x in rows)
             if done and status["mission"] == "idle":
                 break
             time.sleep(0.2)
         else:
             raise AssertionError(f"not finished: {[x['status'] for x in rows]}")
         by_ref = {x["ref"]: x for x in rows}
-        assert by_ref["late-pickup"]["status"] == "queued"
+        assert {x["status"] for x in rows} <= {"delivered", "deferred"}
+        assert all(x["reason"] for x in rows if x["status"] == "deferred")
+        pickup = by_ref["late-pickup"]
+        assert pickup["status"] == "delivered", pickup
+        assert pickup["sortie"] == sortie["sortie"] and isinstance(pickup["met"], bool)
         assert by_ref["heavy"]["status"] == "deferred"
         assert by_ref["heavy"]["reason"].startswith("mtow")
         for w in wps:
             x = by_ref[w["id"]]
-            assert x["status"] == "delivered", x
+            assert x["status"] == "delivered", (x["status"], x["reason"])
             assert isinstance(x["met"], bool)
             assert x["delivered_at"] >= x["created"]
             assert x["predicted_arrival"] is not None
@@ -103,12 +109,65 @@ def test_three_apps_eight_requests_one_sortie(tmp_path: Path) -> None:
             assert {x["id"] for x in own} == {i for i, a in ids.items() if a == app}
         events = c.get("/v1/events", headers=_h("operator")).json()["events"]
         kinds = [e["kind"] for e in events]
-        skipped = [e for e in events if e["kind"] == "replan_skipped"]
-        assert skipped and "start state" in skipped[0]["reason"]
-        assert kinds.count("delivered") == 7
-        assert kinds.index("takeoff") < kinds.index("delivered") < kinds.index("landed")
+        replans = [e for e in events if e["kind"] == "replan"]
+        assert replans, kinds
+        assert replans[0]["stops"] >= 1 and replans[0]["upload_ms"] > 0
+        assert kinds.count("delivered") == 8
+        assert kinds.index("takeoff") < kinds.index("replan") < kinds.index("landed")
+        assert "planner_error" not in kinds
         status = c.get("/v1/status", headers=_h("operator")).json()
         assert status["vehicle"]["charge"] < 1.0
         assert status["last_planning_latency_ms"] > 0
+    finally:
+        srv.stop()
+
+
+def test_cancel_in_flight_drops_the_stop(tmp_path: Path) -> None:
+    cfg = write_config(
+        tmp_path, TOKENS, quiet_s=600, autopilot='connection = "sim"\nsim_speedup = 200'
+    )
+    srv = start_server(cfg, with_vehicle=True)
+    try:
+        doc = json.loads((EXAMPLES / "campus_deliveries.json").read_text())
+        wps = doc["waypoints"][:4]
+        c = httpx.Client(base_url=srv.url, timeout=30.0)
+        ids = {}
+        for w in wps:
+            body = {
+                "lat": w["lat"],
+                "lon": w["lon"],
+                "payload_kg": w["payload_kg"],
+                "deadline_in_s": w["deadline_s"] + 120,
+                "ref": w["id"],
+            }
+            r = c.post("/v1/requests", json=body, headers=_h(w["app"]))
+            assert r.status_code == 201, r.text
+            ids[w["id"]] = (r.json()["id"], w["app"])
+        r = c.post("/v1/dispatch", headers=_h("operator"))
+        assert r.status_code == 200, r.text
+        plan = c.get("/v1/plan", headers=_h("operator")).json()
+        last = plan["stops"][-1]  # the last stop: still ahead when the cancel arrives
+        gone = c.delete(f"/v1/requests/{last['id']}", headers=_h(last["app"]))
+        assert gone.status_code == 200, gone.text
+        end = time.monotonic() + 40
+        while time.monotonic() < end:
+            rows = c.get("/v1/requests", headers=_h("operator")).json()["requests"]
+            status = c.get("/v1/status", headers=_h("operator")).json()
+            if all(x["status"] in FINAL for x in rows) and status["mission"] == "idle":
+                break
+            time.sleep(0.2)
+        else:
+            raise AssertionError(f"not finished: {[x['status'] for x in rows]}")
+        by_id = {x["id"]: x for x in rows}
+        assert by_id[last["id"]]["status"] == "cancelled"
+        assert by_id[last["id"]].get("delivered_at") is None
+        assert all(x["status"] == "delivered" for i, x in by_id.items() if i != last["id"])
+        events = c.get("/v1/events", headers=_h("operator")).json()["events"]
+        kinds = [e["kind"] for e in events]
+        assert "replan" in kinds and kinds.count("delivered") == len(wps) - 1
+        replan = next(e for e in events if e["kind"] == "replan")
+        assert replan["stops"] < len(wps)
+        # the flown mission no longer visited it: no delivery event names it
+        assert all(e.get("request") != last["id"] for e in events if e["kind"] == "delivered")
     finally:
         srv.stop()

@@ -55,6 +55,21 @@ class ScriptedVehicle:
         self.set(armed=True, mission_current=0)
         return 1.0
 
+    def pause(self) -> None:
+        self.paused = True
+
+    def replace_mission(
+        self, items: list[MissionItem], releases_kg: Sequence[float] = (), resume_seq: int = 0
+    ) -> float:
+        self.uploads.append(items)
+        self.releases.append(list(releases_kg))
+        self.set(mission_current=resume_seq)
+        self.paused = False
+        return 1.0
+
+    def return_to_launch(self) -> None:
+        self.rtl = True
+
     def close(self) -> None:
         pass
 
@@ -136,7 +151,7 @@ def test_flight_is_tracked_by_mission_current(tmp_path: Path) -> None:
     assert sortie is not None and sortie["status"] == "done"
 
 
-def test_energy_drift_asks_for_a_replan(tmp_path: Path) -> None:
+def test_energy_drift_replans_the_remainder(tmp_path: Path) -> None:
     vehicle = ScriptedVehicle()
     svc = _service(tmp_path, vehicle, energy_margin_wh=1.0)
 
@@ -146,9 +161,25 @@ def test_energy_drift_asks_for_a_replan(tmp_path: Path) -> None:
         await svc.dispatch()
         assert svc.flight is not None
         stop = svc.flight.stops[0]
-        # the battery says 20 % went on the first leg, far more than planned
-        vehicle.set(mission_current=stop.seq + 1, charge=0.8)
-        await _until(lambda: any(e["kind"] == "replan_skipped" for e in svc.journal.events()))
+        # the battery says 10 % went on the first leg, far more than planned
+        vehicle.set(mission_current=stop.seq + 1, charge=0.9, lat=52.2003, lon=0.1150)
+        await _until(lambda: any(e["kind"] == "replan" for e in svc.journal.events()))
+        flight = svc.flight
+        assert flight is not None
+        # the remainder: the two stops not yet reached, numbered afresh, no take-off
+        items = vehicle.uploads[-1]
+        assert len(vehicle.uploads) == 2
+        assert [it.seq for it in items] == list(range(len(items)))
+        assert items[0].current == 1 and all(it.command != 22 for it in items)
+        ahead = [s for s in flight.stops if not s.done]
+        assert {s.request_id for s in ahead} == {s.request_id for s in flight.stops[1:]} - {
+            stop.request_id
+        }
+        assert len(ahead) == 2
+        for s in ahead:
+            assert items[s.seq].command == MAV_CMD_NAV_WAYPOINT
+        # the drift check compares energy since take-off: the remainder starts from 4 Wh used
+        assert all(s.energy_wh > 4.0 for s in ahead)
         svc.stop()
         await loop
 
@@ -156,6 +187,76 @@ def test_energy_drift_asks_for_a_replan(tmp_path: Path) -> None:
     events = svc.journal.events()
     drift = [e for e in events if e["kind"] == "energy_drift"]
     assert drift and drift[0]["detail"]["used_wh"] > drift[0]["detail"]["planned_wh"] + 1.0
+    replan = next(e for e in events if e["kind"] == "replan")
+    assert replan["detail"]["why"].startswith("energy drift")
+    assert replan["detail"]["energy_left_wh"] == pytest.approx(0.9 * svc.config.drone.battery_wh)
+    rows = svc.journal.requests()
+    assert sum(r["status"] == "delivered" for r in rows) == 1
+    assert sum(r["status"] == "in_flight" for r in rows) == 2
+
+
+def test_a_replan_that_cannot_keep_the_reserve_goes_home(tmp_path: Path) -> None:
+    vehicle = ScriptedVehicle()
+    svc = _service(tmp_path, vehicle, energy_margin_wh=1.0)
+    reserve = svc.config.drone.reserve_wh
+    battery = svc.config.drone.battery_wh
+
+    async def scenario() -> None:
+        loop = asyncio.create_task(svc.run())
+        await _until(lambda: all(r["status"] == "planned" for r in svc.journal.requests()))
+        await svc.dispatch()
+        assert svc.flight is not None
+        stop = svc.flight.stops[0]
+        # a failing battery: below the reserve after the first stop
+        vehicle.set(mission_current=stop.seq + 1, charge=0.9 * reserve / battery, lat=52.2003)
+        await _until(lambda: any(e["kind"] == "return_home" for e in svc.journal.events()))
+        svc.stop()
+        await loop
+
+    asyncio.run(scenario())
+    home = vehicle.uploads[-1]
+    assert [it.command for it in home] == [178, MAV_CMD_NAV_WAYPOINT, 21]  # speed, depot, land
+    assert home[1].x == round(52.19826 * 1e7)
+    event = next(e for e in svc.journal.events() if e["kind"] == "return_home")
+    assert "reserve" in event["detail"]["reason"] and event["detail"]["how"] == "mission"
+    rows = svc.journal.requests()
+    assert sum(r["status"] == "delivered" for r in rows) == 1
+    back = [r for r in rows if r["status"] != "delivered"]
+    assert len(back) == 2
+    assert all(r["status"] == "deferred" and "reserve" in r["reason"] for r in back)
+
+
+def test_a_planner_error_is_recorded_answered_and_survived(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from uavplan.formats import FormatError
+    from uavplan.service import planner
+
+    vehicle = ScriptedVehicle()
+    svc = _service(tmp_path, vehicle)
+
+    def broken(*_: Any, **__: Any) -> list[MissionItem]:
+        raise FormatError("payload_bays: bay 'b1' holds one parcel")
+
+    async def scenario() -> None:
+        loop = asyncio.create_task(svc.run())
+        await _until(lambda: all(r["status"] == "planned" for r in svc.journal.requests()))
+        monkeypatch.setattr(planner, "upload_items", broken)
+        with pytest.raises(DispatchError) as err:
+            await svc.dispatch(timeout_s=10)
+        assert err.value.status == 500
+        assert "FormatError" in str(err.value) and "payload_bays" in str(err.value)
+        assert not loop.done()  # the loop lives on
+        monkeypatch.undo()
+        result = await svc.dispatch(timeout_s=10)
+        assert result["stops"] == 3
+        svc.stop()
+        await loop
+
+    asyncio.run(scenario())
+    errors = [e for e in svc.journal.events() if e["kind"] == "planner_error"]
+    assert len(errors) == 1 and errors[0]["detail"]["error"].startswith("FormatError")
+    assert vehicle.uploads and svc.journal.sortie(1)["status"] == "failed"  # type: ignore[index]
 
 
 def test_failed_upload_leaves_nothing_in_flight(tmp_path: Path) -> None:

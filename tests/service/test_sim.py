@@ -73,3 +73,53 @@ def test_sim_flies_the_uploaded_mission() -> None:
         assert plan.duration_s < flown < plan.duration_s + extra_s + 1
     finally:
         link.close()
+
+
+def test_sim_takes_a_mission_replaced_in_flight() -> None:
+    """Pause -> upload -> set current -> resume: the vehicle abandons the old list mid-leg and
+    flies the new one (here: straight home) without another stop of the old one."""
+    from uavplan.service.remainder import first_resume_seq, home_items
+    from uavplan.service.runner import make_vehicle
+    from uavplan.service.sim import SimVehicle
+
+    cfg = config_from_dict({"autopilot": {"sim_speedup": 200}})
+    problem = uavplan.load_problem(EXAMPLES / "campus_deliveries.json")
+    plan = uavplan.solve(problem, "greedy")
+    link = make_vehicle(cfg, Clock(200))
+    try:
+        sim = link._sim  # type: ignore[attr-defined]
+        assert isinstance(sim, SimVehicle)
+        options = cfg.autopilot.mission_options("px4")
+        items = upload_items(plan, options)
+        link.fly(items, [s.payload_kg for s in plan.stops])
+        first_wp = next(it.seq for it in items if it.command == 16)
+        end = time.monotonic() + 20
+        while time.monotonic() < end:
+            cur = link.state().mission_current
+            if cur is not None and cur > first_wp:
+                break
+            time.sleep(0.01)
+        mass_before = sim.mass_kg
+        home = home_items(cfg, options, 10.0)
+        ms = link.replace_mission(home, [], first_resume_seq(options))  # type: ignore[attr-defined]
+        assert ms < 5000
+        assert [(it.command, it.x, it.y) for it in sim.items] == [
+            (it.command, it.x, it.y) for it in home
+        ]
+        assert sim.mass_kg == mass_before  # nothing dropped by the replacement itself
+        n_arrivals = sum(1 for e, _ in sim.log if e.startswith("arrive"))
+        end = time.monotonic() + 20
+        while time.monotonic() < end:
+            if not link.state().armed and not sim.armed:
+                break
+            time.sleep(0.01)
+        else:
+            pytest.fail(f"not landed: {sim.index} {sim.mission_mode} {sim.armed} {sim.log[-3:]}")
+        # one more arrival only: the depot waypoint of the new list
+        assert sum(1 for e, _ in sim.log if e.startswith("arrive")) == n_arrivals + 1
+        lat, lon = sim.latlon()
+        assert math.isclose(lat, cfg.depot[0], abs_tol=1e-5)
+        assert math.isclose(lon, cfg.depot[1], abs_tol=1e-5)
+        assert link.state().mission_current == len(home)
+    finally:
+        link.close()

@@ -10,7 +10,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from uavplan.service.config import Config, config_from_dict
-from uavplan.service.sortie import InFlightReplanUnsupported, StartState, plan_sortie
+from uavplan.service.remainder import remainder_items
+from uavplan.service.sortie import CannotKeepReserve, StartState, plan_sortie
 
 NOW = 1_800_000_000.0
 
@@ -59,9 +60,55 @@ def test_low_battery_defers_with_a_battery_reason() -> None:
         assert sp.plan.feasible and not sp.plan.skipped
 
 
-def test_in_flight_start_is_not_available_yet() -> None:
-    with pytest.raises(InFlightReplanUnsupported):
-        plan_sortie([_row(0, 0.1, 600)], _cfg(), StartState(NOW, 0.8, position=(52.2, 0.12)))
+def _in_flight(energy_wh: float = 30.0, **kw: Any) -> StartState:
+    return StartState(
+        NOW,
+        energy_wh / 40.0,
+        position=(52.2001, 0.1189),
+        energy_wh=energy_wh,
+        **kw,
+    )
+
+
+def test_in_flight_keeps_the_parcels_on_board_in_their_bays() -> None:
+    cfg = _cfg()
+    rows = [_row(0, 0.1, 900), _row(1, 0.2, 900), _row(2, -0.05, 900), _row(3, 0.1, 60)]
+    start = _in_flight(on_board=("r0", "r1"), bays={"r0": "bay7", "r1": "bay3"}, carried_kg=0.04)
+    sp = plan_sortie(rows, cfg, start)
+    assert sp.plan is not None and sp.plan.feasible
+    # the new delivery (r3) is not on board: it waits; the pickup joins
+    assert set(sp.plan.order) == {"r0", "r1", "r2"}
+    assert [r["id"] for r, _ in sp.deferred] == ["r3"]
+    assert sp.deferred[0][1].startswith("not on board")
+    bays = {w.id: w.bay for w in sp.plan.problem.waypoints}
+    assert bays["r0"] == "bay7" and bays["r1"] == "bay3"
+    st0 = sp.plan.problem.start
+    assert st0 is not None and st0.energy_wh == 30.0 and st0.carried_kg == 0.04
+    # the remainder: no take-off, one current item, numbered 0..n-1 (home first on ArduPilot)
+    for fw, first in (("px4", 0), ("ardupilot", 1)):
+        items = remainder_items(sp.plan, cfg.autopilot.mission_options(fw))
+        assert [it.seq for it in items] == list(range(len(items)))
+        assert [it.seq for it in items if it.current] == [first]
+        assert all(it.command != 22 for it in items)
+        assert items[-1].command == 21  # NAV_LAND at the depot
+
+
+def test_in_flight_without_energy_for_the_way_home_cannot_keep_the_reserve() -> None:
+    cfg = _cfg()
+    start = _in_flight(energy_wh=cfg.drone.reserve_wh * 0.9, on_board=("r0",))
+    with pytest.raises(CannotKeepReserve):
+        plan_sortie([_row(0, 0.1, 900)], cfg, start)
+
+
+def test_in_flight_a_parcel_out_of_reach_comes_back() -> None:
+    far = {**_row(0, 0.3, 900), "lat": 52.23, "lon": 0.16}
+    cfg = _cfg()
+    # enough above the reserve for the 200 m home, not for the 4 km to the stop and back
+    start = _in_flight(energy_wh=cfg.drone.reserve_wh + 1.0, on_board=("r0",), bays={"r0": "bay1"})
+    sp = plan_sortie([far], cfg, start)
+    assert sp.plan is None and not sp.loaded  # nothing to visit: fly home
+    assert sp.deferred and "comes back" in sp.deferred[0][1]
+    assert sp.start.carried_kg == pytest.approx(0.3) and sp.start.on_board == ()
 
 
 @given(

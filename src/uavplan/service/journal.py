@@ -284,8 +284,8 @@ class Journal:
             if row["status"] in FINAL:
                 raise JournalError(f"id: request {rid} is already {row['status']}")
             reason = (
-                "cancelled in flight; in-flight replanning is not available yet, so the"
-                " uploaded mission still visits this stop"
+                "cancelled in flight: the remainder of the mission is planned again without"
+                " this stop (a parcel on board comes back)"
                 if row["status"] == "in_flight"
                 else "cancelled by the application"
             )

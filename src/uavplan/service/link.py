@@ -46,9 +46,14 @@ MAV_CMD_DO_SET_MODE = 176
 MAV_CMD_MISSION_START = 300
 MAV_CMD_COMPONENT_ARM_DISARM = 400
 MAV_CMD_SET_MESSAGE_INTERVAL = 511
+MAV_CMD_NAV_RETURN_TO_LAUNCH = 20
+COPTER_MODE_AUTO = 3
 COPTER_MODE_GUIDED = 4
+COPTER_MODE_LOITER = 5
 PX4_MAIN_AUTO = 4
+PX4_SUB_LOITER = 3
 PX4_SUB_MISSION = 4
+PX4_MAIN_STABILIZED = 7
 STREAMS_HZ = {
     33: 5.0,  # GLOBAL_POSITION_INT
     1: 2.0,  # SYS_STATUS
@@ -64,8 +69,9 @@ nothing until asked)."""
 class Loader(Protocol):
     """A vehicle that is told the parcel masses it carries (the simulated vehicle)."""
 
-    def load(self, releases_kg: Sequence[float]) -> None:
-        """Mass change (kg) at each stop in mission order: + dropped, - picked up."""
+    def load(self, releases_kg: Sequence[float], in_flight: bool = False) -> None:
+        """Mass change (kg) at each stop in mission order: + dropped, - picked up. In flight
+        (a replaced mission) the mass on board stays as it is."""
         ...
 
     def stop(self) -> None:
@@ -389,6 +395,69 @@ class MavlinkLink:
             self._sim.load(releases_kg)
         self.start()
         return ms
+
+    def pause(self) -> None:
+        """Hold position: ArduPilot LOITER, PX4 AUTO.LOITER. A generic autopilot (such as
+        the simulated vehicle: MAVSDK's server plugin takes only the manual, mission,
+        stabilized and offboard modes) is taken out of mission mode to STABILIZED, where it
+        holds."""
+        with self._lock:
+            autopilot = self._autopilot
+        if self.firmware() == "ardupilot":
+            self._command(MAV_CMD_DO_SET_MODE, 1, COPTER_MODE_LOITER)
+        elif autopilot == MAV_AUTOPILOT_PX4 or self._firmware_choice == "px4":
+            self._command(MAV_CMD_DO_SET_MODE, 1, PX4_MAIN_AUTO, PX4_SUB_LOITER)
+        else:
+            self._command(MAV_CMD_DO_SET_MODE, 1, PX4_MAIN_STABILIZED)
+
+    def resume(self) -> None:
+        """Fly the mission on: ArduPilot AUTO, PX4 AUTO.MISSION."""
+        if self.firmware() == "ardupilot":
+            self._command(MAV_CMD_DO_SET_MODE, 1, COPTER_MODE_AUTO)
+        else:
+            self._command(MAV_CMD_DO_SET_MODE, 1, PX4_MAIN_AUTO, PX4_SUB_MISSION)
+
+    def set_current(self, seq: int) -> None:
+        """Make item ``seq`` current (``MISSION_SET_CURRENT``) and wait until the vehicle
+        says so in ``MISSION_CURRENT``; repeated after ``timeout_s``, at most ``retries``
+        times, then :class:`~uavplan.service.planner.LinkError`."""
+        with self._lock:
+            target = self._target
+        if target is None:
+            raise LinkError("set current: no autopilot")
+        for _ in range(self.retries + 1):
+            with self._lock:
+                self._state.mission_current = None
+            self._send("mission_set_current", target[0], target[1], seq)
+            end = time.monotonic() + self.timeout_s
+            while time.monotonic() < end:
+                with self._lock:
+                    cur = self._state.mission_current
+                if cur == seq:
+                    return
+                time.sleep(0.005)
+        raise LinkError(f"set current: the autopilot did not make item {seq} current")
+
+    def replace_mission(
+        self, items: list[MissionItem], releases_kg: Sequence[float] = (), resume_seq: int = 0
+    ) -> float:
+        """Replace the mission in flight with the safe sequence: pause (LOITER) -> upload
+        ``items`` whole -> make ``resume_seq`` current -> resume. A failed upload leaves the
+        vehicle holding position (:class:`~uavplan.service.planner.LinkError`). Returns the
+        whole sequence's time (ms)."""
+        check_items(items)
+        t0 = time.perf_counter()
+        self.pause()
+        self.upload(items)
+        if self._sim is not None:
+            self._sim.load(releases_kg, in_flight=True)
+        self.set_current(resume_seq)
+        self.resume()
+        return (time.perf_counter() - t0) * 1e3
+
+    def return_to_launch(self) -> None:
+        """``MAV_CMD_NAV_RETURN_TO_LAUNCH``: the firmware's own return home."""
+        self._command(MAV_CMD_NAV_RETURN_TO_LAUNCH)
 
 
 def check_items(items: Sequence[MissionItem]) -> None:

@@ -12,14 +12,23 @@
 7. It follows ``MISSION_CURRENT``, maps sequence numbers back to requests and records each
    delivery's time and whether its deadline was met.
 
-Replanning happens between sorties: what one sortie did not take is planned for the next. A
-request that arrives in flight waits for the next sortie (in-flight replanning needs the
-planning core's start state; see ``docs/service.md``).
+8. In flight it plans the remainder again from where the drone is (position, clock, parcels
+   on board, energy left) when a request arrives that this flight can still serve (a pickup
+   or a zero-payload visit), when a request is cancelled, or when the energy used drifts from
+   the plan by more than ``energy_margin_wh``; it keeps what was delivered and replaces the
+   mission with the safe sequence (pause -> upload -> set the current item -> resume). A
+   replan that cannot keep the reserve sends the drone straight home and says so.
+
+What one sortie did not take is planned for the next. Any exception inside the loop is
+recorded as a ``planner_error`` event, fails a waiting dispatch with its name, and the loop
+goes on.
 """
 
 from __future__ import annotations
 
 import asyncio
+import contextlib
+import logging
 import math
 import time
 from collections.abc import Sequence
@@ -30,13 +39,16 @@ from uavplan.formats.mavlink_items import MAV_CMD_NAV_WAYPOINT, MissionItem, upl
 from uavplan.service.clock import Clock, iso
 from uavplan.service.config import Config
 from uavplan.service.journal import WAITING, Intake, Journal
+from uavplan.service.remainder import first_resume_seq, home_items, remainder_items
 from uavplan.service.sortie import (
-    InFlightReplanUnsupported,
+    CannotKeepReserve,
     SortiePlan,
     StartState,
     plan_sortie,
 )
 from uavplan.service.tokens import TokenBook
+
+log = logging.getLogger("uavplan.service.planner")
 
 
 @dataclass
@@ -82,6 +94,21 @@ class Vehicle(Protocol):
         Blocking; returns the upload time (ms)."""
         ...
 
+    def pause(self) -> None:
+        """Hold position (ArduPilot LOITER, PX4 AUTO.LOITER); :class:`LinkError` if refused."""
+        ...
+
+    def replace_mission(
+        self, items: list[MissionItem], releases_kg: Sequence[float] = (), resume_seq: int = 0
+    ) -> float:
+        """In flight: pause -> upload ``items`` whole -> make ``resume_seq`` current ->
+        resume (:class:`LinkError` on any failure). Blocking; returns the time taken (ms)."""
+        ...
+
+    def return_to_launch(self) -> None:
+        """Command the firmware's return home (:class:`LinkError` if refused)."""
+        ...
+
     def close(self) -> None:
         """Stop the link."""
         ...
@@ -125,6 +152,13 @@ class Flight:
     energy0_wh: float | None = None
     seen_armed: bool = False
     started_mono: float = field(default_factory=time.monotonic)
+    bays: dict[str, str] = field(default_factory=dict)
+    """Request id -> the payload bay its parcel was loaded in."""
+    carried_kg: float = 0.0
+    """Mass on board (kg) that no stop of the mission drops: pickups collected, parcels of
+    cancelled or given-up deliveries."""
+    replans: int = 0
+    going_home: bool = False
 
     def energy_used_wh(self, vs: VehicleState, battery_wh: float) -> float | None:
         """Energy (Wh) used since take-off as the vehicle reports it (energy counter, else
@@ -202,6 +236,7 @@ class Service:
         self._wake: asyncio.Event | None = None
         self._waiters: list[asyncio.Future[dict[str, Any]]] = []
         self._stopping = False
+        self._replan_why: str | None = None
         self.journal.recover(clock.now())
 
     # -- called by the API (from worker threads) ----------------------------------------
@@ -310,7 +345,9 @@ class Service:
             self._loop.call_soon_threadsafe(self._wake.set)
 
     async def run(self) -> None:
-        """The loop; returns after :meth:`stop`."""
+        """The loop; returns after :meth:`stop`. An exception in one step is recorded
+        (``planner_error``), answers a waiting dispatch with its name (HTTP 500) and the loop
+        goes on."""
         self._loop = asyncio.get_running_loop()
         self._wake = asyncio.Event()
         while not self._stopping:
@@ -321,29 +358,54 @@ class Service:
             self._wake.clear()
             if self._stopping:
                 break
-            if self.flight is not None:
-                if self._changed_mono is not None:
-                    self._changed_mono = None
-                    self._replan_in_flight()
-                if self.flight is not None:
-                    self._track()
-                for fut in self._waiters:
-                    if not fut.done():
-                        fut.set_exception(
-                            DispatchError(409, f"dispatch: sortie {self.flight.sortie} is flying")
-                        )
-                self._waiters.clear()
-                continue
-            if self._waiters:
-                await self._dispatch()
-                continue
-            changed = self._changed_mono
-            if changed is not None and time.monotonic() - changed >= self.config.service.quiet_s:
-                self._changed_mono = None
-                await self._plan_preview()
+            try:
+                await self._step()
+            except Exception as exc:  # never silent, never the end of the loop
+                self._planner_error(exc)
         for fut in self._waiters:
             if not fut.done():
                 fut.set_exception(DispatchError(503, "planner: stopping"))
+
+    def _planner_error(self, exc: Exception, waiters: Sequence[asyncio.Future[Any]] = ()) -> None:
+        what = f"{type(exc).__name__}: {exc}"
+        log.error("planner: %s", what, exc_info=exc)
+        with contextlib.suppress(Exception):
+            self.journal.event(
+                self.clock.now(),
+                "planner_error",
+                error=what,
+                sortie=self.flight.sortie if self.flight else self.preview_sortie,
+            )
+        for fut in [*waiters, *self._waiters]:
+            if not fut.done():
+                fut.set_exception(DispatchError(500, f"planner: {what}"))
+        self._waiters = [f for f in self._waiters if not f.done()]
+
+    async def _step(self) -> None:
+        if self.flight is not None:
+            why = self._replan_why
+            if self._changed_mono is not None:
+                self._changed_mono = None
+                why = why or "requests changed"
+            if why is not None:
+                self._replan_why = None
+                await self._replan_in_flight(why)
+            if self.flight is not None:
+                self._track()
+            for fut in self._waiters:
+                if not fut.done() and self.flight is not None:
+                    fut.set_exception(
+                        DispatchError(409, f"dispatch: sortie {self.flight.sortie} is flying")
+                    )
+            self._waiters = [f for f in self._waiters if not f.done()]
+            return
+        if self._waiters:
+            await self._dispatch()
+            return
+        changed = self._changed_mono
+        if changed is not None and time.monotonic() - changed >= self.config.service.quiet_s:
+            self._changed_mono = None
+            await self._plan_preview()
 
     def _start_state(self) -> StartState:
         vs = self.vehicle.state() if self.vehicle is not None else VehicleState()
@@ -411,7 +473,18 @@ class Service:
 
     async def _dispatch(self) -> None:
         waiters, self._waiters = self._waiters, []
+        try:
+            await self._dispatch_to(waiters)
+        except Exception as exc:
+            if self.preview_sortie is not None and self.flight is None:
+                with contextlib.suppress(Exception):
+                    self.journal.update_sortie(
+                        self.preview_sortie, status="failed", finished=self.clock.now()
+                    )
+                self.preview, self.preview_sortie = None, None
+            self._planner_error(exc, waiters)
 
+    async def _dispatch_to(self, waiters: list[asyncio.Future[dict[str, Any]]]) -> None:
         def answer(result: dict[str, Any] | DispatchError) -> None:
             for fut in waiters:
                 if fut.done():
@@ -432,6 +505,7 @@ class Service:
         options = self.config.autopilot.mission_options(firmware)
         items = upload_items(sp.plan, options)
         stops = stops_of(sp, items, options.min_hold_s)
+        bays = {w.id: w.bay for w in sp.plan.problem.waypoints if w.bay is not None}
         now = self.clock.now()
         self.journal.update_sortie(
             sid,
@@ -485,6 +559,7 @@ class Service:
             departure=now,
             charge0=vs0.charge,
             energy0_wh=vs0.energy_used_wh,
+            bays=bays,
         )
         self.preview, self.preview_sortie = None, None
         answer(
@@ -500,39 +575,220 @@ class Service:
             }
         )
 
-    def _replan_in_flight(self) -> None:
-        """A request arrived or was cancelled during the flight, or the energy used drifted
-        from the plan: plan the remainder from where the drone is, with what is on board and
-        the energy left.
-
-        This is the one place an in-flight replan happens. It asks
-        :func:`~uavplan.service.sortie.plan_sortie` for a plan from the current start state;
-        the planning core cannot plan from a start other than the depot yet, so today the
-        refusal is recorded and the new requests wait for the next sortie (the uploaded
-        mission flies on unchanged)."""
+    def _energy_left_wh(self, vs: VehicleState) -> tuple[float, float]:
+        """(energy used since take-off, energy left) in Wh, from the vehicle's reading."""
         f = self.flight
         assert f is not None
-        vs = self.vehicle.state() if self.vehicle is not None else VehicleState()
-        position = (vs.lat, vs.lon) if vs.lat is not None and vs.lon is not None else None
-        on_board = tuple(s.request_id for s in f.stops if not s.done and s.payload_kg > 0)
-        charge = vs.charge if vs.charge is not None else 1.0
+        battery = self.config.drone.battery_wh
+        used = f.energy_used_wh(vs, battery)
+        if used is None:
+            used = 0.0
+        if vs.charge is not None and math.isfinite(vs.charge) and vs.energy_used_wh is None:
+            return used, battery * vs.charge
+        return used, battery * (f.charge0 if f.charge0 is not None else 1.0) - used
+
+    def _in_flight_start(self) -> tuple[StartState, list[dict[str, Any]], float]:
+        """The start state of a replan now, the candidate rows (stops still to fly that are
+        not cancelled, and waiting requests), and the energy used so far (Wh)."""
+        f = self.flight
+        assert f is not None and self.vehicle is not None
+        vs = self.vehicle.state()
+        if vs.lat is None or vs.lon is None:
+            raise LinkError("replan: no position from the autopilot")
+        used, left = self._energy_left_wh(vs)
+        ahead: list[dict[str, Any]] = []
+        on_board: list[str] = []
+        for s in f.stops:
+            if s.done:
+                continue
+            row = self.journal.request(s.request_id)
+            if row is None or row["status"] != "in_flight":
+                if s.payload_kg > 0:  # cancelled: its parcel stays on board, comes back
+                    f.carried_kg += s.payload_kg
+                s.done = True
+                continue
+            ahead.append(row)
+            if s.payload_kg > 0:
+                on_board.append(s.request_id)
+        # a waiting delivery's parcel is not on board: it keeps its status for a later sortie
+        waiting = [
+            r for r in self.journal.requests(statuses=WAITING) if float(r["payload_kg"]) <= 0
+        ]
         start = StartState(
-            time_s=self.clock.now(), charge=charge, position=position, on_board=on_board
+            time_s=self.clock.now(),
+            charge=left / self.config.drone.battery_wh,
+            position=(vs.lat, vs.lon),
+            on_board=tuple(on_board),
+            energy_wh=left,
+            carried_kg=f.carried_kg,
+            bays={i: f.bays[i] for i in on_board if i in f.bays},
+            ahead=tuple(r["id"] for r in ahead if r["id"] not in on_board),
         )
-        waiting = self.journal.requests(statuses=WAITING)
+        return start, ahead + waiting, used
+
+    async def _replan_in_flight(self, why: str) -> None:
+        """Plan the remainder from where the drone is (position, clock, parcels on board,
+        energy left), keep what was delivered, and replace the mission: pause -> upload ->
+        set the current item -> resume. A remainder that cannot keep the reserve sends the
+        drone home."""
+        f = self.flight
+        assert f is not None and self.vehicle is not None
+        if f.going_home:
+            return
+        self._track()
+        if self.flight is None:
+            return
+        start, candidates, used = self._in_flight_start()
+        if not any(s.request_id for s in f.stops if not s.done) and not any(
+            float(r["payload_kg"]) <= 0 for r in candidates
+        ):
+            return  # nothing ahead and nothing this flight can take: fly home as planned
         try:
-            plan_sortie(waiting, self.config, start)
-        except InFlightReplanUnsupported as exc:
-            self.journal.event(
-                self.clock.now(),
-                "replan_skipped",
-                sortie=f.sortie,
-                reason=f"{exc}; new requests wait for the next sortie",
-                waiting=len(waiting),
+            sp = await asyncio.to_thread(plan_sortie, candidates, self.config, start)
+        except CannotKeepReserve as exc:
+            await self._go_home(f"{why}; the energy left cannot keep the reserve: {exc}")
+            return
+        if sp.plan is None:
+            await self._go_home(f"{why}; no stop is within reach above the reserve")
+            return
+        firmware = await asyncio.to_thread(self.vehicle.firmware)
+        options = self.config.autopilot.mission_options(firmware)
+        items = remainder_items(sp.plan, options)
+        # hold position; a stop passed meanwhile is done, and the remainder is planned again
+        t0 = time.perf_counter()
+        await asyncio.to_thread(self.vehicle.pause)
+        before = sum(1 for s in f.stops if s.done)
+        self._track()
+        if self.flight is None:
+            return
+        if sum(1 for s in f.stops if s.done) != before:
+            start, candidates, used = self._in_flight_start()
+            try:
+                sp = await asyncio.to_thread(plan_sortie, candidates, self.config, start)
+            except CannotKeepReserve as exc:
+                await self._go_home(f"{why}; the energy left cannot keep the reserve: {exc}")
+                return
+            if sp.plan is None:
+                await self._go_home(f"{why}; no stop is within reach above the reserve")
+                return
+            items = remainder_items(sp.plan, options)
+        assert sp.plan is not None
+        plan = sp.plan
+        stops = stops_of(sp, items, options.min_hold_s)
+        for st in stops:
+            st.energy_wh += used  # the drift check compares energy since take-off
+        releases = [st.payload_kg for st in plan.stops]
+        try:
+            upload_ms = await asyncio.to_thread(
+                self.vehicle.replace_mission, items, releases, first_resume_seq(options)
             )
+        except LinkError as exc:
+            self.journal.event(self.clock.now(), "replan_failed", sortie=f.sortie, error=str(exc))
+            await self._go_home(f"the replanned mission could not be uploaded ({exc})")
+            return
+        total_ms = (time.perf_counter() - t0) * 1e3
+        now = self.clock.now()
+        self.last_latency_ms = sp.latency_ms
+        self.last_upload_ms = upload_ms
+        f.replans += 1
+        f.stops = [s for s in f.stops if s.done] + stops
+        f.total_items = len(items)
+        f.bays.update(start.bays)
+        for w in plan.problem.waypoints:
+            if w.bay is not None:
+                f.bays.setdefault(w.id, w.bay)
+        f.carried_kg = sp.start.carried_kg
+        kept = {s.request_id for s in stops}
+        self.journal.update_each(
+            [
+                (
+                    s.request_id,
+                    {
+                        "status": "in_flight",
+                        "sortie": f.sortie,
+                        "predicted_arrival": s.predicted,
+                        "reason": None,
+                    },
+                )
+                for s in stops
+            ]
+            + [
+                (
+                    r["id"],
+                    {
+                        "status": "deferred",
+                        "sortie": None,
+                        "predicted_arrival": None,
+                        "reason": reason,
+                    },
+                )
+                for r, reason in sp.deferred
+                if r["id"] not in kept
+            ],
+            now,
+            only_if=("in_flight", *WAITING),
+        )
+        home_only = not stops
+        self.journal.event(
+            now,
+            "return_home" if home_only and (start.on_board or sp.deferred) else "replan",
+            sortie=f.sortie,
+            why=why,
+            stops=len(stops),
+            deferred=len(sp.deferred),
+            energy_left_wh=round(start.energy_wh or 0.0, 3),
+            latency_ms=round(sp.latency_ms, 3),
+            upload_ms=round(upload_ms, 3),
+            total_ms=round(total_ms, 3),
+            **(
+                {"reason": "the energy left reaches no stop above the reserve"} if home_only else {}
+            ),
+        )
+
+    async def _go_home(self, reason: str) -> None:
+        """Fly straight home now: every stop not yet flown is given up (its parcel comes
+        back); upload a return-to-depot remainder, or command RTL if that fails."""
+        f = self.flight
+        assert f is not None and self.vehicle is not None
+        f.going_home = True
+        now = self.clock.now()
+        left = [s for s in f.stops if not s.done]
+        for s in left:
+            s.done = True
+            if s.payload_kg > 0:
+                f.carried_kg += s.payload_kg
+        self.journal.update_requests(
+            [s.request_id for s in left],
+            now,
+            only_if=("in_flight",),
+            status="deferred",
+            sortie=None,
+            predicted_arrival=None,
+            reason=f"returned: the drone flew home to keep its reserve ({reason})",
+        )
+        drone = self.config.drone
+        mass = drone.empty_mass_kg + f.carried_kg  # everything left on board comes back
+        speed = min(
+            (float(v) for v in drone.speed_levels_ms),
+            key=lambda v: float(drone.power.power_w(mass, v)) / v,
+        )
+        how = "mission"
+        try:
+            firmware = await asyncio.to_thread(self.vehicle.firmware)
+            options = self.config.autopilot.mission_options(firmware)
+            items = home_items(self.config, options, speed)
+            await asyncio.to_thread(
+                self.vehicle.replace_mission, items, [], first_resume_seq(options)
+            )
+            f.total_items = len(items)
+        except LinkError:
+            how = "rtl"
+            await asyncio.to_thread(self.vehicle.return_to_launch)
+        self.journal.event(now, "return_home", sortie=f.sortie, reason=reason, how=how)
 
     def _check_energy(self, stop: Stop, vs: VehicleState) -> None:
-        """Replan when the energy used so far exceeds the plan's by more than the margin."""
+        """Ask for a replan when the energy used so far exceeds the plan's by more than the
+        margin."""
         f = self.flight
         assert f is not None
         used = f.energy_used_wh(vs, self.config.drone.battery_wh)
@@ -548,7 +804,7 @@ class Service:
                 used_wh=round(used, 3),
                 planned_wh=round(stop.energy_wh, 3),
             )
-            self._replan_in_flight()
+            self._replan_why = f"energy drift: {used:.2f} Wh used, {stop.energy_wh:.2f} Wh planned"
 
     def _track(self) -> None:
         f = self.flight
@@ -587,6 +843,8 @@ class Service:
                     arrived_at=arrived,
                     met=int(met),
                 )
+                if s.payload_kg < 0:
+                    f.carried_kg -= s.payload_kg  # collected: on board to the depot
                 self.journal.event(
                     now, "delivered", request=s.request_id, app=s.app, seq=s.seq, met=met
                 )

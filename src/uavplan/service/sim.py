@@ -80,6 +80,9 @@ class SimVehicle:
         self.items: list[Any] = []
         self.index = 0
         self.releases: list[float] = []
+        self.generation = 0
+        """Counts the missions received; an item of an older one is abandoned mid-way."""
+        self._stop_k = 0
         self.log: list[tuple[str, float]] = []
         """(event, simulated seconds since take-off) for each item completed."""
         self._flying_t = 0.0
@@ -106,11 +109,15 @@ class SimVehicle:
         if self._thread is not None:
             self._thread.join(5)
 
-    def load(self, releases_kg: Sequence[float]) -> None:
-        """The parcels put on board: mass change (kg) at each stop in mission order."""
+    def load(self, releases_kg: Sequence[float], in_flight: bool = False) -> None:
+        """The parcels put on board: mass change (kg) at each stop in mission order. In
+        flight (a mission replaced in the air) only the stops change: the mass on board is
+        what it is."""
         with self._lock:
             self.releases = [float(r) for r in releases_kg]
-            self.mass_kg = self.drone.empty_mass_kg + sum(max(r, 0.0) for r in self.releases)
+            self._stop_k = 0
+            if not in_flight:
+                self.mass_kg = self.drone.empty_mass_kg + sum(max(r, 0.0) for r in self.releases)
 
     @property
     def charge(self) -> float:
@@ -174,6 +181,7 @@ class SimVehicle:
             with self._lock:
                 self.items = list(plan.mission_items)
                 self.index = 0
+                self.generation += 1
 
     async def _on_current(self) -> None:
         async for item in self._mission.subscribe_current_item_changed():
@@ -190,6 +198,7 @@ class SimVehicle:
         from mavsdk.asyncio.plugins.action_server import FlightMode
 
         async for _, mode in self._action.subscribe_flight_mode_change():
+            # any mode but the mission holds position (the service pauses with STABILIZED)
             self.mission_mode = mode == FlightMode.MISSION
 
     async def _publish(self) -> None:
@@ -234,6 +243,15 @@ class SimVehicle:
     def _hover_w(self) -> float:
         return float(self.drone.power.hover_power_w(self.mass_kg))
 
+    async def _held(self, gen: int) -> bool:
+        """While paused (armed, not in mission mode) hover in place; False once the mission
+        was replaced (the item in progress is abandoned)."""
+        while self._running and self.armed and not self.mission_mode and gen == self.generation:
+            dt = await self._tick()
+            if self.alt_m > 0.1:
+                self._spend(self._hover_w(), dt)
+        return gen == self.generation
+
     async def _climb(self, to_alt_m: float) -> None:
         while abs(self.alt_m - to_alt_m) > 1e-6 and self._running:
             dt = await self._tick()
@@ -246,8 +264,10 @@ class SimVehicle:
                 else max(to_alt_m, self.alt_m - dz)
             )
 
-    async def _goto(self, x_m: float, y_m: float) -> None:
+    async def _goto(self, x_m: float, y_m: float, gen: int = -1) -> None:
         while self._running:
+            if gen >= 0 and not await self._held(gen):
+                return
             dx, dy = x_m - self.x_m, y_m - self.y_m
             dist = math.hypot(dx, dy)
             if dist < 1e-6:
@@ -260,25 +280,26 @@ class SimVehicle:
             self.x_m += dx / dist * step
             self.y_m += dy / dist * step
 
-    async def _hold(self, seconds: float) -> None:
+    async def _hold(self, seconds: float, gen: int = -1) -> None:
         left = seconds
         while left > 1e-9 and self._running:
+            if gen >= 0 and not await self._held(gen):
+                return
             used = min(await self._tick(), left)
             self._spend(self._hover_w(), used)
             left -= used
 
     async def _fly(self) -> None:
-        stop_k = 0
         while self._running:
             with self._lock:
                 ready = self.armed and self.mission_mode and self.index < len(self.items)
                 item = self.items[self.index] if ready else None
+                gen = self.generation
             if item is None:
                 await asyncio.sleep(TICK_WALL_S)
                 continue
             cmd = int(item.command)
             if cmd == MAV_CMD_NAV_TAKEOFF:
-                stop_k = 0
                 self._flying_t = 0.0
                 await self._climb(float(item.z))
             elif cmd == MAV_CMD_DO_CHANGE_SPEED:
@@ -286,28 +307,40 @@ class SimVehicle:
                     self.speed_ms = float(item.param2)
             elif cmd == MAV_CMD_NAV_WAYPOINT and int(item.frame) != 0:
                 x, y = geo.to_local(item.x / 1e7, item.y / 1e7, self.depot[0], self.depot[1])
-                await self._goto(x, y)
+                await self._goto(x, y, gen)
+                if gen != self.generation:
+                    continue
                 self.log.append((f"arrive {item.seq}", self._flying_t))
-                await self._hold(float(item.param1))
+                await self._hold(float(item.param1), gen)
                 with self._lock:
-                    if stop_k < len(self.releases):
-                        self.mass_kg -= self.releases[stop_k]
-                stop_k += 1
+                    if gen != self.generation:
+                        continue
+                    if self._stop_k < len(self.releases):
+                        self.mass_kg -= self.releases[self._stop_k]
+                    self._stop_k += 1
             elif cmd == MAV_CMD_NAV_LOITER_TIME:
-                await self._hold(float(item.param1))
+                await self._hold(float(item.param1), gen)
             elif cmd == MAV_CMD_NAV_LAND:
                 if item.x != 0 or item.y != 0:
                     x, y = geo.to_local(item.x / 1e7, item.y / 1e7, self.depot[0], self.depot[1])
-                    await self._goto(x, y)
+                    await self._goto(x, y, gen)
+                if gen != self.generation:
+                    continue
                 await self._climb(0.0)
             elif cmd == MAV_CMD_NAV_RETURN_TO_LAUNCH:
-                await self._goto(0.0, 0.0)
+                await self._goto(0.0, 0.0, gen)
+                if gen != self.generation:
+                    continue
                 await self._climb(0.0)
+            with self._lock:
+                if gen != self.generation:
+                    continue  # replaced while this item flew: the new mission says what next
             self.log.append((f"done {item.seq}", self._flying_t))
             await self._mission.set_current_item_complete()
             with self._lock:
                 # MAVSDK moves its current item on (and says so); follow it here too
-                self.index = int(item.seq) + 1
+                if gen == self.generation:
+                    self.index = int(item.seq) + 1
                 finished = self.index >= len(self.items)
             if finished:
                 await self._climb(0.0)

@@ -20,29 +20,37 @@ from __future__ import annotations
 
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 from uavplan.errors import ProblemError
 from uavplan.problem import Problem, problem_from_dict
-from uavplan.schedule import Plan
+from uavplan.schedule import Plan, evaluate
 from uavplan.service.config import Config
 from uavplan.solvers import solve
 
 
 @dataclass(frozen=True)
 class StartState:
-    """Where a sortie starts: position (lat, lon degrees), service time (UTC epoch s), the
-    battery's charge (fraction 0..1) and the requests whose parcels are on board.
+    """Where a sortie starts: service time (UTC epoch s), the battery's charge (fraction 0..1)
+    and, in flight, the position (lat, lon degrees), the energy left (Wh), the requests whose
+    parcels are on board and still to drop (``on_board``, with the payload bay each sits in:
+    ``bays``) and the mass (kg) on board that no stop drops (``carried_kg``: a cancelled
+    delivery's parcel, pickups already collected).
 
-    A sortie from the depot has ``at_depot`` True and nothing on board. Planning from any other
-    start (in flight) needs the core's start state and is not available yet.
+    A sortie from the depot has ``at_depot`` True: no position, nothing on board.
     """
 
     time_s: float
     charge: float
     position: tuple[float, float] | None = None
     on_board: tuple[str, ...] = ()
+    energy_wh: float | None = None
+    carried_kg: float = 0.0
+    bays: Mapping[str, str] = field(default_factory=dict)
+    ahead: tuple[str, ...] = ()
+    """In flight: the other stops of the flying mission not yet reached (pickups, visits);
+    like the parcels on board they stay in the plan while the energy allows."""
 
     @property
     def at_depot(self) -> bool:
@@ -50,8 +58,9 @@ class StartState:
         return self.position is None and not self.on_board
 
 
-class InFlightReplanUnsupported(RuntimeError):
-    """Planning from a start other than the depot is not available yet."""
+class CannotKeepReserve(ProblemError):
+    """In flight, the energy left does not take the drone home above the reserve even
+    directly: it must fly home now."""
 
 
 @dataclass
@@ -75,15 +84,21 @@ class SortiePlan:
 def build_problem(
     rows: Sequence[Mapping[str, Any]], config: Config, start: StartState, name: str = "sortie"
 ) -> Problem:
-    """The planning problem of ``rows`` (journal request rows) departing at ``start``.
+    """The planning problem of ``rows`` (journal request rows) starting at ``start``.
 
-    Waypoint ids are request ids, deadlines are seconds after departure (0 when passed).
+    Waypoint ids are request ids, deadlines are seconds after the start (0 when passed). In
+    flight the problem has the core's start state: the position, the energy left, the mass on
+    board that no stop drops; its clock starts at 0 (the start's ``time_s`` is "now"). Each
+    delivery sits in a payload bay of its own: a parcel on board keeps the bay it was loaded
+    in (``start.bays``), a new one takes the next free bay.
     """
     spec = config.drone_spec
     drone: dict[str, Any] = {"profile": spec} if isinstance(spec, str) else dict(spec)
     drone["initial_charge"] = min(max(start.charge, 1e-6), 1.0)
     lat, lon = config.depot
     bays = config.autopilot.bays
+    taken = set(start.bays.values())
+    free = [b.id for b in bays if b.id not in taken]
     waypoints: list[dict[str, Any]] = []
     k = 0
     for r in rows:
@@ -96,9 +111,12 @@ def build_problem(
             "app": r["app"],
             "service_s": r["service_s"],
         }
-        if bays and float(r["payload_kg"]) > 0 and k < len(bays):
-            wp["bay"] = bays[k].id  # each loaded parcel sits in a bay of its own
-            k += 1
+        if bays and float(r["payload_kg"]) > 0:
+            if r["id"] in start.bays:
+                wp["bay"] = start.bays[r["id"]]  # on board: the bay it was loaded in
+            elif k < len(free):
+                wp["bay"] = free[k]  # each loaded parcel sits in a bay of its own
+                k += 1
         waypoints.append(wp)
     doc: dict[str, Any] = {
         "name": name,
@@ -108,6 +126,18 @@ def build_problem(
     }
     if bays:
         doc["payload_bays"] = [b.to_dict() for b in bays]
+    if start.position is not None:
+        battery_wh = config.drone.battery_wh
+        doc["start"] = {
+            "lat": start.position[0],
+            "lon": start.position[1],
+            "time_s": 0.0,
+            "carried_kg": max(start.carried_kg, 0.0),
+            "energy_wh": min(
+                start.energy_wh if start.energy_wh is not None else start.charge * battery_wh,
+                battery_wh,
+            ),
+        }
     return problem_from_dict(doc)
 
 
@@ -116,26 +146,43 @@ def plan_sortie(
 ) -> SortiePlan:
     """Choose the load (module docstring) and plan it within ``plan_time_limit_s``.
 
-    This is the one function every (re)plan calls. Raises :class:`InFlightReplanUnsupported`
-    for a start other than the depot.
+    This is the one function every (re)plan calls. In flight (``start`` not at the depot) the
+    requests on board (``start.on_board``) are always in the plan (their parcels are in the
+    bays); of the other candidates only pickups and zero-payload visits can join (a new
+    delivery's parcel is not on board: it is deferred to a later sortie). A parcel on board
+    that the energy left cannot take to its stop stays on board (``carried_kg``) and comes
+    back; it is deferred with the reason. A plan of None in flight: nothing left to visit,
+    fly home. Raises :class:`CannotKeepReserve` when the energy left cannot keep the reserve
+    with what is on board (not even flying straight home).
     """
-    if not start.at_depot:
-        raise InFlightReplanUnsupported(
-            "replanning from a position in flight needs a start state in the planning core"
-        )
     t0 = time.perf_counter()
     svc = config.service
     drone = config.drone
     capacity = drone.max_takeoff_mass_kg - drone.empty_mass_kg
     order = sorted(candidates, key=lambda r: (float(r["deadline"]), float(r["created"]), r["id"]))
-    loaded: list[dict[str, Any]] = []
+    in_flight = not start.at_depot
+    kept = set(start.on_board) | set(start.ahead)
+    forced = [dict(r) for r in order if in_flight and r["id"] in kept]
+    if forced:
+        try:
+            build_problem(forced, config, start)
+        except ProblemError as exc:
+            raise CannotKeepReserve(str(exc)) from None
+    loaded: list[dict[str, Any]] = list(forced)
     deferred: list[tuple[dict[str, Any], str]] = []
-    mass = 0.0
+    mass = sum(abs(float(r["payload_kg"])) for r in forced) + start.carried_kg
     bays = config.autopilot.bays
     room = len(bays) if bays else 1  # without bays one release drops everything at once
-    deliveries = 0
+    deliveries = sum(1 for r in forced if float(r["payload_kg"]) > 0)
     for r in order:
         row = dict(r)
+        if in_flight and row["id"] in kept:
+            continue
+        if in_flight and float(row["payload_kg"]) > 0:
+            deferred.append(
+                (row, "not on board: a delivery made in flight waits for a later sortie")
+            )
+            continue
         if len(loaded) >= svc.max_stops:
             deferred.append((row, f"sortie full: at most {svc.max_stops} stops per sortie"))
             continue
@@ -163,23 +210,37 @@ def plan_sortie(
         if float(row["payload_kg"]) > 0:
             deliveries += 1
     plan: Plan | None = None
+    forced_ids = {r["id"] for r in forced}
     while loaded:
         problem = build_problem(loaded, config, start)
         remaining = max(svc.plan_time_limit_s - (time.perf_counter() - t0), 0.05)
         plan = solve(problem, svc.method, time_limit_s=remaining, seed=svc.seed)
+        if plan.skipped and forced_ids & set(plan.skipped):
+            plan = _insert_late(plan, [i for i in plan.skipped if i in forced_ids])
         if not plan.skipped:
             break
-        budget = problem.drone.energy_budget_wh
+        budget = problem.energy_budget_wh
         skipped = set(plan.skipped)
+        back = [r for r in loaded if r["id"] in skipped and r["id"] in forced_ids]
+        reachable = {i for i in skipped if not _insert_late(plan, [i]).skipped}
         for row in [r for r in loaded if r["id"] in skipped]:
-            deferred.append(
-                (
-                    row,
+            tail = " (its parcel stays on board and comes back)" if row in back else ""
+            if row["id"] in reachable:
+                why = "deadline: visiting it on this sortie would make other stops late"
+            else:
+                why = (
                     f"battery: the energy left ({budget:.1f} Wh above the reserve) does not"
-                    " reach it on this sortie",
+                    " reach it on this sortie"
                 )
-            )
+            deferred.append((row, why + tail))
         loaded = [r for r in loaded if r["id"] not in skipped]
+        if back:
+            start = replace(
+                start,
+                on_board=tuple(i for i in start.on_board if i not in skipped),
+                carried_kg=start.carried_kg + sum(float(r["payload_kg"]) for r in back),
+                bays={k: v for k, v in start.bays.items() if k not in skipped},
+            )
         plan = None
     return SortiePlan(
         start=start,
@@ -188,3 +249,28 @@ def plan_sortie(
         deferred=deferred,
         latency_ms=(time.perf_counter() - t0) * 1e3,
     )
+
+
+def _insert_late(plan: Plan, ids: Sequence[str]) -> Plan:
+    """``plan`` with each of ``ids`` (skipped by the solver) put back where it costs least,
+    late if need be, as long as the plan stays feasible (energy, speeds); an id that fits
+    nowhere stays skipped. Judged by :func:`uavplan.schedule.evaluate`: a parcel on board is
+    better delivered late than flown back."""
+    problem = plan.problem
+    levels = [float(v) for v in problem.drone.speed_levels_ms]
+    for sid in ids:
+        order = list(plan.order)
+        speeds = list(plan.speeds_ms)
+        best: Plan | None = None
+        for k in range(len(order) + 1):
+            for v in levels:
+                cand = evaluate(
+                    problem, [*order[:k], sid, *order[k:]], [*speeds[:k], v, *speeds[k:]]
+                )
+                if not cand.feasible:
+                    continue
+                if best is None or (cand.missed, cand.energy_wh) < (best.missed, best.energy_wh):
+                    best = cand
+        if best is not None:
+            plan = best
+    return plan
