@@ -6,11 +6,14 @@
 2. Intake requests per second with the journal on (SQLite WAL, synchronous=FULL, group
    commit): a real service process on 127.0.0.1, many client threads posting at once.
 3. Replan latency: between sorties (what one sortie left behind, planned again after it
-   lands). In-flight replanning needs the planning core's start state and is not available
-   yet; the script says so rather than print a figure.
+   lands), and in flight: (a) ``plan_sortie`` from a start state part-way along a planned
+   10-request sortie with one new pickup (planning only); (b) in the running service with
+   the simulated vehicle, the whole in-flight replan of each zero-payload visit posted
+   during the demo's flight: planning, then pause -> upload -> set current -> resume over
+   MAVLink (the ``replan`` events' ``total_ms``, ``latency_ms`` and ``upload_ms``).
 4. The end-to-end demo's timeline: three applications submit the campus example's eight
-   requests, the operator dispatches, the simulated vehicle flies it; every event with its
-   service time (scaled by ``sim_speedup``) and wall time.
+   requests, the operator dispatches, the simulated vehicle flies it, visits arrive in
+   flight; every event with its service time (scaled by ``sim_speedup``) and wall time.
 
 Run: ``PYTHONPATH=src python3 benchmarks/service_latency.py [--batches 20] [--quick]``.
 """
@@ -106,6 +109,53 @@ def replan_between_sorties(batches: int) -> dict[str, float]:
     }
 
 
+def replan_in_flight(batches: int) -> dict[str, float]:
+    """Latency (ms) of :func:`plan_sortie` in flight: a 10-request sortie planned at the
+    depot, flown to half-way along its route (position on the leg after its middle stop,
+    energy used as planned, parcels dropped so far no longer on board), and a new pickup."""
+    cfg = config_from_dict({"service": {"plan_time_limit_s": 1.0}})
+    rng = np.random.default_rng(9)
+    now = time.time()
+    ms = []
+    for _ in track(range(batches + 1), description="replan in flight"):
+        rows = random_batch(rng, 10, now)
+        first = plan_sortie(rows, cfg, StartState(now, 1.0))
+        if first.plan is None or len(first.plan.stops) < 2:
+            continue
+        plan = first.plan
+        k = len(plan.stops) // 2
+        done = {s.id for s in plan.stops[:k]}
+        ahead = list(plan.stops[k:])
+        by_id = {r["id"]: r for r in first.loaded}
+        here = by_id[plan.stops[k - 1].id]
+        used = sum(leg.energy_wh + leg.hover_energy_wh for leg in plan.legs[:k])
+        carried = sum(-s.payload_kg for s in plan.stops[:k] if s.payload_kg < 0)
+        bays = {w.id: w.bay for w in plan.problem.waypoints if w.bay is not None}
+        on_board = tuple(s.id for s in ahead if s.payload_kg > 0)
+        t = now + plan.stops[k - 1].arrive_s
+        new = {**random_batch(rng, 1, t, k0=900)[0], "payload_kg": -0.05}
+        start = StartState(
+            t,
+            1.0 - used / cfg.drone.battery_wh,
+            position=(float(here["lat"]), float(here["lon"])),
+            on_board=on_board,
+            energy_wh=cfg.drone.battery_wh - used,
+            carried_kg=carried,
+            bays={i: bays[i] for i in on_board if i in bays},
+            ahead=tuple(s.id for s in ahead if s.payload_kg <= 0),
+        )
+        cand = [r for r in first.loaded if r["id"] not in done] + [new]
+        sp = plan_sortie(cand, cfg, start)
+        if len(ms) < batches + 1:
+            ms.append(sp.latency_ms)
+    ms = ms[1:]  # the first one warms the kernels
+    return {
+        "median_ms": statistics.median(ms) if ms else float("nan"),
+        "p95_ms": percentile(ms, 95) if ms else float("nan"),
+        "n": len(ms),
+    }
+
+
 # -- a real service process ---------------------------------------------------------------
 
 
@@ -198,8 +248,11 @@ def intake(threads: int, per_thread: int) -> dict[str, float]:
     return {"serial_rps": serial, "concurrent_rps": ok / wall, "ok": ok, "sent": len(codes)}
 
 
-def demo_timeline(speedup: float) -> tuple[list[dict[str, Any]], float, dict[str, Any]]:
-    """Fly the campus example through the service; returns its events and the wall time."""
+def demo_timeline(
+    speedup: float, visits: int = 5
+) -> tuple[list[dict[str, Any]], float, dict[str, Any]]:
+    """Fly the campus example through the service, posting ``visits`` zero-payload visits
+    during the flight (each replans it in flight); returns its events and the wall time."""
     tokens = {
         "parcels": "bench-parcels-" + "p" * 16,
         "pharmacy": "bench-pharmacy-" + "q" * 16,
@@ -227,6 +280,19 @@ def demo_timeline(speedup: float) -> tuple[list[dict[str, Any]], float, dict[str
                     assert c.post("/v1/requests", json=body, headers=h).status_code == 201
                 op = {"Authorization": f"Bearer {tokens['operator']}"}
                 dispatch = c.post("/v1/dispatch", headers=op).json()
+                rng = np.random.default_rng(3)
+                for i in range(visits):
+                    time.sleep(60.0 / speedup)  # a minute of service time apart
+                    w = doc["waypoints"][int(rng.integers(len(doc["waypoints"])))]
+                    body = {
+                        "lat": w["lat"] + float(rng.uniform(-0.002, 0.002)),
+                        "lon": w["lon"] + float(rng.uniform(-0.003, 0.003)),
+                        "payload_kg": 0.0,
+                        "deadline_in_s": 1800,
+                        "ref": f"visit-{i}",
+                    }
+                    h = {"Authorization": f"Bearer {tokens['lab-samples']}"}
+                    assert c.post("/v1/requests", json=body, headers=h).status_code == 201
                 while time.perf_counter() - t0 < 600:
                     if c.get("/v1/status", headers=op).json()["mission"] == "idle":
                         break
@@ -266,7 +332,13 @@ def main() -> None:
         f"{r['p95_ms']:.1f}",
         f"16 requests, 12 stops a sortie; median {r['left_median']:.0f} left for the next",
     )
-    t.add_row("in flight", "-", "-", "not available: needs the planning core's start state")
+    r = replan_in_flight(batches)
+    t.add_row(
+        "in flight: plan_sortie",
+        f"{r['median_ms']:.1f}",
+        f"{r['p95_ms']:.1f}",
+        f"10-request sortie, half flown, one new pickup; {r['n']} cases",
+    )
     console.print(t)
 
     r = intake(threads=32, per_thread=25 if args.quick else 60)
@@ -287,6 +359,21 @@ def main() -> None:
         detail = {k: v for k, v in e.items() if k not in ("id", "t", "kind")}
         t.add_row(f"{s:.1f}", f"{s / args.speedup:.2f}", e["kind"], json.dumps(detail))
     console.print(t)
+    replans = [e for e in events if e["kind"] == "replan"]
+    if replans:
+        t = Table(title="In-flight replan inside the service (simulated vehicle over MAVLink)")
+        for col in ("part", "median ms", "p95 ms", "replans"):
+            t.add_column(col)
+        for key, what in (
+            ("latency_ms", "planning (plan_sortie)"),
+            ("upload_ms", "pause -> upload -> set current -> resume"),
+            ("total_ms", "whole replan: pause to resume"),
+        ):
+            xs = [float(e[key]) for e in replans]
+            t.add_row(
+                what, f"{statistics.median(xs):.1f}", f"{percentile(xs, 95):.1f}", str(len(xs))
+            )
+        console.print(t)
     d = extra["dispatch"]
     met = sum(1 for x in extra["requests"] if x.get("met") is True)
     delivered = sum(1 for x in extra["requests"] if x["status"] == "delivered")

@@ -728,10 +728,9 @@ class Service:
             now,
             only_if=("in_flight", *WAITING),
         )
-        home_only = not stops
         self.journal.event(
             now,
-            "return_home" if home_only and (start.on_board or sp.deferred) else "replan",
+            "replan",
             sortie=f.sortie,
             why=why,
             stops=len(stops),
@@ -740,9 +739,6 @@ class Service:
             latency_ms=round(sp.latency_ms, 3),
             upload_ms=round(upload_ms, 3),
             total_ms=round(total_ms, 3),
-            **(
-                {"reason": "the energy left reaches no stop above the reserve"} if home_only else {}
-            ),
         )
 
     async def _go_home(self, reason: str) -> None:
