@@ -367,7 +367,7 @@ def main() -> None:
         for key, what in (
             ("latency_ms", "planning (plan_sortie)"),
             ("upload_ms", "pause -> upload -> set current -> resume"),
-            ("total_ms", "whole replan: pause to resume"),
+            ("total_ms", "pause to resumed mission, with bookkeeping"),
         ):
             xs = [float(e[key]) for e in replans]
             t.add_row(
@@ -383,6 +383,9 @@ def main() -> None:
         f" {d.get('planning_latency_ms', float('nan')):.0f} ms;"
         f" delivered {delivered} of {len(extra['requests'])}, deadlines met {met}"
     )
+    for x in extra["requests"]:
+        if x["status"] != "delivered":
+            console.print(f"{x['ref']}: {x['status']} ({x.get('reason')})")
 
 
 def json_time(iso: str) -> float:
