@@ -346,3 +346,37 @@ def test_a_cancel_is_never_overwritten_by_the_planner(tmp_path: Path) -> None:
     got = j.request(row["id"])
     assert got is not None and got["status"] == "cancelled" and got["sortie"] is None
     assert j.cancel("b", row["id"], 4.0) is None  # another application's: not found
+
+
+def test_cancelling_every_stop_left_flies_home(tmp_path: Path) -> None:
+    vehicle = ScriptedVehicle()
+    svc = _service(tmp_path, vehicle)
+    cancelled: list[str] = []
+
+    async def scenario() -> None:
+        loop = asyncio.create_task(svc.run())
+        await _until(lambda: all(r["status"] == "planned" for r in svc.journal.requests()))
+        await svc.dispatch()
+        flight = svc.flight
+        assert flight is not None
+        last = flight.stops[-1]
+        cancelled.append(last.request_id)
+        vehicle.set(mission_current=last.seq - 1, lat=52.2003, lon=0.1150)
+        await _until(lambda: sum(s.done for s in flight.stops) == 2)
+        row = svc.journal.request(last.request_id)
+        assert row is not None
+        svc.journal.cancel(row["app"], last.request_id, svc.clock.now())
+        svc.cancelled(row)
+        await _until(lambda: any(e["kind"] == "return_home" for e in svc.journal.events()))
+        svc.stop()
+        await loop
+
+    asyncio.run(scenario())
+    home = vehicle.uploads[-1]
+    assert [it.command for it in home] == [178, MAV_CMD_NAV_WAYPOINT, 21]
+    event = next(e for e in svc.journal.events() if e["kind"] == "return_home")
+    assert "cancelled" in event["detail"]["reason"]
+    by_id = {r["id"]: r for r in svc.journal.requests()}
+    assert sum(r["status"] == "delivered" for r in by_id.values()) == 2
+    assert by_id[cancelled[0]]["status"] == "cancelled"
+    assert by_id[cancelled[0]]["arrived_at"] is None

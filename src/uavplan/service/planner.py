@@ -159,6 +159,8 @@ class Flight:
     cancelled or given-up deliveries."""
     replans: int = 0
     going_home: bool = False
+    dropped: int = 0
+    """Stops taken out of the mission (cancelled) since the last replan."""
 
     def energy_used_wh(self, vs: VehicleState, battery_wh: float) -> float | None:
         """Energy (Wh) used since take-off as the vehicle reports it (energy counter, else
@@ -606,6 +608,7 @@ class Service:
                 if s.payload_kg > 0:  # cancelled: its parcel stays on board, comes back
                     f.carried_kg += s.payload_kg
                 s.done = True
+                f.dropped += 1
                 continue
             ahead.append(row)
             if s.payload_kg > 0:
@@ -639,10 +642,18 @@ class Service:
         if self.flight is None:
             return
         start, candidates, used = self._in_flight_start()
-        if not any(s.request_id for s in f.stops if not s.done) and not any(
-            float(r["payload_kg"]) <= 0 for r in candidates
-        ):
-            return  # nothing ahead and nothing this flight can take: fly home as planned
+        ahead = {s.request_id for s in f.stops if not s.done}
+        new = [r for r in candidates if r["id"] not in ahead]
+        if f.dropped and not (ahead or new):
+            f.dropped = 0
+            await self._go_home("every stop left on this sortie was cancelled")
+            return
+        if (why == "requests changed" and not f.dropped and not new) or not (ahead or new):
+            # only deliveries for a later sortie arrived, or the drone is on its way home
+            # with nothing this flight can take: the mission flies on
+            f.dropped = 0
+            return
+        f.dropped = 0
         try:
             sp = await asyncio.to_thread(plan_sortie, candidates, self.config, start)
         except CannotKeepReserve as exc:
