@@ -124,7 +124,7 @@ def test_three_apps_eight_requests_one_sortie(tmp_path: Path) -> None:
 
 def test_cancel_in_flight_drops_the_stop(tmp_path: Path) -> None:
     cfg = write_config(
-        tmp_path, TOKENS, quiet_s=600, autopilot='connection = "sim"\nsim_speedup = 200'
+        tmp_path, TOKENS, quiet_s=600, autopilot='connection = "sim"\nsim_speedup = 400'
     )
     srv = start_server(cfg, with_vehicle=True)
     try:
