@@ -46,6 +46,8 @@ class FaultyVehicle:
         self.items: dict[int, Any] = {}
         self.count = 0
         self.commands: list[tuple[int, float, float, float]] = []
+        self.timeline: list[str] = []
+        """Commands (but stream intervals), completed uploads and set-current, in order."""
         self.accepted = False
         self._running = True
         self._asked: list[int] = []
@@ -102,10 +104,16 @@ class FaultyVehicle:
                     self._next(plan, pending)
                 elif len(self.items) == self.count:
                     self.accepted = True
+                    self.timeline.append(f"upload {self.count}")
                     self.conn.mav.mission_ack_send(255, 190, 0, 0)
             elif kind == "COMMAND_LONG":
                 self.commands.append((msg.command, msg.param1, msg.param2, msg.param3))
+                if msg.command != 511:
+                    self.timeline.append(f"command {msg.command} {msg.param2:g}")
                 self.conn.mav.command_ack_send(msg.command, 0)
+            elif kind == "MISSION_SET_CURRENT":
+                self.timeline.append(f"current {msg.seq}")
+                self.conn.mav.mission_current_send(msg.seq)
 
     def _next(self, plan: list[int], pending: list[tuple[float, int]]) -> None:
         seq = plan.pop(0)

@@ -14,6 +14,7 @@ from tests.conftest import EXAMPLES
 from tests.service.mavpeer import MAV_AUTOPILOT_ARDUPILOTMEGA, Faults, FaultyVehicle
 from uavplan.formats.mavlink_items import MissionItem, upload_items
 from uavplan.formats.mission import MissionOptions
+from uavplan.service.config import config_from_dict
 from uavplan.service.link import MavlinkLink, check_items, pymavlink_address
 from uavplan.service.planner import LinkError
 
@@ -179,3 +180,53 @@ def test_addresses() -> None:
     assert pymavlink_address("udpin://0.0.0.0:14550") == ("udpin:0.0.0.0:14550", None)
     assert pymavlink_address("tcp://127.0.0.1:5760") == ("tcp:127.0.0.1:5760", None)
     assert pymavlink_address("serial:///dev/ttyACM0:57600") == ("/dev/ttyACM0", 57600)
+
+
+def test_ardupilot_mission_replaced_in_flight_with_the_safe_sequence() -> None:
+    """LOITER -> upload the whole remainder (home first) -> set the current item -> AUTO."""
+    from uavplan.service.remainder import first_resume_seq, remainder_items
+    from uavplan.service.sortie import StartState, plan_sortie
+
+    cfg = config_from_dict({"service": {"method": "greedy"}})
+    now = 1_800_000_000.0
+    rows = [
+        {
+            "id": f"r{i}",
+            "app": "a",
+            "lat": 52.2 + 0.002 * i,
+            "lon": 0.118,
+            "payload_kg": 0.1,
+            "deadline": now + 900,
+            "service_s": 0.0,
+            "created": now,
+        }
+        for i in range(2)
+    ]
+    start = StartState(
+        now,
+        0.8,
+        position=(52.1995, 0.119),
+        on_board=("r0", "r1"),
+        energy_wh=30.0,
+        bays={"r0": "bay2", "r1": "bay5"},
+    )
+    sp = plan_sortie(rows, cfg, start)
+    assert sp.plan is not None
+    options = cfg.autopilot.mission_options("ardupilot")
+    items = remainder_items(sp.plan, options)
+    assert items[0].frame == 0 and items[1].current == 1
+    peer = FaultyVehicle(Faults(), autopilot=MAV_AUTOPILOT_ARDUPILOTMEGA)
+    link = _link(peer)
+    try:
+        assert link.firmware() == "ardupilot"
+        link.replace_mission(items, [0.1, 0.1], first_resume_seq(options))
+        assert peer.timeline == [
+            "command 176 5",  # LOITER
+            f"upload {len(items)}",
+            "current 1",
+            "command 176 3",  # AUTO
+        ]
+        assert [peer.items[i].command for i in range(len(items))] == [it.command for it in items]
+    finally:
+        link.close()
+        peer.close()
