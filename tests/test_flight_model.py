@@ -221,14 +221,16 @@ def test_leg_times_suit_the_solvers(
 ) -> None:
     """What the exact solver relies on: arrival and departure times non-decreasing in the
     distance, the next hold starting after the arrival, energies positive and growing with
-    the distance and the mass."""
+    the distance and the mass. Growing with the distance holds to a few millijoules: at a
+    low forward speed the rotors need less power than in the hover (translational lift), so
+    a leg of a few centimetres can cost a little less than hovering the same time."""
     fp = default_params(fw).packed()
     assert phases.arrival_s(fp, length + more, v) >= phases.arrival_s(fp, length, v) - 1e-9
     assert phases.leg_s(fp, length + more, v) >= phases.leg_s(fp, length, v) - 1e-9
     assert phases.leg_s(fp, length, v) >= phases.arrival_s(fp, length, v)
     e = energy.leg_energy_j(fp, QUAD.kind, QUAD.params, m, length, v)
     assert e > 0
-    assert energy.leg_energy_j(fp, QUAD.kind, QUAD.params, m, length + more, v) >= e - 1e-6
+    assert energy.leg_energy_j(fp, QUAD.kind, QUAD.params, m, length + more, v) >= e - 1e-2
     assert energy.leg_energy_j(fp, QUAD.kind, QUAD.params, m + 0.1, length, v) > e
 
 

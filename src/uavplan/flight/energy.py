@@ -85,6 +85,8 @@ def leg_energy_j(
     if distance_m <= 0.0:
         return e
     vp = peak_speed_ms(distance_m, v, a, j)
+    if vp <= 0.0:  # a leg too short for its peak speed to be a positive double
+        return e
     e += 2.0 * ramp_energy_j(kind, pp, mass_kg, vp, a, j)
     cruise = max(distance_m - 2.0 * ramp_distance_m(vp, a, j), 0.0)
     if cruise > 0.0:
