@@ -210,14 +210,14 @@ def _without_bays(problem: Problem) -> Problem:
     ],
 )
 def test_release_actions(campus: Problem, release: str, command: int | None) -> None:
-    """Without bays, one gripper or servo cannot release several parcels: refused. A winch
-    delivers at each stop; a single delivery may use any release."""
+    """Without bays, one gripper, servo or winch hook cannot release several parcels (each
+    holds one): refused; a single delivery may use any release."""
     bare = _without_bays(campus)
     plan = campus_plan(bare)
     options = MissionOptions(release=release)
     deliveries = sum(1 for s in plan.stops if s.payload_kg > 0)
     assert deliveries > 1
-    if release in ("gripper", "servo"):
+    if release in ("gripper", "servo", "winch"):
         with pytest.raises(FormatError, match=f"--release {release}: {deliveries} deliveries"):
             mi.mission_items(plan, options)
         plan = uavplan.evaluate(bare, ["kings-college"], [8.0, 8.0])
@@ -415,7 +415,7 @@ def test_wpl_and_qgc_round_trip_random_plans(problem: Problem, data: st.DataObje
         with pytest.raises(FormatError, match="infeasible"):
             mi.mission_items(plan, options)
         return
-    if release in ("gripper", "servo") and sum(s.payload_kg > 0 for s in plan.stops) > 1:
+    if release != "none" and sum(s.payload_kg > 0 for s in plan.stops) > 1:
         with pytest.raises(FormatError, match="releases only once"):
             mi.mission_items(plan, options)
         return

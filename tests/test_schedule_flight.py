@@ -116,7 +116,7 @@ def test_cruise_plans_are_unchanged() -> None:
     assert p.timing == "cruise" and p.flight is None
     plan = uavplan.evaluate(p, GOLDEN["order"], GOLDEN["speeds_ms"])
     doc = plan.to_dict()
-    assert "timing" not in doc and "flight" not in doc
+    assert doc["timing"] == "cruise" and "flight" not in doc
     first = plan.legs[0]
     assert first.depart_s == 0.0
     assert first.arrive_s == first.distance_m / first.speed_ms

@@ -12,7 +12,7 @@ import math
 import sys
 from importlib import resources
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 from rich.console import Console
@@ -20,9 +20,19 @@ from rich.table import Table
 
 from uavplan._files import write_text_atomic
 from uavplan.bench.cli import bench_app
+from uavplan.cli_options import (
+    AsJson,
+    Firmware,
+    Iterations,
+    MinHold,
+    Output,
+    Seed,
+    TimeLimit,
+    Timing,
+)
 from uavplan.errors import OptionError, UavplanError
 from uavplan.flight.cli import flight_app
-from uavplan.flight.planning import solve_judged
+from uavplan.flight.planning import describe_timing, solve_judged, with_timing
 from uavplan.jsonio import dumps_json
 from uavplan.power.cli import power_app
 from uavplan.problem import Problem, load_problem
@@ -34,6 +44,9 @@ except ImportError:  # pragma: no cover - older typer uses click itself
 from uavplan.schedule import Plan, evaluate
 from uavplan.service.cli import serve_app
 from uavplan.solvers import METHODS, check_arguments
+
+if TYPE_CHECKING:
+    from uavplan.formats.mission import MissionOptions
 
 DEFAULT_EXAMPLE = "campus_deliveries.json"
 
@@ -73,6 +86,8 @@ def render_plan(plan: Plan, console: Console) -> None:
     """Print a plan as tables: legs, totals, per-application counts."""
     p = plan.problem
     title = f"{p.name}: {plan.method}" + (" (proven optimal)" if plan.optimal else "")
+    if p.timing == "flight":
+        title += f", timed as flown: {describe_timing(p.flight)}"
     legs = Table(title=title, title_justify="left")
     for col in (
         "from",
@@ -117,6 +132,15 @@ def render_plan(plan: Plan, console: Console) -> None:
         f" {plan.remaining_wh:.2f} Wh left on landing; flight {_fmt_time(plan.duration_s)}"
         f"; planned in {plan.stats.get('wall_ms', float('nan')):.1f} ms"
     )
+    for v in plan.violations:
+        console.print(f"[bold red]infeasible:[/] {v}", highlight=False)
+    repair = plan.stats.get("repair")
+    if isinstance(repair, dict):
+        cuts = ", ".join(f"{x:.2f}" for x in repair.get("budget_reductions_wh", []))
+        console.print(
+            f"repaired for flight timing: {repair.get('how', '')} (budget reduced by {cuts} Wh)",
+            highlight=False,
+        )
     apps = Table(title="per application", title_justify="left")
     apps.add_column("app")
     apps.add_column("met", justify="right")
@@ -135,19 +159,18 @@ def plan_cmd(
         ),
     ] = None,
     method: Annotated[str, typer.Option(help=f"One of {', '.join(METHODS)}.")] = "auto",
-    time_limit: Annotated[
-        float, typer.Option("--time-limit", help="Seconds the solver may use.")
-    ] = 1.0,
-    seed: Annotated[int, typer.Option(help="Random seed (annealing).")] = 0,
-    iterations: Annotated[int, typer.Option(help="Annealing iterations.")] = 5000,
+    time_limit: TimeLimit = 1.0,
+    seed: Seed = 0,
+    iterations: Iterations = 5000,
     evaluations: Annotated[
         int | None,
         typer.Option(help="Local search (ils) evaluation budget; default: grows with n."),
     ] = None,
-    as_json: Annotated[bool, typer.Option("--json", help="Print the plan as JSON.")] = False,
-    output: Annotated[
-        Path | None, typer.Option("-o", "--output", help="Also write the plan JSON here.")
-    ] = None,
+    timing: Timing = None,
+    firmware: Firmware = None,
+    min_hold: MinHold = None,
+    as_json: AsJson = False,
+    output: Output = None,
     html: Annotated[
         Path | None,
         typer.Option("--html", help="Also write a self-contained HTML page of the plan here."),
@@ -175,7 +198,7 @@ def plan_cmd(
             "evaluations": "--evaluations",
         },
     )
-    prob = _load(problem)
+    prob = with_timing(_load(problem), timing, firmware, min_hold)
     _warn_if_compiling(method, prob.n)
     plan = solve_judged(prob, method, time_limit_s=time_limit, seed=seed, **options)
     doc = plan.to_dict()
@@ -196,10 +219,14 @@ def evaluate_cmd(
     speeds: Annotated[
         str, typer.Option(help="Speed per leg (m/s), comma-separated; one value for all.")
     ],
-    as_json: Annotated[bool, typer.Option("--json", help="Print the plan as JSON.")] = False,
+    timing: Timing = None,
+    firmware: Firmware = None,
+    min_hold: MinHold = None,
+    as_json: AsJson = False,
+    output: Output = None,
 ) -> None:
     """Judge a given order and speeds with the schedule evaluator."""
-    prob = load_problem(problem)
+    prob = with_timing(load_problem(problem), timing, firmware, min_hold)
     ids = [s.strip() for s in order.split(",") if s.strip()]
     try:
         vals = [float(s) for s in speeds.split(",") if s.strip()]
@@ -208,12 +235,12 @@ def evaluate_cmd(
     if len(vals) == 1:
         vals = vals * (len(ids) + 1)
     plan = evaluate(prob, ids, vals)
+    if output is not None:
+        _write_json(output, plan.to_dict())
     if as_json:
         typer.echo(dumps_json(plan.to_dict()))
     else:
         render_plan(plan, _console())
-        for v in plan.violations:
-            typer.echo(f"infeasible: {v}")
 
 
 @app.command("profiles")
@@ -263,11 +290,21 @@ def export_cmd(
         Path | None, typer.Option("-o", "--output", help="File to write; default: stdout.")
     ] = None,
     altitude: Annotated[
-        float, typer.Option("--altitude", help="Cruise altitude above home (m).")
-    ] = 30.0,
+        float | None,
+        typer.Option(
+            "--altitude",
+            help="Cruise altitude above home (m); default: the flight-timed plan's, else 30.",
+            show_default=False,
+        ),
+    ] = None,
     min_hold: Annotated[
-        float, typer.Option("--min-hold", help="Least hover at each stop (s).")
-    ] = 2.0,
+        float | None,
+        typer.Option(
+            "--min-hold",
+            help="Least hover at each stop (s); default: the flight-timed plan's, else 2.",
+            show_default=False,
+        ),
+    ] = None,
     release: Annotated[
         str, typer.Option("--release", help="Payload release: gripper, winch, servo or none.")
     ] = "gripper",
@@ -299,15 +336,6 @@ def export_cmd(
     from uavplan.formats.mission import MissionOptions, parse_origin
     from uavplan.formats.planfile import load_plan_json, plan_doc_kind
 
-    options = MissionOptions(
-        altitude_m=altitude,
-        min_hold_s=min_hold,
-        release=release,
-        firmware=firmware,
-        vehicle=vehicle,
-        origin=parse_origin(origin),
-        home_alt_m=home_alt,
-    )
     if plan_doc_kind(plan_file) == "problem":
         if problem is not None:
             raise UserError(f"--problem: {plan_file} is itself a problem; give one or the other")
@@ -318,7 +346,18 @@ def export_cmd(
                 f"--problem: needed to export the plan {plan_file} (the problem it was made for)"
             )
         plan = load_plan_json(plan_file, load_problem(problem))
+    spec = plan.problem.flight if plan.problem.timing == "flight" else None
+    options = MissionOptions(
+        altitude_m=altitude if altitude is not None else spec.altitude_m if spec else 30.0,
+        min_hold_s=min_hold if min_hold is not None else spec.min_hold_s if spec else 2.0,
+        release=release,
+        firmware=firmware,
+        vehicle=vehicle,
+        origin=parse_origin(origin),
+        home_alt_m=home_alt,
+    )
     text = export(plan, fmt, options, output, show_tiles=tiles)
+    _warn_px4_gripper(plan, options, fmt)
     if text is not None:
         typer.echo(text, nl=False)
 
@@ -356,6 +395,19 @@ def import_plan_cmd(
         _write_json(output, doc)
     else:
         typer.echo(dumps_json(doc))
+
+
+def _warn_px4_gripper(plan: Plan, options: MissionOptions, fmt: str) -> None:
+    """One line on standard error when a PX4 mission releases with DO_GRIPPER, which PX4
+    runs only with its payload deliverer enabled."""
+    from uavplan.formats.mavlink_items import uses_gripper
+
+    if fmt in ("qgc", "mavlink") and uses_gripper(plan, options, fmt):
+        typer.echo(
+            "warning: PX4 runs DO_GRIPPER only with its payload deliverer enabled (set"
+            " PD_GRIPPER_EN = 1); otherwise it skips the releases silently",
+            err=True,
+        )
 
 
 def _warn_if_compiling(method: str, n: int) -> None:

@@ -196,8 +196,10 @@ class Plan:
         )
 
     def to_dict(self) -> dict[str, Any]:
-        """The plan as the JSON document ``uavplan plan --json`` prints (schema in README);
-        under flight timing also ``timing`` and ``flight`` (the model that judged it)."""
+        """The plan as the JSON document ``uavplan plan --json`` prints (schema in
+        docs/problem-and-plan.md): ``timing`` names the mode that judged it, and under flight
+        timing ``flight`` the autopilot, altitude, least hold and every quantity of the model
+        (so that ``uavplan export`` judges it again the same way)."""
         d = self.problem.drone
         doc: dict[str, Any] = {
             "problem": self.problem.name,
@@ -229,8 +231,8 @@ class Plan:
                 "speeds_ms": [float(v) for v in d.speed_levels_ms],
             },
         }
-        if self.problem.timing != "cruise" and self.problem.flight is not None:
-            doc["timing"] = self.problem.timing
+        doc["timing"] = self.problem.timing
+        if self.problem.timing == "flight" and self.problem.flight is not None:
             doc["flight"] = self.problem.flight.describe()
         if self.problem.start is not None:
             doc["start"] = self.problem.to_dict()["start"]

@@ -183,19 +183,21 @@ def release_item(
 
 def stop_bays(plan: Plan, options: MissionOptions) -> dict[str, PayloadBay]:
     """The bay each visited delivery releases, checked: with bays, every delivery has its
-    own; without, one gripper or one servo cannot release several parcels. Raises
+    own; without, one gripper, one servo or one winch hook cannot release several parcels
+    (each holds one parcel; DO_WINCH deliver lowers and releases the one on the hook). Raises
     :class:`~uavplan.formats.FormatError` with one line otherwise."""
     problem = plan.problem
     bays = {b.id: b for b in problem.payload_bays}
     by_id = {w.id: w for w in problem.waypoints}
     deliveries = [s.id for s in plan.stops if s.payload_kg > 0]
     if not bays:
-        if options.release in ("gripper", "servo") and len(deliveries) > 1:
-            what = "gripper" if options.release == "gripper" else "servo"
+        if options.release in ("gripper", "servo", "winch") and len(deliveries) > 1:
+            what = {"gripper": "gripper", "servo": "servo", "winch": "winch hook"}
             raise FormatError(
-                f"--release {options.release}: {len(deliveries)} deliveries but one {what},"
-                " which releases only once; give each delivery a payload bay (problem"
-                " payload_bays, waypoint bay) or use --release none"
+                f"--release {options.release}: {len(deliveries)} deliveries but one"
+                f" {what[options.release]}, which holds one parcel and releases only once; give"
+                " each delivery a payload bay (problem payload_bays, waypoint bay) or use"
+                " --release none"
             )
         return {}
     if len(deliveries) > len(bays):
@@ -220,6 +222,22 @@ def stop_bays(plan: Plan, options: MissionOptions) -> dict[str, PayloadBay]:
         if s.payload_kg < 0 and bay_id is not None:
             out[s.id] = bays[bay_id]
     return out
+
+
+def uses_gripper(plan: Plan, options: MissionOptions, fmt: str) -> bool:
+    """Whether the ``fmt`` mission of ``plan`` is for PX4 and operates a gripper
+    (``DO_GRIPPER``, which PX4 runs only with its payload deliverer enabled, PD_GRIPPER_EN)."""
+    if options.for_plan(plan, fmt).firmware != "px4":
+        return False
+    bays = {b.id: b for b in plan.problem.payload_bays}
+    by_id = {w.id: w for w in plan.problem.waypoints}
+    for stop in plan.stops:
+        if stop.payload_kg == 0:
+            continue
+        bay = bays.get(by_id[stop.id].bay or "")
+        if (bay.kind == "gripper") if bay is not None else options.release == "gripper":
+            return True
+    return False
 
 
 def hover_s(options: MissionOptions, service_s: float) -> float:

@@ -5,7 +5,8 @@ Plan JSON carries the problem's name, not the problem, so an export reads both: 
 ``order`` and its legs' ``speed_ms`` (one per leg, the return leg last) are judged again by
 :func:`uavplan.schedule.evaluate`, the single source of truth. The plan must name the same
 problem, and the energy it reports must agree with the evaluator's (a plan made for another
-version of the problem is refused).
+version of the problem is refused). The plan is timed as its ``timing`` and ``flight`` say it
+was judged (``uavplan plan --timing/--firmware/--min-hold`` may override the problem file).
 """
 
 from __future__ import annotations
@@ -14,6 +15,8 @@ from pathlib import Path
 from typing import Any
 
 from uavplan.errors import FormatError, PlanError
+from uavplan.flight.errors import FlightError
+from uavplan.flight.spec import spec_from_json
 from uavplan.jsonio import as_finite, parse_json, read_json
 from uavplan.problem import Problem
 from uavplan.schedule import Plan, evaluate
@@ -45,6 +48,7 @@ def plan_from_dict(doc: Any, problem: Problem, where: str = "plan") -> Plan:
     values = [as_finite(v) for v in speeds] if isinstance(speeds, list) else [None]
     if not all(v is not None for v in values):
         raise FormatError(f"{where}.legs[].speed_ms: must all be finite numbers (m/s)")
+    problem = _timed_as(doc, problem, where)
     try:
         plan = evaluate(problem, order, [float(v) for v in values if v is not None])
     except PlanError as exc:
@@ -66,6 +70,28 @@ def plan_from_dict(doc: Any, problem: Problem, where: str = "plan") -> Plan:
         bool(doc.get("optimal", False)),
         dict(stats) if isinstance(stats, dict) else {},
     )
+
+
+def _timed_as(doc: dict[str, Any], problem: Problem, where: str) -> Problem:
+    """``problem`` timed as the plan says it was judged (its ``timing`` and ``flight``), so
+    that a plan made with ``--timing``, ``--firmware`` or ``--min-hold`` is judged again the
+    same way; a plan without ``timing`` keeps the problem's own."""
+    timing = doc.get("timing")
+    if timing is None:
+        return problem
+    if timing == "cruise":
+        return problem.replace(timing="cruise") if problem.timing != "cruise" else problem
+    if timing != "flight":
+        raise FormatError(f"{where}.timing: unknown {timing!r} (known: cruise, flight)")
+    raw = doc.get("flight")
+    if not isinstance(raw, dict):
+        raise FormatError(f"{where}.flight: missing; a flight-timed plan names its flight model")
+    keys = ("firmware", "altitude_m", "min_hold_s", "params", "fitted")
+    try:
+        spec = spec_from_json({k: raw[k] for k in keys if k in raw})
+    except FlightError as exc:
+        raise FormatError(f"{where}.{exc}") from None
+    return problem.replace(timing="flight", flight=spec)
 
 
 def load_plan_json(path: Path, problem: Problem) -> Plan:
