@@ -2,11 +2,13 @@
 
 For every instance in benchmarks/paper (n = 5..10), the plan ``uavplan.solve(..., "auto")``
 makes under the paper's cruise timing (l / V, service-time hovers) is judged again, same
-order and speeds, under flight timing for ArduCopter and for PX4 (the flight model of
-``uavplan.flight`` with the shipped fits, 30 m altitude, 2 s least hover). Prints per size
-and in total: the deadlines the cruise plan reports met, how many of them flight timing
-misses, how many plans miss at least one, and how many become infeasible (energy beyond the
-budget once the climb, the S-curves and the landing are counted).
+order and speeds, under flight timing for ArduCopter and for PX4
+(:mod:`uavplan.bench.flight_misses`: the shipped fits, 30 m altitude, 2 s least hover).
+Prints per size and in total: the deadlines the cruise plan reports met, how many of them
+flight timing misses, how many plans miss at least one, and how many become infeasible
+(energy beyond the budget once the climb, the S-curves and the landing are counted).
+``uavplan bench run`` stores the same check in every cruise-timed row and ``bench report``
+tabulates it per method.
 
 Run: ``python3 benchmarks/flight_timing_misses.py [--time-limit 1.0] [--sizes 5,6,7,8,9,10]``.
 """
@@ -20,10 +22,9 @@ from pathlib import Path
 from rich.progress import track
 
 import uavplan
-from uavplan.flight.spec import spec_from_json
+from uavplan.bench.flight_misses import flight_check, tabulate
 
 SUITE = Path(__file__).resolve().parent / "paper"
-FIRMWARES = ("ardupilot", "px4")
 
 
 def main() -> None:
@@ -33,29 +34,19 @@ def main() -> None:
     args = ap.parse_args()
     sizes = [int(x) for x in args.sizes.split(",")]
     paths = [p for n in sizes for p in sorted((SUITE / f"n{n:02d}").glob("*.json"))]
-    specs = {fw: spec_from_json({"firmware": fw}) for fw in FIRMWARES}
-    rows: dict[tuple[int, str], list[int]] = defaultdict(lambda: [0, 0, 0, 0, 0])
+    rows = []
     for path in track(paths, "planning (cruise) and judging (flight)"):
         problem = uavplan.load_problem(path)
         plan = uavplan.solve(problem, "auto", time_limit_s=args.time_limit, seed=0)
-        met = {s.id for s in plan.stops if s.met}
-        for fw, spec in specs.items():
-            flown = uavplan.evaluate(
-                problem.replace(timing="flight", flight=spec), plan.order, plan.speeds_ms
-            )
-            lost = [s.id for s in flown.stops if s.id in met and not s.met]
-            r = rows[(problem.n, fw)]
-            r[0] += 1
-            r[1] += len(met)
-            r[2] += len(lost)
-            r[3] += bool(lost)
-            r[4] += plan.feasible and not flown.feasible
+        rows.append(
+            {"n": problem.n, "feasible": plan.feasible, "flight_check": flight_check(problem, plan)}
+        )
     print(
         f"{'n':>3s} {'firmware':9s} {'plans':>5s} {'met (cruise)':>12s} {'missed in flight':>16s}"
         f" {'plans with a miss':>17s} {'infeasible in flight':>20s}"
     )
     total: dict[str, list[int]] = defaultdict(lambda: [0, 0, 0, 0, 0])
-    for (n, fw), r in sorted(rows.items()):
+    for (n, fw), r in tabulate(rows, ("n",)).items():
         print(f"{n:3d} {fw:9s} {r[0]:5d} {r[1]:12d} {r[2]:16d} {r[3]:17d} {r[4]:20d}")
         total[fw] = [a + b for a, b in zip(total[fw], r, strict=True)]
     for fw, r in total.items():

@@ -252,3 +252,58 @@ def test_profile_that_cannot_carry_an_instance_leaves_it_out(tmp_path: Path) -> 
     assert names and excluded  # light ones fly, heavy ones exceed the IRIS+'s 1.682 kg
     assert names.isdisjoint(excluded) and len(names) + len(excluded) == len(heavy)
     assert all("maximum take-off mass" in e["reason"] for e in doc["meta"]["excluded"])
+
+
+def test_run_in_both_timing_modes(tmp_path: Path) -> None:
+    """A cruise run stores, per row, the deadlines it reports met that each autopilot's
+    flight misses; a flight run judges (and repairs) every plan in flight; the re-check and
+    the report follow the run's timing."""
+    from uavplan.bench.flight_misses import FIRMWARES, tabulate
+
+    folder = tiny_suite(tmp_path, ["n08/L_A2", "n10/H_C2"])
+    files = instance_files(folder)
+    cruise = run(files, ["greedy", "exact"], FAST, workers=1, progress=False, suite=str(folder))
+    for row in cruise["results"]:
+        assert set(row["flight_check"]) == set(FIRMWARES)
+        for c in row["flight_check"].values():
+            assert len(c["lost"]) <= c["met_cruise"] == row["met"]
+    table = tabulate(cruise["results"], ("method",))
+    assert {k[0] for k in table} == {"greedy", "exact"}
+    assert sum(c[2] for c in table.values()) > 0  # l / V promises a deadline that is missed
+    flight_cfg = RunConfig(
+        time_limit_s=0.3, repeats=1, iterations=500, timing="flight", firmware="px4", min_hold_s=3
+    )
+    flown = run(
+        files, ["greedy", "exact"], flight_cfg, workers=1, progress=False, suite=str(folder)
+    )
+    assert all(r["feasible"] and not r["optimal"] for r in flown["results"])
+    assert all("flight_check" not in r for r in flown["results"])
+    problems = load_problems(flown, str(folder))
+    assert all(p.timing == "flight" and p.flight is not None for p in problems.values())
+    assert all(p.flight.min_hold_s == 3 for p in problems.values() if p.flight is not None)
+    check_rows(flown["results"], problems)
+    with pytest.raises(BenchError):  # cruise problems do not confirm flight-timed figures
+        check_rows(flown["results"], load_problems(cruise, str(folder)))
+    pytest.importorskip("matplotlib")
+    for name, doc in (("cruise", cruise), ("flight", flown)):
+        out = tmp_path / name
+        write_results(doc, out)
+        text = write_report(out, out).read_text()
+        assert ("## Cruise-timed plans flown" in text) == (name == "cruise")
+        assert ("timing flight (px4, least hold 3 s)" in text) == (name == "flight")
+
+
+def test_cli_run_timing_options(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    folder = tiny_suite(tmp_path, ["n08/L_A2"])
+    base = ["bench", "run", "--suite", str(folder), "--methods", "greedy", "--workers", "1"]
+    base += ["--repeats", "1", "--no-progress", "--out", str(tmp_path / "r")]
+    assert main([*base, "--timing", "flight"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "--firmware" in err and "\n" not in err
+    assert main([*base, "--min-hold", "3"]) == 2
+    assert "--min-hold" in capsys.readouterr().err
+    assert main([*base, "--timing", "flight", "--firmware", "ardupilot"]) == 0
+    doc = json.loads((tmp_path / "r" / "results.json").read_text())
+    assert doc["meta"]["config"]["timing"] == "flight"
+    assert doc["meta"]["config"]["firmware"] == "ardupilot"
+    assert main(["bench", "check", str(tmp_path / "r"), "--suite", str(folder)]) == 0

@@ -12,6 +12,7 @@ from typing import Annotated
 import typer
 
 from uavplan.bench import BenchError
+from uavplan.cli_options import Firmware, Iterations, MinHold, Seed, TimeLimit, Timing
 from uavplan.errors import OptionError
 
 bench_app = typer.Typer(
@@ -86,16 +87,17 @@ def run_cmd(
     out: Annotated[Path, typer.Option(help="Folder for results.json and results.csv.")] = Path(
         "results"
     ),
-    time_limit: Annotated[
-        float, typer.Option("--time-limit", help="Seconds each method may use per instance.")
-    ] = 1.0,
+    time_limit: TimeLimit = 1.0,
     exact_time_limit: Annotated[
         float | None,
         typer.Option("--exact-time-limit", help="Seconds for exact (default: --time-limit)."),
     ] = None,
     repeats: Annotated[int, typer.Option(help="Runs per method for the latency median.")] = 3,
-    seed: Annotated[int, typer.Option(help="Seed of anneal and PyVRP.")] = 0,
-    iterations: Annotated[int, typer.Option(help="Annealing iterations.")] = 5000,
+    seed: Seed = 0,
+    iterations: Iterations = 5000,
+    timing: Timing = None,
+    firmware: Firmware = None,
+    min_hold: MinHold = None,
     profile: Annotated[
         str | None, typer.Option(help="Drone profile to use instead of the instances' own.")
     ] = None,
@@ -135,6 +137,9 @@ def run_cmd(
         seed=seed,
         iterations=iterations,
         profile=profile,
+        timing=timing,
+        firmware=firmware,
+        min_hold_s=min_hold,
     )
     doc = run(
         files,

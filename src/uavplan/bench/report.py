@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from uavplan.bench import require
+from uavplan.bench.flight_misses import tabulate
 from uavplan.bench.results import read_results
 from uavplan.bench.run import METHODS
 
@@ -182,6 +183,7 @@ def _markdown(rows: Rows, meta: dict[str, Any], h: dict[str, Any], figures: list
         f"- engine {meta.get('engine')} with {meta.get('workers')} workers on"
         f" {machine.get('processor', '?')}, {machine.get('cpus', '?')} CPUs, Python"
         f" {machine.get('python', '?')}; {meta.get('elapsed_s', '?')} s in all",
+        f"- timing {_timing(cfg)}",
         "- every row re-checked by the schedule evaluator (feasible, same met/missed/skipped"
         " and energy); baselines' orders are judged with our speed optimizer and evaluator",
         "",
@@ -253,6 +255,7 @@ def _markdown(rows: Rows, meta: dict[str, Any], h: dict[str, Any], figures: list
         body.append([LABELS[m], *cells])
     lines += _table(["method"] + [f"n = {n}" for n in ns], body)
     lines += _baselines(rows, methods)
+    lines += _flown(rows, methods)
     if h["anneal_gap"] and max(ns) > 10:
         lines += ["## Annealing against the best plan known", ""]
         body = [
@@ -272,6 +275,51 @@ def _markdown(rows: Rows, meta: dict[str, Any], h: dict[str, Any], figures: list
         ]
     if figures:
         lines += ["## Figures", ""] + [f"![{f}]({f})" for f in figures] + [""]
+    return lines
+
+
+def _timing(cfg: dict[str, Any]) -> str:
+    """The run's timing for the report's header."""
+    timing = cfg.get("timing") or "as each problem file says (cruise unless it names flight)"
+    if cfg.get("timing") == "flight":
+        fw = cfg.get("firmware") or "each problem's autopilot"
+        hold = cfg.get("min_hold_s")
+        timing += f" ({fw}, least hold {'as in the problem' if hold is None else f'{hold:g} s'});"
+        timing += " plans are solved under l / V and judged and repaired in flight"
+    return timing
+
+
+def _flown(rows: Rows, methods: list[str]) -> list[str]:
+    """Deadlines the cruise-timed plans report met and miss under flight timing."""
+    table = tabulate(rows, ("method",))
+    if not table:
+        return []
+    lines = [
+        "## Cruise-timed plans flown",
+        "",
+        "Each cruise-timed plan (l / V legs, service-time hovers) judged again, same order and"
+        " speeds, under flight timing for each autopilot (shipped fit, 30 m, 2 s least hold):"
+        " the deadlines it reports met that the flight misses, and the plans that no longer"
+        " fit the energy budget.",
+        "",
+    ]
+    body = []
+    for (m, fw), c in sorted(table.items(), key=lambda kv: (methods.index(kv[0][0]), kv[0][1])):
+        share = f"{100.0 * c[2] / c[1]:.1f}%" if c[1] else "-"
+        body.append([LABELS[m], fw, c[0], c[1], c[2], share, c[3], c[4]])
+    lines += _table(
+        [
+            "method",
+            "autopilot",
+            "plans",
+            "deadlines met (cruise)",
+            "missed in flight",
+            "share",
+            "plans with a miss",
+            "infeasible in flight",
+        ],
+        body,
+    )
     return lines
 
 

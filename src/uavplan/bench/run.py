@@ -16,7 +16,7 @@ import platform
 import statistics
 import subprocess
 import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass
 from datetime import datetime, timezone
@@ -26,8 +26,10 @@ from typing import Any
 
 from uavplan.bench import BenchError, require
 from uavplan.bench.baselines import BASELINES
+from uavplan.bench.flight_misses import flight_check
 from uavplan.bench.results import COLUMNS, check_rows, read_results, to_csv, write_results
 from uavplan.errors import ProblemError
+from uavplan.flight.planning import judge_repaired, with_timing
 from uavplan.jsonio import parse_json, read_json
 from uavplan.problem import Problem, problem_from_dict
 from uavplan.schedule import Plan
@@ -55,6 +57,11 @@ class RunConfig:
     seed: seed of anneal and PyVRP.
     iterations: annealing iterations (the paper's 5000).
     profile: drone profile to run with instead of the instances' own (None: as written).
+    timing, firmware, min_hold_s: ``--timing``, ``--firmware`` and ``--min-hold`` applied to
+        every instance (:func:`uavplan.flight.planning.with_timing`; None: as written).
+        Under flight timing every method's plan is judged, and repaired, in flight
+        (:func:`uavplan.flight.planning.judge_repaired`); under cruise timing each row
+        also holds its ``flight_check`` (:mod:`uavplan.bench.flight_misses`).
     """
 
     time_limit_s: float = 1.0
@@ -63,6 +70,9 @@ class RunConfig:
     seed: int = 0
     iterations: int = 5000
     profile: str | None = None
+    timing: str | None = None
+    firmware: str | None = None
+    min_hold_s: float | None = None
 
 
 # ---------------------------------------------------------------------------------------
@@ -94,14 +104,21 @@ def instance_files(folder: Path) -> list[Path]:
 
 
 def _problem(
-    text: str, profile: str | None, where: str = "problem"
+    text: str, config: RunConfig | Mapping[str, Any], where: str = "problem"
 ) -> tuple[dict[str, Any], Problem]:
+    """The problem JSON ``text`` with the run's profile and timing applied (``config``: the
+    run's settings, or their ``meta.config`` form in a results file)."""
+    cfg = asdict(config) if isinstance(config, RunConfig) else config
     doc = parse_json(text, where, ProblemError)
     if not isinstance(doc, dict):
         raise ProblemError(f"{where}: must be a JSON object")
+    profile = cfg.get("profile")
     if profile is not None:
         doc = {**doc, "drone": profile}
-    return doc, problem_from_dict(doc)
+    problem = with_timing(
+        problem_from_dict(doc), cfg.get("timing"), cfg.get("firmware"), cfg.get("min_hold_s")
+    )
+    return doc, problem
 
 
 def describe(doc: dict[str, Any]) -> dict[str, Any]:
@@ -130,19 +147,27 @@ _WARM: set[str] = set()
 
 
 def _solver(method: str) -> Callable[..., Plan]:
+    """The method as ``fn(problem, time_limit_s, seed, iterations)``; a flight-timed problem
+    is solved under cruise timing and judged (and repaired) in flight."""
     if method in OURS:
         from uavplan.solvers import solve
 
         def ours(problem: Problem, time_limit_s: float, seed: int, iterations: int) -> Plan:
             opts: dict[str, Any] = {"iterations": iterations} if method == "anneal" else {}
-            return solve(problem, method, time_limit_s=time_limit_s, seed=seed, **opts)
+            return judge_repaired(
+                problem, lambda p: solve(p, method, time_limit_s=time_limit_s, seed=seed, **opts)
+            )
 
         return ours
     if method in BASELINES:
         baseline = BASELINES[method]
-        return lambda p, time_limit_s, seed, iterations: baseline.solve(
-            p, time_limit_s=time_limit_s, seed=seed
-        )
+
+        def theirs(problem: Problem, time_limit_s: float, seed: int, iterations: int) -> Plan:
+            return judge_repaired(
+                problem, lambda p: baseline.solve(p, time_limit_s=time_limit_s, seed=seed)
+            )
+
+        return theirs
     raise BenchError(f"--methods: unknown {method!r} (known: {', '.join(METHODS)})")
 
 
@@ -171,7 +196,7 @@ def run_instance(text: str, methods: Sequence[str], config: RunConfig) -> list[d
     the first run's (every method but the time-limited baselines is deterministic).
     """
     warm_up(methods)
-    doc, problem = _problem(text, config.profile)
+    doc, problem = _problem(text, config)
     info = describe(doc)
     rows = []
     for method in methods:
@@ -191,7 +216,10 @@ def run_instance(text: str, methods: Sequence[str], config: RunConfig) -> list[d
             if r == 0 and walls[0] > REPEAT_ABOVE_MS:
                 break
         assert plan is not None
-        rows.append(row_of(info, method, plan, statistics.median(walls), len(walls)))
+        row = row_of(info, method, plan, statistics.median(walls), len(walls))
+        if problem.timing == "cruise":
+            row["flight_check"] = flight_check(problem, plan)
+        rows.append(row)
     return rows
 
 
@@ -267,7 +295,7 @@ def run(
     for f in files:
         text = f.read_text(encoding="utf-8")
         try:
-            doc, prob = _problem(text, config.profile, str(f))
+            doc, prob = _problem(text, config, str(f))
         except ProblemError as exc:
             if config.profile is None:
                 raise BenchError(f"{f}: {exc}") from None
@@ -397,13 +425,13 @@ def load_problems(doc: dict[str, Any], suite: str | None = None) -> dict[str, Pr
     """The problems a results document was run on, by instance name, from its suite folder
     (``suite``, or the one recorded in the document), with the run's profile applied."""
     folder = suite_dir(suite if suite is not None else str(doc.get("meta", {}).get("suite", "")))
-    profile = doc.get("meta", {}).get("config", {}).get("profile")
+    config = doc.get("meta", {}).get("config", {})
     out: dict[str, Problem] = {}
     for name in dict.fromkeys(str(r["instance"]) for r in doc["results"]):
         path = folder / f"{name}.json"
         if not path.is_file():
             raise BenchError(f"{path}: instance {name!r} of the results is not in the suite")
-        out[name] = _problem(path.read_text(encoding="utf-8"), profile)[1]
+        out[name] = _problem(path.read_text(encoding="utf-8"), config)[1]
     return out
 
 
