@@ -171,3 +171,38 @@ def test_bad_sidecars(
 def test_read_plan_rejects_non_objects() -> None:
     with pytest.raises(FormatError, match="not a QGroundControl plan"):
         qgc.read_plan([1, 2, 3])
+
+
+def test_sidecar_bay_column(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """A bay column puts each parcel in its payload bay (listed by --bays); the exported
+    mission then opens that bay's servo at that stop."""
+    rows = REQUESTS.read_text().splitlines()
+    table = tmp_path / "requests.csv"
+    table.write_text(
+        "\n".join([rows[0] + ",bay", rows[1] + ",front", rows[2] + ",rear", rows[3] + ","]) + "\n"
+    )
+    bays = tmp_path / "bays.json"
+    bays.write_text(
+        json.dumps(
+            [{"id": "front", "servo": 9, "pwm": 1900}, {"id": "rear", "servo": 10, "pwm": 1100}]
+        )
+    )
+    out = tmp_path / "p.json"
+    base = ["import-plan", str(SAMPLE), "--requests", str(table)]
+    assert main([*base, "--bays", str(bays), "-o", str(out)]) == 0
+    doc = json.loads(out.read_text())
+    assert [w.get("bay") for w in doc["waypoints"]] == ["front", "rear", None]
+    assert [b["id"] for b in doc["payload_bays"]] == ["front", "rear"]
+    problem = uavplan.load_problem(out)
+    plan = uavplan.evaluate(problem, ["east-lawn", "north-lab"], [8.0, 8.0, 8.0])
+    items = qgc.to_plan_dict(plan, MissionOptions(release="none"))["mission"]["items"]
+    servos = [(it["params"][0], it["params"][1]) for it in items if it["command"] == 183]
+    assert servos == [(9, 1900), (10, 1100)]
+    capsys.readouterr()
+    assert main([*base, "-o", str(tmp_path / "q.json")]) == 2  # bays named, none listed
+    err = capsys.readouterr().err.strip()
+    assert "bay" in err and "--bays" in err and "\n" not in err
+    bays.write_text(json.dumps([{"id": "front", "servo": 9, "pwm": 1900}]))
+    assert main([*base, "--bays", str(bays), "-o", str(tmp_path / "q.json")]) == 2
+    assert "rear" in capsys.readouterr().err
+    assert not (tmp_path / "q.json").exists()

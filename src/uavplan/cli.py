@@ -368,7 +368,8 @@ def import_plan_cmd(
     requests: Annotated[
         Path,
         typer.Option(
-            "--requests", help="CSV or JSON: seq or id, payload_kg, deadline_s, app, service_s."
+            "--requests",
+            help="CSV or JSON: seq or id, payload_kg, deadline_s, app, service_s, bay.",
         ),
     ],
     output: Annotated[
@@ -378,15 +379,34 @@ def import_plan_cmd(
     name: Annotated[
         str | None, typer.Option("--name", help="Problem name; default: the plan's file name.")
     ] = None,
+    bays: Annotated[
+        Path | None,
+        typer.Option(
+            "--bays",
+            help="JSON list of the drone's payload bays, for a requests table with a bay column.",
+        ),
+    ] = None,
 ) -> None:
     """Make a problem from a QGroundControl plan (home and NAV_WAYPOINTs) and a requests table."""
     from uavplan.formats.qgc import load_plan_file, read_sidecar, to_problem_dict
+    from uavplan.jsonio import read_json
     from uavplan.problem import problem_from_dict
 
     contents = load_plan_file(mission)
     rows = read_sidecar(requests)
+    payload_bays = None
+    if bays is not None:
+        raw = read_json(bays, UserError)
+        payload_bays = raw.get("payload_bays") if isinstance(raw, dict) else raw
+        if not isinstance(payload_bays, list):
+            raise UserError(f"--bays: {bays} must hold a JSON list of payload bays")
     doc = to_problem_dict(
-        contents, rows, name=name or mission.stem, drone=drone, sidecar=str(requests)
+        contents,
+        rows,
+        name=name or mission.stem,
+        drone=drone,
+        sidecar=str(requests),
+        payload_bays=payload_bays,
     )
     problem_from_dict(doc)  # validate before writing anything
     for line in contents.ignored:

@@ -268,13 +268,14 @@ def _check_latlon(lat: float, lon: float, at: str) -> None:
         raise FormatError(f"{at}: ({lat}, {lon}) is not a latitude, longitude in degrees")
 
 
-_SIDE = {"seq", "id", "payload_kg", "deadline_s", "app", "service_s"}
+_SIDE = {"seq", "id", "payload_kg", "deadline_s", "app", "service_s", "bay"}
 
 
 def read_sidecar(path: Path) -> list[dict[str, Any]]:
     """Rows of a requests sidecar: CSV with a header, or JSON (a list of objects, or an
     object keyed by seq or id). Columns: ``seq`` and/or ``id``, ``payload_kg``,
-    ``deadline_s``, ``app``, optional ``service_s``."""
+    ``deadline_s``, ``app``, optional ``service_s`` and ``bay`` (the id of the payload bay
+    the parcel sits in, one of the problem's ``payload_bays``)."""
     try:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
@@ -337,11 +338,13 @@ def to_problem_dict(
     name: str,
     drone: Any = "quad-1kg",
     sidecar: str = "requests",
+    payload_bays: Sequence[Any] | None = None,
 ) -> dict[str, Any]:
-    """A problem JSON document: depot at home, one waypoint per NAV_WAYPOINT with its row.
+    """A problem JSON document: depot at home, one waypoint per NAV_WAYPOINT with its row,
+    and ``payload_bays`` (the problem file's list, :mod:`uavplan.bays`) when given.
 
-    Raises :class:`FormatError` for a waypoint without a row, a row naming no waypoint, or
-    two rows for one waypoint.
+    Raises :class:`FormatError` for a waypoint without a row, a row naming no waypoint, two
+    rows for one waypoint, or rows that name bays when no bays are given.
     """
     by_seq = {w.seq: w for w in contents.waypoints}
     default_ids = {f"wp{w.seq}": w.seq for w in contents.waypoints}
@@ -394,13 +397,24 @@ def to_problem_dict(
         service = _num(r, "service_s", where, 0.0)
         if service:
             wp["service_s"] = service
+        bay = r.get("bay")
+        if bay not in (None, ""):
+            if payload_bays is None:
+                raise FormatError(
+                    f"{where}.bay: {bay!r}, but no payload bays are given (--bays: a JSON list"
+                    ' such as [{"id": "front", "servo": 9, "pwm": 1900}])'
+                )
+            wp["bay"] = str(bay)
         waypoints.append(wp)
-    return {
+    doc: dict[str, Any] = {
         "name": name,
         "depot": {"lat": contents.home[0], "lon": contents.home[1]},
         "waypoints": waypoints,
         "drone": drone,
     }
+    if payload_bays is not None:
+        doc["payload_bays"] = list(payload_bays)
+    return doc
 
 
 def load_plan_file(path: Path) -> PlanContents:
