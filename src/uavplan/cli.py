@@ -26,6 +26,7 @@ from uavplan.cli_options import (
     Iterations,
     MinHold,
     Output,
+    Png,
     Seed,
     TimeLimit,
     Timing,
@@ -175,9 +176,7 @@ def plan_cmd(
         Path | None,
         typer.Option("--html", help="Also write a self-contained HTML page of the plan here."),
     ] = None,
-    png: Annotated[
-        Path | None, typer.Option("--png", help="Also draw the plan into a PNG file here.")
-    ] = None,
+    png: Png = None,
 ) -> None:
     """Plan the visiting order and per-leg speeds of a problem."""
     if method not in METHODS:

@@ -58,3 +58,11 @@ Output = Annotated[
     Path | None, typer.Option("-o", "--output", help="Also write the plan JSON here.")
 ]
 """``-o/--output`` of the plan JSON."""
+WriteTo = Annotated[
+    Path, typer.Option("-o", "--output", help="File to write (whole, or not at all).")
+]
+"""``-o/--output`` of a command whose output is a file (a fit, a profile, traces)."""
+Png = Annotated[Path | None, typer.Option("--png", help="Also draw a PNG picture here.")]
+"""``--png``."""
+ResultsFolder = Annotated[Path, typer.Argument(help="A results folder (results.json).")]
+"""The results folder of ``bench check`` and ``bench report``."""

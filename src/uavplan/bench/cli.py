@@ -12,7 +12,15 @@ from typing import Annotated
 import typer
 
 from uavplan.bench import BenchError
-from uavplan.cli_options import Firmware, Iterations, MinHold, Seed, TimeLimit, Timing
+from uavplan.cli_options import (
+    Firmware,
+    Iterations,
+    MinHold,
+    ResultsFolder,
+    Seed,
+    TimeLimit,
+    Timing,
+)
 from uavplan.errors import OptionError
 
 bench_app = typer.Typer(
@@ -161,7 +169,7 @@ def run_cmd(
 
 @bench_app.command("check")
 def check_cmd(
-    results: Annotated[Path, typer.Argument(help="A results folder (results.json).")],
+    results: ResultsFolder,
     suite: Annotated[str | None, typer.Option(help="Suite the results came from.")] = None,
 ) -> None:
     """Re-check a results file against its suite with the schedule evaluator."""
@@ -175,7 +183,7 @@ def check_cmd(
 
 @bench_app.command("report")
 def report_cmd(
-    results: Annotated[Path, typer.Argument(help="A results folder (results.json).")],
+    results: ResultsFolder,
     out: Annotated[
         Path | None, typer.Option(help="Folder for report.md and figures; default RESULTS.")
     ] = None,

@@ -15,6 +15,7 @@ from typing import Annotated
 import typer
 
 from uavplan._files import write_text_atomic
+from uavplan.cli_options import WriteTo
 from uavplan.flight.errors import FlightError
 
 flight_app = typer.Typer(
@@ -30,7 +31,7 @@ def fit_cmd(
         list[Path],
         typer.Argument(help="Traces (.csv/.csv.gz in the SITL layout, .bin, .ulg)."),
     ],
-    output: Annotated[Path, typer.Option("-o", "--output", help="Write the fit (JSON) here.")],
+    output: WriteTo,
     firmware: Annotated[
         str | None,
         typer.Option(help="ardupilot or px4; default from the parameters or the mission."),

@@ -16,6 +16,7 @@ from typing import Annotated, Any
 import typer
 
 from uavplan._files import write_text_atomic
+from uavplan.cli_options import Png, WriteTo
 from uavplan.errors import ProfileError
 from uavplan.jsonio import dumps_json, read_json
 from uavplan.power._params import param_value
@@ -58,9 +59,7 @@ def _floats(text: str, what: str) -> list[float]:
 @power_app.command("show")
 def show_cmd(
     profile: Annotated[str, typer.Argument(help="Shipped profile name or profile JSON path.")],
-    png: Annotated[
-        Path | None, typer.Option("--png", help="Also write the curves as a PNG here.")
-    ] = None,
+    png: Png = None,
     masses: Annotated[
         str | None,
         typer.Option(help="Total masses (kg), comma-separated; default 5 from empty to MTOM."),
@@ -118,7 +117,7 @@ def fit_cmd(
     current_curve: Annotated[
         Path, typer.Option("--current-curve", help="Thrust-to-current curve CSV.")
     ],
-    output: Annotated[Path, typer.Option("-o", "--output", help="Profile JSON to write.")],
+    output: WriteTo,
     vehicle: Annotated[
         Path | None,
         typer.Option(
@@ -180,7 +179,7 @@ def _check_profile_text(text: str, output: Path) -> None:
 
 @power_app.command("simulate")
 def simulate_cmd(
-    output: Annotated[Path, typer.Option("-o", "--output", help="Traces CSV to write.")],
+    output: WriteTo,
     vehicle: Annotated[str, typer.Option(help="crazyflie or quad-1kg.")] = "crazyflie",
     speeds: Annotated[
         str, typer.Option(help="Speeds (m/s): numbers and start:stop:step, comma-separated.")
@@ -215,7 +214,7 @@ def simulate_cmd(
 @power_app.command("fit-logs")
 def fit_logs_cmd(
     logs: Annotated[list[Path], typer.Argument(help="PX4 .ulg files or CMU-layout .csv files.")],
-    output: Annotated[Path, typer.Option("-o", "--output", help="Profile JSON to write.")],
+    output: WriteTo,
     payload_kg: Annotated[
         list[float] | None,
         typer.Option("--payload-kg", help="Payload (kg) per ULog, in order; or one for all."),
