@@ -68,4 +68,11 @@ def tabulate(
             t[2] += lost
             t[3] += lost > 0
             t[4] += bool(r.get("feasible", True)) and not c["feasible"]
-    return dict(sorted(out.items(), key=lambda kv: tuple(str(x) for x in kv[0])))
+    return dict(sorted(out.items(), key=lambda kv: tuple(_order(x) for x in kv[0])))
+
+
+def _order(x: Any) -> tuple[int, float, str]:
+    """Numbers in numeric order before names in alphabetical order."""
+    if isinstance(x, int | float) and not isinstance(x, bool):
+        return (0, float(x), "")
+    return (1, 0.0, str(x))

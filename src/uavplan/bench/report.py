@@ -218,7 +218,7 @@ def _markdown(rows: Rows, meta: dict[str, Any], h: dict[str, Any], figures: list
                 cells.append(_pct(sum(r["met"] for r in sel), sum(r["n"] for r in sel)))
             body.append([c, *cells])
         lines += _table(["class"] + [f"n = {n}" for n in ns], body)
-    if "anneal" in methods and "exact" in methods:
+    if "anneal" in methods and "exact" in methods and h["anneal_optimal"][1]:
         a, t = h["anneal_optimal"]
         lines += [
             f"Annealing reaches the optimum's misses and skips on **{a} of {t}** instances"
@@ -285,7 +285,10 @@ def _timing(cfg: dict[str, Any]) -> str:
         fw = cfg.get("firmware") or "each problem's autopilot"
         hold = cfg.get("min_hold_s")
         timing += f" ({fw}, least hold {'as in the problem' if hold is None else f'{hold:g} s'});"
-        timing += " plans are solved under l / V and judged and repaired in flight"
+        timing += (
+            " plans are solved under l / V and judged and repaired in flight, so none is proven"
+            " optimal (exact's is the l / V optimum, judged in flight)"
+        )
     return timing
 
 
