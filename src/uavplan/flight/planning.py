@@ -15,7 +15,9 @@ then, while the plan judged in flight still exceeds the budget, by more (the exc
 budget and a quarter of the new plan's overheads added), and finally by a bound of the
 overheads of any plan
 (:func:`overhead_bound_wh`). When no attempt is feasible the plan that visits nothing is
-returned. ``stats["repair"]`` says how the plan returned was obtained.
+returned. ``stats["repair"]`` says how the plan returned was obtained (with the wall time of
+every solve, ``total_wall_ms``: each re-solve has the caller's time limit, so a repaired plan
+takes up to ``REPAIR_ATTEMPTS + 2`` times it).
 
 :func:`with_timing` applies the command line's ``--timing``, ``--firmware`` and
 ``--min-hold`` to a problem, the same way for ``plan``, ``evaluate``, ``bench run`` and the
@@ -25,6 +27,7 @@ plan JSON that ``export`` reads back.
 from __future__ import annotations
 
 import dataclasses
+import time
 from collections.abc import Callable
 from typing import Any
 
@@ -105,6 +108,7 @@ def judge_repaired(problem: Problem, solver: Solver) -> Plan:
     energy budget in flight (see the module)."""
     if problem.timing == "cruise":
         return solver(problem)
+    t0 = time.perf_counter()
     cruise = problem.replace(timing="cruise")
     found = solver(cruise)
     judged = _judge(problem, found, {})
@@ -121,7 +125,11 @@ def judge_repaired(problem: Problem, solver: Solver) -> Plan:
         if smaller is None:
             break
         found = solver(smaller)
-        repair = {"budget_reductions_wh": list(tried), "attempts": len(tried)}
+        repair = {
+            "budget_reductions_wh": list(tried),
+            "attempts": len(tried),
+            "total_wall_ms": round((time.perf_counter() - t0) * 1e3, 3),
+        }
         judged = _judge(problem, found, repair)
         if judged.feasible:
             return judged
