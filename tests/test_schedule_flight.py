@@ -88,6 +88,9 @@ def test_agreement_holds_for_random_plans(
     )
     plan = uavplan.evaluate(p, order, speeds)
     assume(plan.feasible)
+    # the mission stores positions as degrees x 1e7 (about 1 cm): a leg shorter than that is
+    # no leg at all in the mission, and ArduPilot reaches its waypoint without settling
+    assume(all(g.distance_m == 0 or g.distance_m > 0.05 for g in plan.legs))
     assert p.flight is not None
     model = flown_by_the_model(plan, firmware, p.flight.min_hold_s)
     # positions pass through degrees x 1e7 (about 1 cm) in the mission: a few ms per leg,
