@@ -3,7 +3,10 @@ not fit the budget in flight, and plan JSON that export judges again the same wa
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
+import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -56,10 +59,11 @@ def test_repair_makes_the_campus_plan_feasible_in_flight() -> None:
     cruise = solve(p.replace(timing="cruise"), "greedy", time_limit_s=1.0)
     flown = evaluate(p, cruise.order, cruise.speeds_ms)
     plan = solve_judged(p, "greedy", time_limit_s=1.0)
+    assert not flown.feasible  # the climb, S-curves, holds and landing break the budget
     assert plan.feasible and not plan.optimal
-    if not flown.feasible:
-        assert "repair" in plan.stats
-        assert plan.stats["repair"]["budget_reductions_wh"][0] > 0
+    assert plan.stats["repair"]["budget_reductions_wh"][0] > 0
+    assert plan.stats["repair"]["attempts"] >= 1 and plan.stats["repair"]["total_wall_ms"] > 0
+    assert plan.energy_wh <= p.energy_budget_wh
     assert plan.stats["optimised_under"] == "cruise"
     assert 0 < overhead_bound_wh(p) < p.energy_budget_wh
 
@@ -70,24 +74,32 @@ def test_repair_makes_the_campus_plan_feasible_in_flight() -> None:
     battery_wh=st.floats(min_value=12.0, max_value=60.0),
     firmware=st.sampled_from(["ardupilot", "px4"]),
     min_hold=st.sampled_from([0.0, 2.0, 7.5]),
-    method=st.sampled_from(["greedy", "anneal", "exact"]),
+    method=st.sampled_from(["greedy", "anneal", "exact", "auto"]),
 )
-def test_every_flight_timed_plan_is_feasible_in_flight(
+def test_every_plan_of_plan_timing_flight_is_feasible_in_flight(
     keep: list[bool], battery_wh: float, firmware: str, min_hold: float, method: str
 ) -> None:
-    """Whatever the budget, the autopilot and the least hold, the plan returned is
-    feasible under flight timing, or visits nothing."""
+    """Whatever the budget, the autopilot and the least hold, the plan ``uavplan plan
+    --timing flight`` prints is feasible under flight timing, or visits nothing."""
     doc = _doc()
     doc["waypoints"] = [w for w, k in zip(doc["waypoints"], keep, strict=True) if k]
     doc["drone"] = {"profile": "quad-1kg", "battery_wh": battery_wh}
-    doc["timing"] = "flight"
-    doc["flight"] = {"firmware": firmware, "min_hold_s": min_hold}
-    p = problem_from_dict(doc)
-    plan = solve_judged(p, method, time_limit_s=0.5, seed=0)
-    judged = evaluate(p, plan.order, plan.speeds_ms)  # the evaluator, once more
-    assert judged.feasible or not plan.order
-    assert judged.energy_wh == pytest.approx(plan.energy_wh, abs=1e-9)
-    assert plan.problem.timing == "flight"
+    with tempfile.TemporaryDirectory() as d:
+        path = Path(d) / "p.json"
+        path.write_text(json.dumps(doc))
+        args = ["plan", str(path), "--timing", "flight", "--firmware", firmware]
+        args += ["--min-hold", str(min_hold), "--method", method, "--time-limit", "0.5"]
+        out = io.StringIO()
+        with contextlib.redirect_stdout(out):
+            assert main([*args, "--json"]) == 0
+    got = json.loads(out.getvalue())
+    assert got["timing"] == "flight" and got["flight"]["firmware"] == firmware
+    assert got["flight"]["min_hold_s"] == min_hold and not got["optimal"]
+    p = with_timing(problem_from_dict(doc), "flight", firmware, min_hold)
+    judged = evaluate(p, got["order"], [g["speed_ms"] for g in got["legs"]])  # once more
+    assert judged.feasible or not got["order"]
+    assert got["feasible"] == judged.feasible
+    assert judged.energy_wh == pytest.approx(got["energy_wh"], abs=1e-9)
 
 
 def test_plan_min_hold_exports_without_repeating_it(
