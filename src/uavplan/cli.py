@@ -83,6 +83,14 @@ def _fmt_time(s: float) -> str:
     return f"{int(m)}:{sec:04.1f}"
 
 
+def _planning_ms(plan: Plan) -> float:
+    """Wall time (ms) the plan took: every solve of a repaired flight-timed plan."""
+    repair = plan.stats.get("repair")
+    if isinstance(repair, dict) and "total_wall_ms" in repair:
+        return float(repair["total_wall_ms"])
+    return float(plan.stats.get("wall_ms", float("nan")))
+
+
 def render_plan(plan: Plan, console: Console) -> None:
     """Print a plan as tables: legs, totals, per-application counts."""
     p = plan.problem
@@ -131,7 +139,7 @@ def render_plan(plan: Plan, console: Console) -> None:
         f" ({p.start_energy_wh:.2f} Wh {'charge' if p.start is None else 'at the start'}"
         f" - {d.reserve_wh:.2f} Wh reserve),"
         f" {plan.remaining_wh:.2f} Wh left on landing; flight {_fmt_time(plan.duration_s)}"
-        f"; planned in {plan.stats.get('wall_ms', float('nan')):.1f} ms"
+        f"; planned in {_planning_ms(plan):.1f} ms"
     )
     for v in plan.violations:
         console.print(f"[bold red]infeasible:[/] {v}", highlight=False)

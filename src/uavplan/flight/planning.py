@@ -137,7 +137,14 @@ def judge_repaired(problem: Problem, solver: Solver) -> Plan:
             break
         excess = judged.energy_wh - problem.energy_budget_wh
         reduction = reduction + max(excess, 0.0) + max(judged.energy_wh - found.energy_wh, 0.0) / 4
-    return _nothing(problem, {"budget_reductions_wh": tried, "attempts": len(tried)})
+    return _nothing(
+        problem,
+        {
+            "budget_reductions_wh": tried,
+            "attempts": len(tried),
+            "total_wall_ms": round((time.perf_counter() - t0) * 1e3, 3),
+        },
+    )
 
 
 def overhead_bound_wh(problem: Problem) -> float:
