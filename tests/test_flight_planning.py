@@ -16,9 +16,9 @@ from hypothesis import strategies as st
 
 from uavplan.cli import main
 from uavplan.errors import OptionError
-from uavplan.flight.planning import overhead_bound_wh, solve_judged, with_timing
-from uavplan.problem import load_problem, problem_from_dict
-from uavplan.schedule import evaluate
+from uavplan.flight.planning import judge_repaired, overhead_bound_wh, solve_judged, with_timing
+from uavplan.problem import Problem, load_problem, problem_from_dict
+from uavplan.schedule import Plan, evaluate
 from uavplan.solvers import solve
 
 from .conftest import EXAMPLES
@@ -187,3 +187,24 @@ def test_winch_and_px4_gripper(tmp_path: Path, capsys: pytest.CaptureFixture[str
     assert "PD_GRIPPER_EN" in capsys.readouterr().err
     assert main(["export", str(CAMPUS), "-f", "qgc", "--release", "none"]) == 0
     assert "PD_GRIPPER_EN" not in capsys.readouterr().err
+
+
+def test_a_solver_that_never_fits_gives_the_plan_that_visits_nothing() -> None:
+    """A (fake) solver that ignores the reduced budget: every attempt is judged infeasible
+    in flight, the bound is tried last, and the plan returned visits nothing."""
+    p = with_timing(load_problem(CAMPUS), "flight", "px4")
+    everything = [w.id for w in p.waypoints]
+    calls: list[float] = []
+
+    def stubborn(q: Problem) -> Plan:
+        calls.append(q.energy_budget_wh)
+        return evaluate(q, everything, [8.0] * (len(everything) + 1), method="stubborn")
+
+    plan = judge_repaired(p, stubborn)
+    assert plan.order == () and plan.feasible and plan.method == "repair"
+    assert "every waypoint is skipped" in plan.stats["repair"]["how"]
+    assert calls[0] == p.energy_budget_wh and calls == sorted(calls, reverse=True)
+    assert len(calls) == len(plan.stats["repair"]["budget_reductions_wh"]) + 1
+    assert plan.stats["repair"]["budget_reductions_wh"][-1] == pytest.approx(
+        overhead_bound_wh(p), abs=1e-5
+    )
