@@ -20,7 +20,7 @@ SUITES = ROOT / "benchmarks"
 @pytest.mark.parametrize("suite", ["paper", "scaling"])
 def test_committed_suite_regenerates_byte_identically(suite: str, tmp_path: Path) -> None:
     paths = generate.write_suite(suite, tmp_path)
-    assert len(paths) == (108 if suite == "paper" else 36)
+    assert len(paths) == (108 if suite == "paper" else 54)
     for p in [*paths, tmp_path / "suite.json"]:
         committed = SUITES / suite / p.relative_to(tmp_path)
         assert committed.is_file(), committed

@@ -64,7 +64,7 @@ SLACK_MIN_FRACTION = 0.2
 """Lower end of the slack draw, as a fraction of the window."""
 
 PAPER_SIZES = (5, 6, 7, 8, 9, 10)
-SCALING_SIZES = (12, 15, 20, 30, 50, 100)
+SCALING_SIZES = (12, 15, 20, 25, 30, 35, 40, 50, 100)
 PAPER_INSTANCES = 3
 SCALING_INSTANCES = 2
 SCALING_VARIANTS = ("base", "pickup", "service")
