@@ -68,6 +68,7 @@ import time
 from uavplan.problem import Problem
 from uavplan.schedule import Plan
 from uavplan.solvers import anneal
+from uavplan.solvers._exact_kernels import exact_bounded_kernel
 from uavplan.solvers._kernels import exact_kernel
 from uavplan.solvers.base import LABEL_LIMIT, OPTIMAL, TIME_LIMIT, arrays, plan_from_levels
 
@@ -84,6 +85,10 @@ DETAIL = {
     3: "stopped by the label limit",
 }
 """Kernel status -> ``stats["detail"]``."""
+KERNELS = {"layered": exact_kernel, "bounded": exact_bounded_kernel}
+"""The DP's kernels, which return the same plan bit for bit: ``layered`` tabulates every
+visited set of a layer; ``bounded`` keeps only the sets holding a label and bounds each
+candidate's completion (see the module docstring)."""
 
 
 def supports(problem: Problem) -> bool:
@@ -99,6 +104,7 @@ def solve(
     incumbent: Plan | None = None,
     max_labels: int = MAX_LABELS,
     anneal_iterations: int = 1500,
+    kernel: str = "layered",
 ) -> Plan:
     """Proven optimum over the speed levels, or the best found when a limit stops it.
 
@@ -106,6 +112,8 @@ def solve(
     """
     if not supports(problem):
         raise ValueError(f"exact: supports n <= {MAX_N} waypoints, got {problem.n}")
+    if kernel not in KERNELS:
+        raise ValueError(f"kernel: unknown {kernel!r} (known: {', '.join(KERNELS)})")
     if not 1 <= max_labels < 2**31 - 1:
         raise ValueError(f"max_labels: must be in [1, 2^31 - 1), got {max_labels}")
     t0 = time.perf_counter()
@@ -118,7 +126,7 @@ def solve(
     )
     a = arrays(problem)
     remaining = max(time_limit_s - (time.perf_counter() - t0), 1e-3)
-    status, order, nv, lvl, m, s, e, stored, created = exact_kernel(
+    status, order, nv, lvl, m, s, e, stored, created = KERNELS[kernel](
         *a.args(), a.budget, inc.missed, len(inc.skipped), inc.energy_wh, remaining, max_labels
     )
     status = int(status)
@@ -129,6 +137,7 @@ def solve(
         "labels_created": int(created),
         "incumbent": inc.method,
         "incumbent_missed": inc.missed,
+        "kernel": kernel,
     }
     proven = status in (0, 1)
     if status == 1 or (

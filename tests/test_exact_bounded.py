@@ -1,0 +1,71 @@
+"""The bounded exact kernel: the same plan as the layered one, bit for bit, and never worse
+than the heuristics."""
+
+from __future__ import annotations
+
+import pytest
+from hypothesis import given, settings
+
+from tests.conftest import problems
+from uavplan.bench.generate import random_instance
+from uavplan.problem import Problem, problem_from_dict
+from uavplan.schedule import Plan
+from uavplan.solvers import anneal, exact, ils
+
+
+def fingerprint(plan: Plan) -> tuple[object, ...]:
+    """What must agree bit for bit: order, speeds, misses, skips and energy."""
+    return (
+        tuple(plan.order),
+        tuple(plan.speeds_ms),
+        plan.missed,
+        tuple(plan.skipped),
+        plan.energy_wh,
+        plan.optimal,
+    )
+
+
+def both(problem: Problem, incumbent: Plan) -> tuple[Plan, Plan]:
+    """The layered and the bounded kernel's plans from the same incumbent."""
+    kw = {"incumbent": incumbent, "time_limit_s": 120.0}
+    return exact.solve(problem, kernel="layered", **kw), exact.solve(
+        problem, kernel="bounded", **kw
+    )
+
+
+@pytest.mark.parametrize(("n", "seed"), [(12, 1000), (12, 1001), (13, 1002), (14, 1003)])
+def test_bounded_matches_layered_bit_for_bit(n: int, seed: int) -> None:
+    problem = problem_from_dict(random_instance(n, seed))
+    for inc in (anneal.solve(problem, iterations=200), ils.solve(problem, evaluations=20_000)):
+        layered, bounded = both(problem, inc)
+        assert layered.optimal
+        assert fingerprint(bounded) == fingerprint(layered)
+        assert bounded.stats["labels_stored"] <= layered.stats["labels_stored"]
+
+
+def test_bounded_matches_layered_with_pickups_and_service() -> None:
+    doc = random_instance(12, 2024)
+    for i, wp in enumerate(doc["waypoints"]):
+        wp["service_s"] = 5.0 + 3.0 * (i % 4)
+        if i % 4 == 1:
+            wp["payload_kg"] = -wp["payload_kg"]
+    problem = problem_from_dict(doc)
+    layered, bounded = both(problem, anneal.solve(problem, iterations=300))
+    assert fingerprint(bounded) == fingerprint(layered)
+
+
+@given(problems(max_n=7, min_n=1))
+@settings(max_examples=30, deadline=None)
+def test_bounded_never_worse_than_the_heuristics(problem: Problem) -> None:
+    plan = exact.solve(problem, kernel="bounded", time_limit_s=30.0)
+    layered = exact.solve(problem, kernel="layered", time_limit_s=30.0)
+    assert plan.optimal
+    assert fingerprint(plan) == fingerprint(layered)
+    for other in (anneal.solve(problem, seed=2), ils.solve(problem, seed=2)):
+        assert plan.objective <= other.objective
+
+
+def test_unknown_kernel_is_refused() -> None:
+    problem = problem_from_dict(random_instance(4, 1))
+    with pytest.raises(ValueError, match="kernel"):
+        exact.solve(problem, kernel="nope")
