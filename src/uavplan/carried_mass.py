@@ -99,9 +99,7 @@ def mass_after(
 
 
 @jit
-def set_mass(
-    m0: float, pay: NDArray[np.float64], members: int, acc: NDArray[np.float64]
-) -> float:
+def set_mass(m0: float, pay: NDArray[np.float64], members: int, acc: NDArray[np.float64]) -> float:
     """Carried mass (kg) after visiting the waypoints in the bitmask ``members`` (bit ``b``
     is waypoint ``b``, whose payload is ``pay[b + 1]``: node 0 is the depot), starting at
     ``m0``; ``acc`` is scratch space."""

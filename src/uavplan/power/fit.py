@@ -39,8 +39,6 @@ MAX_SPEED_KNOTS = 3
 MAX_MASS_KNOTS = 1
 
 
-
-
 def sha256_bytes(data: bytes) -> str:
     """Hex SHA-256 of bytes."""
     return hashlib.sha256(data).hexdigest()

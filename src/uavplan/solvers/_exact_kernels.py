@@ -62,6 +62,9 @@ else:  # pragma: no cover - depends on the environment
         return {}
 
 
+SMALL = 48
+"""Candidate counts up to which the Pareto filter sorts in place (insertion sort)."""
+
 BOUND_SLACK = 1e-9
 """Relative slack (dimensionless) taken off every energy bound, so that rounding in the
 bound's own sums never prunes a completion the evaluator would accept."""
@@ -217,6 +220,8 @@ def cannot_win(
 ) -> bool:
     """Whether no completion of a label (misses ``m``, time ``t`` s, energy ``e`` Wh) can
     be strictly better than the best plan (``best_m``, ``best_s``, ``best_e``)."""
+    if m + nu < best_m:  # fewer misses even if every remaining waypoint is missed
+        return False
     visits = 0  # most further stops the energy pays for
     while visits < nu and e + cum_wh[visits + 1] + home_wh <= budget + ENERGY_TOL_WH:
         visits += 1
@@ -273,6 +278,78 @@ def keep_promising(
             cand[w, :] = cand[c, :]
         w += 1
     return w
+
+
+@jit
+def bounded_candidates(
+    cand: NDArray[np.float64],
+    nc: int,
+    s: int,
+    node: int,
+    dist: NDArray[np.float64],
+    dl: NDArray[np.float64],
+    fixed: tuple[
+        NDArray[np.float64], NDArray[np.float64], NDArray[np.int64], float, int, bool, float
+    ],
+    lb_epm: float,
+    lbhome: float,
+    budget: float,
+    scratch: NDArray[np.float64],
+    best_m: int,
+    best_s: int,
+    best_e: float,
+) -> int:
+    """:func:`keep_promising` for the candidates at state (``s``, ``node``) once the
+    state's completion data (:func:`state_bounds`) is in ``scratch``; returns how many."""
+    into_m, into_s, by_deadline, vtop, _, _, _ = fixed
+    nu, home_wh = state_bounds(
+        s, node, dist, dl, vtop, into_m, into_s, by_deadline, lb_epm,
+        scratch[0], scratch[1], scratch[2], scratch[3],
+    )  # fmt: skip
+    return keep_promising(cand, nc, nu, lbhome, budget, scratch, home_wh, best_m, best_s, best_e)
+
+
+@jit
+def pareto_small(
+    cand: NDArray[np.float64],
+    nc: int,
+    n_miss: int,
+    order: NDArray[np.int64],
+    best_e: NDArray[np.float64],
+) -> int:
+    """:func:`uavplan.solvers._kernels.pareto_keep` without allocating, for few candidates:
+    the same rows in the same order (by time, then energy, then misses, ties by position),
+    written to the front of ``order``; ``best_e`` is scratch of ``n_miss + 2`` entries.
+    Returns how many."""
+    for a in range(nc):  # stable insertion sort by (time, energy, misses)
+        b = a - 1
+        while b >= 0 and (
+            cand[order[b], T] > cand[a, T]
+            or (
+                cand[order[b], T] == cand[a, T]
+                and (
+                    cand[order[b], E] > cand[a, E]
+                    or (cand[order[b], E] == cand[a, E] and cand[order[b], M] > cand[a, M])
+                )
+            )
+        ):
+            order[b + 1] = order[b]
+            b -= 1
+        order[b + 1] = a
+    best_e[: n_miss + 2] = INF
+    nk = 0
+    for a in range(nc):
+        x = order[a]
+        m = int(cand[x, M])
+        lim = INF
+        for q in range(min(m, n_miss + 1) + 1):
+            lim = min(lim, best_e[q])
+        if lim <= cand[x, E]:
+            continue
+        order[nk] = x
+        nk += 1
+        best_e[m] = min(best_e[m], cand[x, E])
+    return nk
 
 
 @jit
@@ -477,7 +554,7 @@ def grow_layer(
     best (misses, skipped, energy, trail entry); the new layer: pool columns, trail entry of
     its first row, and per state (in creation order) last waypoint, first pool row, label
     count, visited set and carried mass, and the number of states)."""
-    into_m, into_s, by_deadline, vtop, drops, have_pickups, lb_epm_all = fixed
+    _, _, _, _, drops, have_pickups, lb_epm_all = fixed
     prev_t, prev_e, prev_m, prev_base, st_last, st_start, st_cnt, g_set, g_first, g_mass = prev
     par, tlvl, tnode = trail
     best_m, best_s, best_e, best_label = best
@@ -487,6 +564,8 @@ def grow_layer(
     row_s = np.empty(nlev)
     acc = np.zeros(TERMS)
     scratch = np.empty((5, n + 1))
+    small_keep = np.empty(SMALL, dtype=np.int64)
+    small_e = np.empty(n + 2)
     cand = np.empty((4 * nlev, NCOL))
     room = max_labels + 1 - used
     pool_t = np.empty(room)
@@ -546,16 +625,22 @@ def grow_layer(
             work += nc
             if nc == 0:
                 continue
-            nu, home_wh = state_bounds(
-                s, node, dist, dl, vtop, into_m, into_s, by_deadline, lb_epm,
-                scratch[0], scratch[1], scratch[2], scratch[3],
-            )  # fmt: skip
-            w = keep_promising(
-                cand, nc, nu, lbhome, budget, scratch, home_wh, best_m, best_s, best_e
-            )
+            worst = 0
+            for c in range(nc):
+                worst = max(worst, int(cand[c, M]))
+            if worst + n - k >= best_m:  # some candidate may need its bounds
+                w = bounded_candidates(
+                    cand, nc, s, node, dist, dl, fixed, lb_epm, lbhome, budget, scratch,
+                    best_m, best_s, best_e,
+                )  # fmt: skip
+            else:
+                w = nc
             if w == 0:
                 continue
-            keep = pareto_keep(cand, w, n)
+            if w <= SMALL:
+                keep = small_keep[: pareto_small(cand, w, n, small_keep, small_e)]
+            else:
+                keep = pareto_keep(cand, w, n)
             if used + keep.size > max_labels:
                 status = 3
                 break

@@ -30,7 +30,12 @@ Pruning, all safe for optimality:
   possible, too);
 - speed levels: a level is never tried where a faster one costs no more energy per metre.
 
-The incumbent comes from annealing. Sets are bitmasks handled layer by layer, by size, so
+The incumbent comes from greedy (n <= 15) or annealing. When the DP finds nothing strictly
+better, the incumbent is returned; greedy's plan, when optimal, is also the plan annealing
+returns (annealing starts from it and only keeps a strictly better one), and otherwise the
+DP returns its own first optimum, which equals annealing's optimum unless two plans' energies
+lie within the tie slack: on the 108 paper and the 12 scaling instances with n <= 15 the
+plans are the same bit for bit either way. Sets are bitmasks handled layer by layer, by size, so
 every subset of S is finished before S, and only two layers are held at a time: the
 predecessors' label index and carried mass, and the current layer's index, mass, way home
 and bound, built when the layer starts and counted against the time limit. Only the two
@@ -40,6 +45,41 @@ layers (about 60 MB at n = 20, whatever the number of speed levels), plus 6 byte
 stored and 17 per label of the two live layers; ``max_labels`` (default 8.4 million) caps
 the labels stored, so at most about 60 + 8.4e6 x 23 B = 250 MB above the interpreter's own
 (measured figures in docs/performance.md). ``supports`` keeps n <= 20.
+
+The ``bounded`` kernel (:mod:`uavplan.solvers._exact_kernels`) runs the same recurrence in
+the same order (visited sets by size, then by bitmask; within a set, last waypoints in
+increasing order; a plan replaces the best only when strictly better) but keeps only the
+visited sets that hold a label, as a sorted list of states, and drops every candidate label
+(misses m, time t, energy e at state (S, j), U the unvisited waypoints) whose completions
+cannot be strictly better than the best plan so far, by these lower bounds on any
+completion's objective (misses M, skips K, energy E):
+
+- further stops: each stop q of U is entered by a leg from another waypoint, at least
+  ``min_r l_rq`` long, and the last leg home from a waypoint of U is at least
+  ``min_{r in U} l_r0``; each metre costs at least ``epm_min`` at the lightest reachable mass
+  (as above). So with ``c_1 <= c_2 <= ...`` these least leg energies, at most ``V`` further
+  stops fit, V the largest count with ``e + c_1 + ... + c_V + home <= budget``, and
+  ``K >= |U| - V``; with K = 0 every stop is flown and ``E >= e + c_1 + ... + c_|U| + home``;
+  the bounds are lowered by a relative 1e-9 so that rounding never cuts a plan the evaluator
+  accepts;
+- misses: a waypoint met by a completion is visited, so at most V are met; and the met ones,
+  in visiting order, form a one-machine schedule with deadlines d_q and job lengths
+  ``p_q = min(l_jq / v_top, min_r (s_r + l_rq / v_top))`` (the least time between the
+  previous arrival, or the label's time t, and the arrival at q: triangle inequality, no
+  speed above the top level), starting at t; a waypoint whose direct flight from j at the top
+  speed is already late is never met. Moore and Hodgson's rule gives the most jobs such a
+  schedule can meet, so ``M >= m + |U| - min(V, that)``;
+- a candidate is dropped when no objective with M, K and E above these bounds is strictly
+  better than the best: M above the best's misses, or equal and K above the best's skips, or
+  both equal and E at least the best's energy less the tie slack.
+
+Every bound grows with m, t and e, so a label dominated by a dropped one is dropped too; the
+dropped labels' completions (including flying home at once) never replace the best, so every
+label the layered kernel's best plan is traced through is kept, the best plan is replaced at
+the same moments and the returned plan is the same bit for bit (the kernels store different
+numbers of labels). Every rule of the layered kernel is among these (the miss bound is at
+least its unreachable-waypoint count; with no skip in the best, its energy rule is the K = 0
+case), so it keeps no label the layered kernel drops.
 
 With a start state (:class:`uavplan.problem.Start`: a position X other than the depot D, a
 start time, parcels carried, energy left) the same recurrence is exact, with the kernel
@@ -67,13 +107,20 @@ import time
 
 from uavplan.problem import Problem
 from uavplan.schedule import Plan
-from uavplan.solvers import anneal
+from uavplan.solvers import anneal, greedy
 from uavplan.solvers._exact_kernels import exact_bounded_kernel
 from uavplan.solvers._kernels import exact_kernel
 from uavplan.solvers.base import LABEL_LIMIT, OPTIMAL, TIME_LIMIT, arrays, plan_from_levels
 
 name = "exact"
 MAX_N = 20
+MAX_N_BOUNDED = 40
+"""Largest n the ``bounded`` kernel takes when called directly (its sets are 64-bit
+bitmasks); :func:`supports`, which ``auto`` and the registry ask, stays at :data:`MAX_N`."""
+GREEDY_INCUMBENT_MAX_N = 15
+"""Up to this n the default incumbent is the greedy plan (well under a millisecond), past it
+annealing's (``anneal_iterations``): at n <= 15 the DP proves the optimum faster than
+annealing improves its bound, at n = 20 annealing's bound pays for itself."""
 MAX_LABELS = 1 << 23
 """Default cap on the labels stored (8.4 million), which bounds the memory (see above)."""
 STATUS = {0: OPTIMAL, 1: OPTIMAL, 2: TIME_LIMIT, 3: LABEL_LIMIT}
@@ -108,22 +155,26 @@ def solve(
 ) -> Plan:
     """Proven optimum over the speed levels, or the best found when a limit stops it.
 
-    ``incumbent`` (a feasible plan) bounds the search; by default annealing provides one.
+    ``incumbent`` (a feasible plan) bounds the search; by default the greedy plan up to
+    :data:`GREEDY_INCUMBENT_MAX_N` waypoints, annealing's above. ``kernel`` picks the DP's
+    kernel (:data:`KERNELS`; both return the same plan).
     """
-    if not supports(problem):
-        raise ValueError(f"exact: supports n <= {MAX_N} waypoints, got {problem.n}")
     if kernel not in KERNELS:
         raise ValueError(f"kernel: unknown {kernel!r} (known: {', '.join(KERNELS)})")
+    top = MAX_N if kernel == "layered" else MAX_N_BOUNDED
+    if problem.n > top:
+        raise ValueError(f"exact: supports n <= {top} waypoints, got {problem.n}")
     if not 1 <= max_labels < 2**31 - 1:
         raise ValueError(f"max_labels: must be in [1, 2^31 - 1), got {max_labels}")
     t0 = time.perf_counter()
-    inc = (
-        incumbent
-        if incumbent is not None
-        else anneal.solve(
+    if incumbent is not None:
+        inc = incumbent
+    elif problem.n <= GREEDY_INCUMBENT_MAX_N:
+        inc = greedy.solve(problem, time_limit_s=time_limit_s / 4)
+    else:
+        inc = anneal.solve(
             problem, seed=seed, iterations=anneal_iterations, time_limit_s=time_limit_s / 4
         )
-    )
     a = arrays(problem)
     remaining = max(time_limit_s - (time.perf_counter() - t0), 1e-3)
     status, order, nv, lvl, m, s, e, stored, created = KERNELS[kernel](
@@ -140,6 +191,13 @@ def solve(
         "kernel": kernel,
     }
     proven = status in (0, 1)
+    if status == 1 and incumbent is None and problem.n <= GREEDY_INCUMBENT_MAX_N:
+        # greedy's plan is optimal; return annealing's, as with annealing's incumbent (the
+        # two differ at most by an energy within the tie slack)
+        inc = anneal.solve(
+            problem, seed=seed, iterations=anneal_iterations, time_limit_s=time_limit_s / 4
+        )
+        stats["incumbent"] = inc.method
     if status == 1 or (
         status in (2, 3) and m == inc.missed and s == len(inc.skipped) and e >= inc.energy_wh
     ):

@@ -1,7 +1,6 @@
 """What both baselines share: the constant-speed, full-load approximation a routing library
 is told, and the judging of its visiting order by our speed optimizer and evaluator."""
 
-
 from __future__ import annotations
 
 from collections.abc import Sequence
@@ -83,4 +82,3 @@ def plan_for_order(
         dropped += 1
     all_stats = {**stats, "truncated": dropped}
     return plan.with_meta(method, False, all_stats)
-
