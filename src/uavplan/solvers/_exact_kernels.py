@@ -62,6 +62,44 @@ else:  # pragma: no cover - depends on the environment
         return {}
 
 
+Fixed = tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64], float, int, bool, float]
+"""Per problem: :func:`static_bounds`' three arrays, the top speed (m/s), the bitmask of the
+deliveries, whether there are pickups, and the least energy per metre with every parcel
+dropped (J/m)."""
+Prev = tuple[
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.int8],
+    int,
+    NDArray[np.int64],
+    NDArray[np.int64],
+    NDArray[np.int64],
+    NDArray[np.int64],
+    NDArray[np.int64],
+    NDArray[np.float64],
+]
+"""A finished layer: its labels' times (s), energies (Wh) and misses, the trail entry of its
+first label, per state (by set, then last waypoint) the last waypoint, first label and
+label count, and per visited set its bitmask, first state (one more entry closes the last
+set) and carried mass (kg)."""
+Layer = tuple[
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.int8],
+    int,
+    NDArray[np.int64],
+    NDArray[np.int64],
+    NDArray[np.int64],
+    NDArray[np.int64],
+    NDArray[np.float64],
+    int,
+]
+"""A layer as it is built: label columns and first trail entry as in :data:`Prev`, then per
+state in creation order its last waypoint, first label, label count, visited set and carried
+mass, and the number of states."""
+Trail = tuple[NDArray[np.int32], NDArray[np.int8], NDArray[np.int8]]
+"""Per label stored: the parent's trail entry, the leg's speed level and the waypoint."""
+
 SMALL = 48
 """Candidate counts up to which the Pareto filter sorts in place (insertion sort)."""
 
@@ -288,9 +326,7 @@ def bounded_candidates(
     node: int,
     dist: NDArray[np.float64],
     dl: NDArray[np.float64],
-    fixed: tuple[
-        NDArray[np.float64], NDArray[np.float64], NDArray[np.int64], float, int, bool, float
-    ],
+    fixed: Fixed,
     lb_epm: float,
     lbhome: float,
     budget: float,
@@ -495,6 +531,71 @@ def close_labels(
 
 
 @jit
+def cached_tables(
+    seen: dict[int, int],
+    tab: NDArray[np.float64],
+    s: int,
+    kind: int,
+    p: NDArray[np.float64],
+    pay: NDArray[np.float64],
+    levels: NDArray[np.float64],
+    mtom: float,
+    m0: float,
+    fixed: Fixed,
+    acc: NDArray[np.float64],
+    row: NDArray[np.float64],
+) -> tuple[float, float, float, float]:
+    """:func:`set_tables` of the visited set ``s``, computed once per layer: ``seen`` maps
+    the sets met so far to their row of ``tab``."""
+    if s in seen:
+        slot = seen[s]
+    else:
+        slot = len(seen)
+        seen[s] = slot
+        _, _, _, _, drops, have_pickups, lb_epm_all = fixed
+        tab[slot, 0], tab[slot, 1], tab[slot, 2], tab[slot, 3] = set_tables(
+            kind, p, pay, levels, mtom, m0, s, drops, have_pickups, lb_epm_all, acc, row
+        )
+    return tab[slot, 0], tab[slot, 1], tab[slot, 2], tab[slot, 3]
+
+
+@jit
+def survivors(
+    cand: NDArray[np.float64],
+    nc: int,
+    left: int,
+    s: int,
+    node: int,
+    dist: NDArray[np.float64],
+    dl: NDArray[np.float64],
+    fixed: Fixed,
+    lb_epm: float,
+    lbhome: float,
+    budget: float,
+    scratch: NDArray[np.float64],
+    best: tuple[int, int, float],
+    small_keep: NDArray[np.int64],
+    small_e: NDArray[np.float64],
+) -> NDArray[np.int64]:
+    """The rows of ``cand[:nc]`` (labels at state (``s``, ``node``), ``left`` waypoints
+    unvisited) to store: those that may still beat ``best`` and are Pareto-optimal."""
+    best_m, best_s, best_e = best
+    n = dist.shape[0] - 1
+    worst = 0
+    for c in range(nc):
+        worst = max(worst, int(cand[c, M]))
+    w = nc
+    if worst + left >= best_m:  # some candidate may need its bounds
+        w = bounded_candidates(
+            cand, nc, s, node, dist, dl, fixed, lb_epm, lbhome, budget, scratch,
+            best_m, best_s, best_e,
+        )  # fmt: skip
+    if w <= SMALL:
+        return small_keep[: pareto_small(cand, w, n, small_keep, small_e)]
+    return pareto_keep(cand, w, n)
+
+
+@jit
 def grow_layer(
     kind: int,
     p: NDArray[np.float64],
@@ -507,22 +608,9 @@ def grow_layer(
     m0: float,
     budget: float,
     k: int,
-    fixed: tuple[
-        NDArray[np.float64], NDArray[np.float64], NDArray[np.int64], float, int, bool, float
-    ],
-    prev: tuple[
-        NDArray[np.float64],
-        NDArray[np.float64],
-        NDArray[np.int8],
-        int,
-        NDArray[np.int64],
-        NDArray[np.int64],
-        NDArray[np.int64],
-        NDArray[np.int64],
-        NDArray[np.int64],
-        NDArray[np.float64],
-    ],
-    trail: tuple[NDArray[np.int32], NDArray[np.int8], NDArray[np.int8]],
+    fixed: Fixed,
+    prev: Prev,
+    trail: Trail,
     used: int,
     max_labels: int,
     best: tuple[int, int, float, int],
@@ -533,18 +621,7 @@ def grow_layer(
     int,
     int,
     tuple[int, int, float, int],
-    tuple[
-        NDArray[np.float64],
-        NDArray[np.float64],
-        NDArray[np.int8],
-        int,
-        NDArray[np.int64],
-        NDArray[np.int64],
-        NDArray[np.int64],
-        NDArray[np.int64],
-        NDArray[np.float64],
-        int,
-    ],
+    Layer,
 ]:
     """Build layer ``k`` (visited sets of size ``k``) from the states of layer ``k - 1``
     (``prev``): every set extends its labels to every waypoint it has not visited, the
@@ -554,7 +631,6 @@ def grow_layer(
     best (misses, skipped, energy, trail entry); the new layer: pool columns, trail entry of
     its first row, and per state (in creation order) last waypoint, first pool row, label
     count, visited set and carried mass, and the number of states)."""
-    _, _, _, _, drops, have_pickups, lb_epm_all = fixed
     prev_t, prev_e, prev_m, prev_base, st_last, st_start, st_cnt, g_set, g_first, g_mass = prev
     par, tlvl, tnode = trail
     best_m, best_s, best_e, best_label = best
@@ -607,15 +683,9 @@ def grow_layer(
                 continue
             s = sp | (1 << j)
             node = j + 1
-            if s in seen:
-                slot = seen[s]
-            else:  # the set's tables, once per layer
-                slot = len(seen)
-                seen[s] = slot
-                tab[slot, 0], tab[slot, 1], tab[slot, 2], tab[slot, 3] = set_tables(
-                    kind, p, pay, levels, mtom, m0, s, drops, have_pickups, lb_epm_all, acc, row_s
-                )
-            mass_s, ret_p, ret_v, lb_epm = tab[slot, 0], tab[slot, 1], tab[slot, 2], tab[slot, 3]
+            mass_s, ret_p, ret_v, lb_epm = cached_tables(
+                seen, tab, s, kind, p, pay, levels, mtom, m0, fixed, acc, row_s
+            )
             lbhome = dist[node, 0] * lb_epm / 3600.0
             nc = extend_group(
                 prev_t, prev_e, prev_m, st_last, st_start, st_cnt, x0, x1, row, levels,
@@ -625,22 +695,12 @@ def grow_layer(
             work += nc
             if nc == 0:
                 continue
-            worst = 0
-            for c in range(nc):
-                worst = max(worst, int(cand[c, M]))
-            if worst + n - k >= best_m:  # some candidate may need its bounds
-                w = bounded_candidates(
-                    cand, nc, s, node, dist, dl, fixed, lb_epm, lbhome, budget, scratch,
-                    best_m, best_s, best_e,
-                )  # fmt: skip
-            else:
-                w = nc
-            if w == 0:
+            keep = survivors(
+                cand, nc, n - k, s, node, dist, dl, fixed, lb_epm, lbhome, budget, scratch,
+                (best_m, best_s, best_e), small_keep, small_e,
+            )  # fmt: skip
+            if keep.size == 0:
                 continue
-            if w <= SMALL:
-                keep = small_keep[: pareto_small(cand, w, n, small_keep, small_e)]
-            else:
-                keep = pareto_keep(cand, w, n)
             if used + keep.size > max_labels:
                 status = 3
                 break
@@ -745,7 +805,7 @@ def finish(
     levels: NDArray[np.float64],
     mtom: float,
     m0: float,
-    trail: tuple[NDArray[np.int32], NDArray[np.int8], NDArray[np.int8]],
+    trail: Trail,
     best: tuple[int, int, float, int],
     status: int,
     used: int,
