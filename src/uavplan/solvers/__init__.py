@@ -159,7 +159,7 @@ def kernels_compiled(method: str = "auto", n: int = 0) -> bool:
         "greedy": ("greedy_kernel",),
         "anneal": ("greedy_kernel", "anneal_kernel", "speeds_kernel"),
         "brute": ("brute_kernel",),
-        "exact": ("exact_kernel",),
+        "exact": ("greedy_kernel", "anneal_kernel", "speeds_kernel", "exact_kernel"),
         "ils": ("greedy_kernel", "ils_kernel", "speeds_kernel"),
     }
     if method == "auto":
