@@ -11,6 +11,7 @@ from uavplan.bench.generate import random_instance
 from uavplan.problem import Problem, problem_from_dict
 from uavplan.schedule import Plan
 from uavplan.solvers import anneal, exact, ils
+from uavplan.tolerances import ENERGY_TIE_WH
 
 
 def fingerprint(plan: Plan) -> tuple[object, ...]:
@@ -62,7 +63,11 @@ def test_bounded_never_worse_than_the_heuristics(problem: Problem) -> None:
     assert plan.optimal
     assert fingerprint(plan) == fingerprint(layered)
     for other in (anneal.solve(problem, seed=2), ils.solve(problem, seed=2)):
-        assert plan.objective <= other.objective
+        # no heuristic plan is strictly better (energies within the tie slack are equal)
+        m, s, e = plan.objective
+        assert (m, s) <= other.objective[:2]
+        if (m, s) == other.objective[:2]:
+            assert e <= other.energy_wh + ENERGY_TIE_WH
 
 
 def test_unknown_kernel_is_refused() -> None:
