@@ -3,6 +3,11 @@ than the heuristics."""
 
 from __future__ import annotations
 
+import json
+import os
+import subprocess
+import sys
+
 import pytest
 from hypothesis import given, settings
 
@@ -74,3 +79,30 @@ def test_unknown_kernel_is_refused() -> None:
     problem = problem_from_dict(random_instance(4, 1))
     with pytest.raises(ValueError, match="kernel"):
         exact.solve(problem, kernel="nope")
+
+
+PURE = """
+import json, sys
+from uavplan.bench.generate import random_instance
+from uavplan.problem import problem_from_dict
+from uavplan.solvers import exact
+from uavplan._jit import HAVE_NUMBA
+p = problem_from_dict(random_instance(7, 5))
+out = [HAVE_NUMBA]
+for kernel in ("layered", "bounded"):
+    plan = exact.solve(p, kernel=kernel, time_limit_s=120)
+    out.append([list(plan.order), list(plan.speeds_ms), plan.energy_wh, plan.optimal])
+print(json.dumps(out))
+"""
+
+
+def test_bounded_kernel_runs_as_pure_python() -> None:
+    env = dict(os.environ, UAVPLAN_PURE_PYTHON="1")
+    res = subprocess.run(
+        [sys.executable, "-c", PURE], capture_output=True, text=True, env=env, timeout=600,
+        check=True,
+    )  # fmt: skip
+    numba, layered, bounded = json.loads(res.stdout)
+    assert numba is False
+    assert bounded == layered
+    assert layered[3] is True

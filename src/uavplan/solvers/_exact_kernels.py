@@ -190,10 +190,16 @@ def state_bounds(
         cum_wh[nu + 1] = into_m[q + 1] * lb_epm / 3600.0 * (1.0 - BOUND_SLACK)
         home_m = min(home_m, dist[q + 1, 0])
         nu += 1
+    for a in range(2, nu + 1):  # sort the leg energies (insertion sort, in place)
+        x = cum_wh[a]
+        b = a - 1
+        while b >= 1 and cum_wh[b] > x:
+            cum_wh[b + 1] = cum_wh[b]
+            b -= 1
+        cum_wh[b + 1] = x
     cum_wh[0] = 0.0
-    tail = np.sort(cum_wh[1 : nu + 1])
     for a in range(nu):
-        cum_wh[a + 1] = cum_wh[a] + tail[a]
+        cum_wh[a + 1] = cum_wh[a] + cum_wh[a + 1]
     return nu, home_m * lb_epm / 3600.0 * (1.0 - BOUND_SLACK)
 
 
