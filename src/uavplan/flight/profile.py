@@ -63,6 +63,8 @@ def move_time_s(distance_m: float, speed_ms: float, accel_ms2: float, jerk_ms3: 
     if distance_m <= 0.0:
         return 0.0
     vp = peak_speed_ms(distance_m, speed_ms, accel_ms2, jerk_ms3)
+    if vp <= 0.0:  # a distance so small that its peak speed underflows to zero
+        return 0.0
     t_ramp = ramp_time_s(vp, accel_ms2, jerk_ms3)
     cruise = max(distance_m - 2.0 * ramp_distance_m(vp, accel_ms2, jerk_ms3), 0.0)
     return 2.0 * t_ramp + cruise / vp
