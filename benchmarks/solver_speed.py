@@ -20,7 +20,7 @@ import time
 
 import uavplan
 from uavplan.bench.generate import random_instance
-from uavplan.bench.run import OURS, RunConfig, run_instance
+from uavplan.bench.run import SOLVER_METHODS, RunConfig, run_instance
 from uavplan.problem import problem_from_dict
 from uavplan.solvers import exact
 
@@ -47,8 +47,8 @@ def main() -> None:
     print(f"{'n':>3} {'method':>7} {'median ms':>10} {'max ms':>9} {'missed':>7} {'proven':>7}")
     for n in (int(s) for s in args.sizes.split(",")):
         docs = [random_instance(n, FIRST_SEED + s) for s in range(args.instances)]
-        rows = [row for d in docs for row in run_instance(json.dumps(d), OURS, config)]
-        for method in OURS:
+        rows = [row for d in docs for row in run_instance(json.dumps(d), SOLVER_METHODS, config)]
+        for method in SOLVER_METHODS:
             mine = [r for r in rows if r["method"] == method]
             if not mine:  # exact past its size limit
                 continue

@@ -31,13 +31,14 @@ from uavplan.errors import ProblemError
 from uavplan.jsonio import parse_json, read_json
 from uavplan.problem import Problem, problem_from_dict
 from uavplan.schedule import Plan
+from uavplan.solvers import SOLVERS
 
-OURS: tuple[str, ...] = ("greedy", "anneal", "ils", "exact")
-METHODS: tuple[str, ...] = (*OURS, *BASELINES)
+SOLVER_METHODS: tuple[str, ...] = tuple(m for m, s in SOLVERS.items() if not s.reference)
+"""Our solvers the runner runs: every one of the registry but the reference (brute)."""
+METHODS: tuple[str, ...] = (*SOLVER_METHODS, *BASELINES)
 """Methods the runner knows, in the order rows are written: ours, then the baselines."""
 REPEAT_ABOVE_MS = 200.0
 """A method whose first run takes longer than this (ms) is not repeated."""
-EXACT_MAX_N = 20
 BASELINE_STATS = ("own_feasible", "own_missed", "truncated", "model_feasible", "model_late")
 """Baseline statistics kept in a row: their own constant-speed plan judged by our
 evaluator, waypoints dropped to fit the budget, the routing model's own verdicts."""
@@ -130,7 +131,7 @@ _WARM: set[str] = set()
 
 
 def _solver(method: str) -> Callable[..., Plan]:
-    if method in OURS:
+    if method in SOLVER_METHODS:
         from uavplan.solvers import solve
 
         def ours(problem: Problem, time_limit_s: float, seed: int, iterations: int) -> Plan:
@@ -147,8 +148,9 @@ def _solver(method: str) -> Callable[..., Plan]:
 
 
 def supports(method: str, problem: Problem) -> bool:
-    """Whether ``method`` runs on ``problem`` (exact: n <= 20)."""
-    return not (method == "exact" and problem.n > EXACT_MAX_N)
+    """Whether ``method`` runs on ``problem``: the solver registry's answer for our solvers
+    (exact: n <= 20); the baselines take any size."""
+    return method not in SOLVERS or SOLVERS[method].supports(problem)
 
 
 def warm_up(methods: Iterable[str]) -> None:
@@ -410,7 +412,7 @@ def load_problems(doc: dict[str, Any], suite: str | None = None) -> dict[str, Pr
 __all__ = [
     "COLUMNS",
     "METHODS",
-    "OURS",
+    "SOLVER_METHODS",
     "RunConfig",
     "check_rows",
     "describe",

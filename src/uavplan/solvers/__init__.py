@@ -24,7 +24,6 @@ import inspect
 import time
 from collections.abc import Callable, Mapping
 from numbers import Integral, Real
-from types import ModuleType
 from typing import Any
 
 from uavplan.errors import OptionError, SolverError
@@ -32,11 +31,14 @@ from uavplan.jsonio import as_finite
 from uavplan.problem import Problem
 from uavplan.schedule import Plan
 from uavplan.solvers import anneal, brute, exact, greedy, ils
+from uavplan.solvers.base import Solver, labelled
 from uavplan.solvers.speeds import best_speeds
 
-SOLVERS: dict[str, ModuleType] = {m.name: m for m in (greedy, anneal, ils, brute, exact)}
-"""The registry: name -> module with ``solve(problem, *, time_limit_s, seed, ...)`` and
-``supports(problem)``."""
+_MODULES: tuple[Solver, ...] = (greedy, anneal, ils, brute, exact)
+SOLVERS: dict[str, Solver] = {m.name: m for m in _MODULES}
+"""The registry: name -> solver module (:class:`uavplan.solvers.base.Solver`: ``name``,
+``guarantee``, ``reference``, ``supports(problem)``, ``solve(problem, *, time_limit_s, seed,
+...)``)."""
 
 METHODS: tuple[str, ...] = ("auto", *SOLVERS)
 
@@ -114,7 +116,7 @@ def _auto(problem: Problem, *, time_limit_s: float, seed: int, **options: Any) -
         stats["status"] = status
     stats["wall_ms"] = (time.perf_counter() - t0) * 1e3
     stats["auto_chose"] = plan.method
-    return plan.with_meta(f"auto/{plan.method}", plan.optimal, stats)
+    return labelled(plan, f"auto/{plan.method}", optimal=plan.optimal, stats=stats)
 
 
 def solve(
@@ -153,7 +155,7 @@ def kernels_compiled(method: str = "auto", n: int = 0) -> bool:
     cached on disk (always true without numba), so that a first run can say it is about to
     compile them."""
     from uavplan._jit import cache_is_cold
-    from uavplan.solvers import _kernels, _search_kernels
+    from uavplan.solvers import _kernels
 
     names = {
         "greedy": ("greedy_kernel",),
@@ -166,11 +168,7 @@ def kernels_compiled(method: str = "auto", n: int = 0) -> bool:
         chosen = ("anneal", "exact") if n <= exact.MAX_N else ("ils",)
     else:
         chosen = (method,)
-    funcs = [
-        getattr(_search_kernels if k == "ils_kernel" else _kernels, k)
-        for m in chosen
-        for k in names.get(m, ())
-    ]
+    funcs = [getattr(_kernels, k) for m in chosen for k in names.get(m, ())]
     return not cache_is_cold(*funcs)
 
 
@@ -180,6 +178,7 @@ __all__ = [
     "MAX_TIME_LIMIT_S",
     "METHODS",
     "SOLVERS",
+    "Solver",
     "SolverError",
     "best_speeds",
     "check_arguments",

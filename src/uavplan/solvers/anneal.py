@@ -15,19 +15,32 @@ less a margin for judging the result; a run the limit cut says ``status: time_li
 from __future__ import annotations
 
 import time
+from typing import TypedDict
 
 import numpy as np
 
 from uavplan.problem import Problem
 from uavplan.schedule import Plan
 from uavplan.solvers import greedy
-from uavplan.solvers._kernels import anneal_kernel
-from uavplan.solvers.base import arrays, plan_from_levels, status_of
+from uavplan.solvers._kernels.anneal import anneal_kernel
+from uavplan.solvers.base import Guarantee, arrays, labelled, plan_from_levels, status_of
 from uavplan.solvers.speeds import best_speeds_within
 
 name = "anneal"
+guarantee: Guarantee = "heuristic"
+reference = False
 FINISH_FRACTION = 0.1
 """Share of the time left after seeding that is kept for polishing and judging the result."""
+
+
+class AnnealStats(TypedDict):
+    """``plan.stats`` of anneal: status, iterations run and accepted, seed, wall time (ms)."""
+
+    status: str
+    iterations: int
+    accepted: int
+    seed: int
+    wall_ms: float
 
 
 def supports(problem: Problem) -> bool:
@@ -68,11 +81,12 @@ def solve(
         *a.args(), a.budget, perm0, len(visited), lvl0, iterations, t_start, t_end, seed, remaining
     )
     cut = int(iters) < iterations or start.stats.get("status") == "time_limit"
-    stats: dict[str, object] = {
+    stats: AnnealStats = {
         "status": status_of(cut=cut),
         "iterations": int(iters),
         "accepted": int(accepted),
         "seed": seed,
+        "wall_ms": 0.0,
     }
     if np.isfinite(e):
         plan = plan_from_levels(
@@ -97,4 +111,4 @@ def solve(
     else:
         plan = start
     stats["wall_ms"] = (time.perf_counter() - t0) * 1e3
-    return plan.with_meta(name, False, stats)
+    return labelled(plan, name, optimal=False, stats=stats)

@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Any, Protocol
+from collections.abc import Mapping
+from dataclasses import dataclass, replace
+from typing import Literal, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -115,7 +116,7 @@ def plan_from_levels(
     *,
     method: str,
     optimal: bool,
-    stats: dict[str, Any],
+    stats: Mapping[str, object],
     claimed: tuple[int, int, float] | None,
 ) -> Plan:
     """Evaluate a kernel's result and check the kernel's own figures against the evaluator.
@@ -129,7 +130,7 @@ def plan_from_levels(
     """
     visit = [int(i) for i in order[:nv]]
     speeds = [float(a.levels[int(k)]) for k in lvl[: nv + 1]]
-    plan = evaluate(problem, visit, speeds, method=method, optimal=optimal, stats=stats)
+    plan = evaluate(problem, visit, speeds, method=method, optimal=optimal, stats=dict(stats))
     if not plan.feasible:
         raise SolverError(f"{method}: returned an infeasible plan ({'; '.join(plan.violations)})")
     if claimed is not None:
@@ -146,15 +147,40 @@ def plan_from_levels(
     return plan
 
 
+Guarantee = Literal["optimal", "heuristic"]
+"""What a solver promises of its plan: a proven optimum over the speed levels (when its limits
+do not cut it), or a good plan without proof."""
+
+
 class Solver(Protocol):
-    """A solver: ``solve(problem, time_limit_s=..., seed=...) -> Plan``."""
+    """A solver module of the :data:`uavplan.solvers.SOLVERS` registry.
+
+    ``solve`` may take more keyword options (``iterations`` for anneal, ``evaluations`` for
+    ils, ...); :func:`uavplan.solvers.solve` checks them against its signature.
+    """
 
     name: str
+    """The method's name, as the command line and the plan JSON spell it."""
+    guarantee: Guarantee
+    """What the plan is worth: proven optimal, or heuristic."""
+    reference: bool
+    """A slow cross-check of the others (the test oracle), which the bench does not run."""
 
     def supports(self, problem: Problem) -> bool:
         """Whether the solver can handle the problem within reason (size limits)."""
         ...
 
-    def __call__(self, problem: Problem, *, time_limit_s: float, seed: int, **options: Any) -> Plan:
-        """Solve and return an evaluated, feasible plan."""
+    def solve(self, problem: Problem, *, time_limit_s: float = ..., seed: int = ...) -> Plan:
+        """Solve within ``time_limit_s`` (s) and return an evaluated, feasible plan."""
         ...
+
+
+def labelled(plan: Plan, method: str, *, optimal: bool, stats: Mapping[str, object]) -> Plan:
+    """``plan`` labelled with the method that found it, its proof and its statistics (never
+    ``optimal`` under flight timing, which no solver optimises yet)."""
+    return replace(
+        plan,
+        method=method,
+        optimal=optimal and plan.problem.timing == "cruise",
+        stats=dict(stats),
+    )

@@ -9,14 +9,27 @@ exact solver is tested against.
 from __future__ import annotations
 
 import time
+from typing import TypedDict
 
 from uavplan.problem import Problem
 from uavplan.schedule import Plan
-from uavplan.solvers._kernels import brute_kernel
-from uavplan.solvers.base import arrays, plan_from_levels, status_of
+from uavplan.solvers._kernels.brute import brute_kernel
+from uavplan.solvers.base import Guarantee, arrays, plan_from_levels, status_of
 
 name = "brute"
+guarantee: Guarantee = "optimal"
+reference = True
 MAX_N = 9
+
+
+class BruteStats(TypedDict):
+    """``plan.stats`` of brute: status, wall time (ms), sequences closed, whether every
+    sequence was tried."""
+
+    status: str
+    wall_ms: float
+    sequences: int
+    completed: bool
 
 
 def supports(problem: Problem) -> bool:
@@ -33,7 +46,7 @@ def solve(problem: Problem, *, time_limit_s: float = 60.0, seed: int = 0) -> Pla
     remaining = max(time_limit_s - (time.perf_counter() - t0), 1e-3)
     done, order, nv, lvl, m, s, e, closed = brute_kernel(*a.args(), a.budget, remaining)
     wall = (time.perf_counter() - t0) * 1e3
-    stats = {
+    stats: BruteStats = {
         "status": "optimal" if done else status_of(cut=True),
         "wall_ms": wall,
         "sequences": int(closed),

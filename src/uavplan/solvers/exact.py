@@ -64,26 +64,61 @@ start mass and budget are the start's. Each pruning argument still holds:
 from __future__ import annotations
 
 import time
+from typing import TypedDict
 
 from uavplan.problem import Problem
 from uavplan.schedule import Plan
 from uavplan.solvers import anneal
-from uavplan.solvers._kernels import exact_kernel
-from uavplan.solvers.base import LABEL_LIMIT, OPTIMAL, TIME_LIMIT, arrays, plan_from_levels
+from uavplan.solvers._kernels.exact import (
+    IMPROVED,
+    INCUMBENT_OPTIMAL,
+    STOPPED_BY_LABELS,
+    STOPPED_BY_TIME,
+    exact_kernel,
+)
+from uavplan.solvers.base import (
+    LABEL_LIMIT,
+    OPTIMAL,
+    TIME_LIMIT,
+    Guarantee,
+    arrays,
+    labelled,
+    plan_from_levels,
+)
 
 name = "exact"
+guarantee: Guarantee = "optimal"
+reference = False
 MAX_N = 20
 MAX_LABELS = 1 << 23
 """Default cap on the labels stored (8.4 million), which bounds the memory (see above)."""
-STATUS = {0: OPTIMAL, 1: OPTIMAL, 2: TIME_LIMIT, 3: LABEL_LIMIT}
+STATUS = {
+    IMPROVED: OPTIMAL,
+    INCUMBENT_OPTIMAL: OPTIMAL,
+    STOPPED_BY_TIME: TIME_LIMIT,
+    STOPPED_BY_LABELS: LABEL_LIMIT,
+}
 """Kernel status -> ``stats["status"]``."""
 DETAIL = {
-    0: "proven optimal",
-    1: "proven optimal (the incumbent)",
-    2: "stopped by the time limit",
-    3: "stopped by the label limit",
+    IMPROVED: "proven optimal",
+    INCUMBENT_OPTIMAL: "proven optimal (the incumbent)",
+    STOPPED_BY_TIME: "stopped by the time limit",
+    STOPPED_BY_LABELS: "stopped by the label limit",
 }
 """Kernel status -> ``stats["detail"]``."""
+
+
+class ExactStats(TypedDict):
+    """``plan.stats`` of exact: status and its detail, labels stored and created, the
+    incumbent's method and misses, wall time (ms)."""
+
+    status: str
+    detail: str
+    labels_stored: int
+    labels_created: int
+    incumbent: str
+    incumbent_missed: int
+    wall_ms: float
 
 
 def supports(problem: Problem) -> bool:
@@ -122,17 +157,21 @@ def solve(
         *a.args(), a.budget, inc.missed, len(inc.skipped), inc.energy_wh, remaining, max_labels
     )
     status = int(status)
-    stats = {
+    stats: ExactStats = {
         "status": STATUS[status],
         "detail": DETAIL[status],
         "labels_stored": int(stored),
         "labels_created": int(created),
         "incumbent": inc.method,
         "incumbent_missed": inc.missed,
+        "wall_ms": 0.0,
     }
-    proven = status in (0, 1)
-    if status == 1 or (
-        status in (2, 3) and m == inc.missed and s == len(inc.skipped) and e >= inc.energy_wh
+    proven = status in (IMPROVED, INCUMBENT_OPTIMAL)
+    if status == INCUMBENT_OPTIMAL or (
+        status in (STOPPED_BY_TIME, STOPPED_BY_LABELS)
+        and m == inc.missed
+        and s == len(inc.skipped)
+        and e >= inc.energy_wh
     ):
         plan = inc
     else:
@@ -148,4 +187,4 @@ def solve(
             claimed=(int(m), int(s), float(e)),
         )
     stats["wall_ms"] = (time.perf_counter() - t0) * 1e3
-    return plan.with_meta(name, proven, stats)
+    return labelled(plan, name, optimal=proven, stats=stats)

@@ -11,13 +11,26 @@ plan so far is returned with ``status: time_limit``.
 from __future__ import annotations
 
 import time
+from typing import TypedDict
 
 from uavplan.problem import Problem
 from uavplan.schedule import Plan
-from uavplan.solvers._kernels import greedy_kernel
-from uavplan.solvers.base import arrays, plan_from_levels, status_of
+from uavplan.solvers._kernels.greedy import greedy_kernel
+from uavplan.solvers.base import Guarantee, arrays, plan_from_levels, status_of
 
 name = "greedy"
+guarantee: Guarantee = "heuristic"
+reference = False
+
+
+class GreedyStats(TypedDict):
+    """``plan.stats`` of greedy: status, wall time (ms), the level (m/s) of the best plan and
+    how many levels were tried."""
+
+    status: str
+    wall_ms: float
+    speed_level_ms: float
+    levels_tried: int
 
 
 def supports(problem: Problem) -> bool:
@@ -33,7 +46,7 @@ def solve(problem: Problem, *, time_limit_s: float = 1.0, seed: int = 0) -> Plan
     remaining = max(time_limit_s - (time.perf_counter() - t0), 1e-3)
     order, nv, lvl, m, s, e, base, cut = greedy_kernel(*a.args(), a.budget, remaining)
     wall = (time.perf_counter() - t0) * 1e3
-    stats = {
+    stats: GreedyStats = {
         "status": status_of(cut=bool(cut)),
         "wall_ms": wall,
         "speed_level_ms": float(a.levels[base]),

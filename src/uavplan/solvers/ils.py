@@ -27,19 +27,35 @@ is a valid incumbent for :func:`uavplan.solvers.exact.solve` (``incumbent=``).
 from __future__ import annotations
 
 import time
+from typing import TypedDict
 
 import numpy as np
 
 from uavplan.problem import Problem
 from uavplan.schedule import Plan
 from uavplan.solvers import greedy
-from uavplan.solvers._search_kernels import ils_kernel
-from uavplan.solvers.base import arrays, plan_from_levels
+from uavplan.solvers._kernels.ils import ils_kernel
+from uavplan.solvers.base import Guarantee, arrays, labelled, plan_from_levels
 
 name = "ils"
+guarantee: Guarantee = "heuristic"
+reference = False
 MIN_EVALUATIONS = 20_000
 PER_N2 = 5_000
 OVER_N = 30_000_000
+
+
+class IlsStats(TypedDict):
+    """``plan.stats`` of ils: status, evaluations made and allowed, kicks, new bests found,
+    seed, wall time (ms)."""
+
+    status: str
+    evaluations: int
+    evaluation_budget: int
+    kicks: int
+    new_bests: int
+    seed: int
+    wall_ms: float
 
 
 def default_evaluations(n: int) -> int:
@@ -86,13 +102,14 @@ def solve(
     perm, nv, lvl, m, s, e, evals, kicks, bests, stopped = ils_kernel(
         *a.args(), a.budget, perm0, len(visited), lvl0, budget, seed, remaining
     )
-    stats: dict[str, object] = {
+    stats: IlsStats = {
         "status": "time_limit" if stopped else "complete",
         "evaluations": int(evals),
         "evaluation_budget": budget,
         "kicks": int(kicks),
         "new_bests": int(bests),
         "seed": seed,
+        "wall_ms": 0.0,
     }
     plan = start
     if np.isfinite(e):
@@ -110,4 +127,4 @@ def solve(
         if found.objective <= start.objective:
             plan = found
     stats["wall_ms"] = (time.perf_counter() - t0) * 1e3
-    return plan.with_meta(name, False, stats)
+    return labelled(plan, name, optimal=False, stats=stats)

@@ -16,7 +16,7 @@ import numpy as np
 
 from uavplan.problem import Problem
 from uavplan.schedule import Plan
-from uavplan.solvers._kernels import speeds_kernel
+from uavplan.solvers._kernels.speeds import speeds_kernel
 from uavplan.solvers.base import arrays, plan_from_levels, status_of
 
 name = "speeds"

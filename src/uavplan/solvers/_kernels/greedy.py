@@ -1,0 +1,158 @@
+"""Greedy kernel: nearest unvisited waypoint first, once per speed level."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from uavplan._jit import jit
+from uavplan.carried_mass import (
+    TERMS,
+    mass_add,
+    mass_after,
+    mass_begin,
+    mass_value,
+)
+from uavplan.power.kernel import power_at
+from uavplan.solvers._kernels.common import (
+    CHECK_EVERY,
+    INF,
+    better,
+    now,
+    out_of_time,
+    power_row,
+    top_level,
+)
+from uavplan.tolerances import ENERGY_TOL_WH
+
+
+@jit
+def greedy_kernel(
+    kind: int,
+    p: NDArray[np.float64],
+    dist: NDArray[np.float64],
+    pay: NDArray[np.float64],
+    dl: NDArray[np.float64],
+    sv: NDArray[np.float64],
+    levels: NDArray[np.float64],
+    mtom: float,
+    m0: float,
+    budget: float,
+    time_limit: float,
+) -> tuple[NDArray[np.int64], int, NDArray[np.int64], int, int, float, int, bool]:
+    """For each speed level L: fly to the nearest unvisited waypoint at L (or the fastest
+    level the mass allows below it) as long as the drone can still get home; skip a waypoint
+    that does not fit; fly home at the level of least energy. Keep the best of all L.
+
+    When ``time_limit`` (s) runs out, the tour being built flies home from where it is (every
+    stop so far kept a way home) and competes with the finished ones.
+
+    Returns (order, visited count, levels per leg, misses, skipped, energy Wh, best L,
+    cut by the time limit).
+    """
+    n = dist.shape[0] - 1
+    nlev = levels.size
+    row = np.empty(nlev)
+    best_order = np.zeros(n, dtype=np.int64)
+    best_lvl = np.zeros(n + 1, dtype=np.int64)
+    best_nv = 0
+    best_m = n + 1
+    best_s = n + 1
+    best_e = INF
+    best_level = 0
+    order = np.zeros(n, dtype=np.int64)
+    lvl = np.zeros(n + 1, dtype=np.int64)
+    visited = np.zeros(n + 1, dtype=np.bool_)
+    cand = np.empty(n, dtype=np.int64)
+    cd = np.empty(n)
+    acc = np.zeros(TERMS)
+    scratch = np.zeros(TERMS)
+    t0 = now()
+    work = 0
+    next_check = CHECK_EVERY
+    cut = False
+    for base in range(nlev):
+        if cut:
+            break
+        visited[:] = False
+        nm = mass_begin(acc, m0)
+        mass = mass_value(acc, nm)
+        t = 0.0
+        e = 0.0
+        miss = 0
+        nv = 0
+        cur = 0
+        while True:
+            nc = 0
+            for j in range(1, n + 1):
+                if not visited[j]:
+                    cand[nc] = j
+                    cd[nc] = dist[cur, j]
+                    nc += 1
+            if nc == 0:
+                break
+            work += nc
+            if work >= next_check:
+                next_check = work + CHECK_EVERY
+                if out_of_time(t0, time_limit):
+                    cut = True
+                    break
+            idx = np.argsort(cd[:nc], kind="mergesort")
+            chosen = -1
+            top = top_level(kind, p, mass, levels, mtom)
+            if top >= 0:
+                k = base if base <= top else top
+                v = levels[k]
+                pw = power_at(kind, p, mass, v)
+                ph = power_at(kind, p, mass, 0.0)
+                for a in range(nc):
+                    work += nlev
+                    if work >= next_check:
+                        next_check = work + CHECK_EVERY
+                        if out_of_time(t0, time_limit):
+                            cut = True
+                            break
+                    j = cand[idx[a]]
+                    length = dist[cur, j]
+                    e2 = e + pw * length / v / 3600.0
+                    if sv[j] > 0:
+                        e2 = e2 + ph * sv[j] / 3600.0
+                    m2 = mass_after(acc, nm, -pay[j], scratch)
+                    kr = power_row(kind, p, m2, levels, mtom, row, False)
+                    if kr < 0:
+                        continue
+                    back = dist[j, 0]
+                    e_home = row[kr] * back / levels[kr] / 3600.0
+                    if e2 + e_home <= budget + ENERGY_TOL_WH:
+                        chosen = j
+                        t = t + length / v
+                        if t > dl[j]:
+                            miss += 1
+                        t = t + sv[j]
+                        e = e2
+                        nm = mass_add(acc, nm, -pay[j])
+                        mass = m2
+                        order[nv] = j - 1
+                        lvl[nv] = k
+                        nv += 1
+                        visited[j] = True
+                        cur = j
+                        break
+            if chosen < 0 or cut:
+                break
+        kr = power_row(kind, p, mass, levels, mtom, row, False)
+        if kr < 0:
+            continue
+        e = e + row[kr] * dist[cur, 0] / levels[kr] / 3600.0
+        lvl[nv] = kr
+        skipped = n - nv
+        total_m = miss + skipped
+        if e <= budget + ENERGY_TOL_WH and better(total_m, skipped, e, best_m, best_s, best_e):
+            best_m = total_m
+            best_s = skipped
+            best_e = e
+            best_nv = nv
+            best_level = base
+            best_order[:] = order
+            best_lvl[:] = lvl
+    return best_order, best_nv, best_lvl, best_m, best_s, best_e, best_level, cut

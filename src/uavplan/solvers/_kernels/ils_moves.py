@@ -1,0 +1,330 @@
+"""Iterated local search, part 2: the moves and their neighbourhood scans (see
+:mod:`uavplan.solvers._kernels.ils`)."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from uavplan._jit import jit
+from uavplan.solvers._kernels.common import better
+from uavplan.solvers._kernels.ils_tables import (
+    BIG,
+    Prefix,
+    Tables,
+    cell_of,
+    jit_inline,
+    randint,
+    score,
+)
+
+
+@jit_inline
+def mv_insert(perm: NDArray[np.int64], nv: int, j: int, b: int, out: NDArray[np.int64]) -> int:
+    """Skipped ``perm[j]`` (j >= nv) flown at position ``b`` (0..nv)."""
+    x = perm[j]
+    for q in range(b):
+        out[q] = perm[q]
+    out[b] = x
+    for q in range(b, nv):
+        out[q + 1] = perm[q]
+    w = nv + 1
+    for q in range(nv, perm.size):
+        if q != j:
+            out[w] = perm[q]
+            w += 1
+    return nv + 1
+
+
+@jit_inline
+def mv_remove(perm: NDArray[np.int64], nv: int, a: int, out: NDArray[np.int64]) -> int:
+    """Visited ``perm[a]`` skipped."""
+    for q in range(a):
+        out[q] = perm[q]
+    for q in range(a + 1, nv):
+        out[q - 1] = perm[q]
+    out[nv - 1] = perm[a]
+    for q in range(nv, perm.size):
+        out[q] = perm[q]
+    return nv - 1
+
+
+@jit_inline
+def mv_relocate(
+    perm: NDArray[np.int64], nv: int, a: int, seg: int, b: int, out: NDArray[np.int64]
+) -> int:
+    """Segment ``perm[a:a + seg]`` moved to fly just before the waypoint now at position
+    ``b`` (``b = nv``: at the end); ``b`` outside ``[a, a + seg]``. Returns the first
+    changed position."""
+    out[:] = perm
+    if b < a:
+        for q in range(seg):
+            out[b + q] = perm[a + q]
+        for q in range(b, a):
+            out[q + seg] = perm[q]
+        return b
+    # b > a + seg: the waypoints a + seg .. b - 1 move forward by seg
+    w = a
+    for q in range(a + seg, b):
+        out[w] = perm[q]
+        w += 1
+    for q in range(seg):
+        out[w + q] = perm[a + q]
+    return a
+
+
+@jit_inline
+def mv_reverse(perm: NDArray[np.int64], a: int, b: int, out: NDArray[np.int64]) -> None:
+    """Positions ``a..b`` flown in reverse (2-opt)."""
+    out[:] = perm
+    for q in range(b - a + 1):
+        out[a + q] = perm[b - q]
+
+
+@jit_inline
+def mv_swap(perm: NDArray[np.int64], a: int, b: int, out: NDArray[np.int64]) -> None:
+    """Entries ``a`` and ``b`` exchanged (two visited, or a visited and a skipped one)."""
+    out[:] = perm
+    out[a] = perm[b]
+    out[b] = perm[a]
+
+
+# ---------------------------------------------------------------------------------------
+# Neighbourhoods. Each scans its moves from a random starting point, keeps the best
+# candidate that beats the key (bm misses, bs skipped, be Wh) for the first waypoint (or
+# segment) that has one, writes it to ``out`` and returns (evaluations, its visited count or
+# -1 if none, misses, energy Wh).
+
+
+@jit
+def scan_insert(
+    tb: Tables,
+    pre: Prefix,
+    perm: NDArray[np.int64],
+    nv: int,
+    nlv: NDArray[np.int64],
+    bm: int,
+    be: float,
+    cand: NDArray[np.int64],
+    out: NDArray[np.int64],
+    state: NDArray[np.int64],
+) -> tuple[int, int, int, float]:
+    """Insert a skipped waypoint at its best position."""
+    n = perm.size
+    evals = 0
+    bs = n - nv
+    got = -1
+    off = randint(state, n - nv)
+    for r in range(n - nv):
+        j = nv + (r + off) % (n - nv)
+        for b in range(nv + 1):
+            cnv = mv_insert(perm, nv, j, b, cand)
+            evals += 1
+            cm, ce = score(tb, pre, cand, cnv, nlv, b, bm)
+            if cm < BIG and better(cm, n - cnv, ce, bm, bs, be):
+                bm, bs, be, got = cm, n - cnv, ce, cnv
+                out[:] = cand
+        if got >= 0:
+            break
+    return evals, got, bm, be
+
+
+@jit
+def scan_remove(
+    tb: Tables,
+    pre: Prefix,
+    perm: NDArray[np.int64],
+    nv: int,
+    nlv: NDArray[np.int64],
+    bm: int,
+    be: float,
+    cand: NDArray[np.int64],
+    out: NDArray[np.int64],
+) -> tuple[int, int, int, float]:
+    """Skip the visited waypoint whose removal helps most (only ever when it saves a miss)."""
+    n = perm.size
+    evals = 0
+    bs = n - nv
+    got = -1
+    for a in range(nv):
+        cnv = mv_remove(perm, nv, a, cand)
+        evals += 1
+        cm, ce = score(tb, pre, cand, cnv, nlv, a, bm)
+        if cm < BIG and better(cm, n - cnv, ce, bm, bs, be):
+            bm, bs, be, got = cm, n - cnv, ce, cnv
+            out[:] = cand
+    return evals, got, bm, be
+
+
+@jit
+def scan_relocate(
+    tb: Tables,
+    pre: Prefix,
+    perm: NDArray[np.int64],
+    nv: int,
+    nlv: NDArray[np.int64],
+    bm: int,
+    be: float,
+    seg_lo: int,
+    seg_hi: int,
+    near: NDArray[np.int64],
+    posof: NDArray[np.int64],
+    cand: NDArray[np.int64],
+    out: NDArray[np.int64],
+    state: NDArray[np.int64],
+) -> tuple[int, int, int, float]:
+    """Move a segment of ``seg_lo``-``seg_hi`` waypoints just before or after one of its
+    first waypoint's near neighbours, or to the start or the end (or-opt)."""
+    n = perm.size
+    kn = near.shape[1] if n > 1 else 0
+    evals = 0
+    bs = n - nv
+    got = -1
+    off = randint(state, nv)
+    for r in range(nv):
+        a = (r + off) % nv
+        for seg in range(seg_lo, seg_hi + 1):
+            if a + seg > nv:
+                break
+            x = perm[a]
+            for qq in range(2 * kn + 2):
+                if qq < 2 * kn:
+                    w = near[x + 1, qq >> 1]
+                    if posof[w] >= nv:
+                        continue
+                    b = posof[w] + 1 - (qq & 1)  # just after w, or just before it
+                elif qq == 2 * kn:
+                    b = 0
+                else:
+                    b = nv
+                if a <= b <= a + seg:
+                    continue
+                lo = mv_relocate(perm, nv, a, seg, b, cand)
+                evals += 1
+                cm, ce = score(tb, pre, cand, nv, nlv, lo, bm)
+                if cm < BIG and better(cm, bs, ce, bm, bs, be):
+                    bm, be, got = cm, ce, nv
+                    out[:] = cand
+        if got >= 0:
+            break
+    return evals, got, bm, be
+
+
+@jit
+def scan_exchange(
+    tb: Tables,
+    pre: Prefix,
+    perm: NDArray[np.int64],
+    nv: int,
+    nlv: NDArray[np.int64],
+    bm: int,
+    be: float,
+    cand: NDArray[np.int64],
+    out: NDArray[np.int64],
+    state: NDArray[np.int64],
+) -> tuple[int, int, int, float]:
+    """Fly a skipped waypoint in the place of a visited one, which is skipped instead."""
+    n = perm.size
+    evals = 0
+    bs = n - nv
+    got = -1
+    if nv in (0, n):
+        return evals, got, bm, be
+    off = randint(state, n - nv)
+    for r in range(n - nv):
+        j = nv + (r + off) % (n - nv)
+        for a in range(nv):
+            mv_swap(perm, a, j, cand)
+            evals += 1
+            cm, ce = score(tb, pre, cand, nv, nlv, a, bm)
+            if cm < BIG and better(cm, bs, ce, bm, bs, be):
+                bm, be, got = cm, ce, nv
+                out[:] = cand
+        if got >= 0:
+            break
+    return evals, got, bm, be
+
+
+@jit
+def scan_join(
+    tb: Tables,
+    pre: Prefix,
+    perm: NDArray[np.int64],
+    nv: int,
+    nlv: NDArray[np.int64],
+    bm: int,
+    be: float,
+    reverse: bool,
+    near: NDArray[np.int64],
+    posof: NDArray[np.int64],
+    cand: NDArray[np.int64],
+    out: NDArray[np.int64],
+    state: NDArray[np.int64],
+) -> tuple[int, int, int, float]:
+    """Fly a near neighbour of the stop before position ``a`` next: by reversing the order
+    from ``a`` to it (2-opt, ``reverse``) or by swapping the two."""
+    n = perm.size
+    kn = near.shape[1] if n > 1 else 0
+    evals = 0
+    bs = n - nv
+    got = -1
+    off = randint(state, nv)
+    for r in range(nv):
+        a = (r + off) % nv
+        prev = 0 if a == 0 else perm[a - 1] + 1
+        for qq in range(kn):
+            b = posof[near[prev, qq]]
+            if b >= nv or b <= a:
+                continue
+            if reverse:
+                mv_reverse(perm, a, b, cand)
+            else:
+                mv_swap(perm, a, b, cand)
+            evals += 1
+            cm, ce = score(tb, pre, cand, nv, nlv, a, bm)
+            if cm < BIG and better(cm, bs, ce, bm, bs, be):
+                bm, be, got = cm, ce, nv
+                out[:] = cand
+        if got >= 0:
+            break
+    return evals, got, bm, be
+
+
+@jit
+def scan_speed(
+    tb: Tables,
+    pre: Prefix,
+    perm: NDArray[np.int64],
+    nv: int,
+    nlv: NDArray[np.int64],
+    bm: int,
+    be: float,
+    nd: NDArray[np.bool_],
+) -> tuple[int, bool, int, float]:
+    """Fly one leg at another level that is not dominated at its mass; the first change
+    that helps is made in ``nlv``. Returns (evaluations, changed, misses, energy Wh)."""
+    n = perm.size
+    topc = tb[7]
+    m_lo = tb[10]
+    inv_step = tb[11]
+    pmass = pre[3]
+    evals = 0
+    bs = n - nv
+    for a in range(nv):
+        node = perm[a] + 1
+        c, _ = cell_of(pmass[a], m_lo, inv_step)
+        k0 = nlv[node]
+        for k in range(topc[c] + 1):
+            if k == k0 or not nd[c, k]:
+                continue
+            nlv[node] = k
+            evals += 1
+            cm, ce = score(tb, pre, perm, nv, nlv, a, bm)
+            if cm < BIG and better(cm, bs, ce, bm, bs, be):
+                return evals, True, cm, ce
+            nlv[node] = k0
+    return evals, False, bm, be
+
+
+# ---------------------------------------------------------------------------------------
+# The search.

@@ -1,0 +1,218 @@
+"""The Pareto label pool shared by the label-setting kernels (speeds, brute, exact)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from uavplan._jit import jit
+from uavplan.solvers._kernels.common import (
+    INF,
+    power_row,
+)
+from uavplan.tolerances import ENERGY_TOL_WH
+
+M, T, E, PAR, LVL, NODE = 0, 1, 2, 3, 4, 5
+NCOL = 6
+
+
+@jit
+def new_pool(cap: int) -> NDArray[np.float64]:
+    """A label array with room for ``cap`` rows; row 0 is the start at the depot."""
+    pool = np.zeros((max(cap, 1), NCOL))
+    pool[0, PAR] = -1.0
+    pool[0, NODE] = -1.0
+    return pool
+
+
+@jit
+def grow(pool: NDArray[np.float64], used: int, need: int) -> NDArray[np.float64]:
+    """``pool`` with room for ``need`` more rows after ``used`` (grown by half when full)."""
+    cap = pool.shape[0]
+    if used + need <= cap:
+        return pool
+    while used + need > cap:
+        cap += cap // 2 + 1
+    out = np.empty((cap, pool.shape[1]))
+    out[:used] = pool[:used]
+    return out
+
+
+@jit
+def extend(
+    pool: NDArray[np.float64],
+    a0: int,
+    a1: int,
+    row: NDArray[np.float64],
+    levels: NDArray[np.float64],
+    length: float,
+    deadline: float,
+    service: float,
+    hover_w: float,
+    lb_home_wh: float,
+    budget: float,
+    cand: NDArray[np.float64],
+    nc: int,
+) -> int:
+    """Append to ``cand`` (from row ``nc``) every label ``pool[a0:a1]`` extended by one leg of
+    ``length`` m at each level with finite power ``row[k]`` (W), arriving against
+    ``deadline`` (s), hovering ``service`` s at ``hover_w`` W. Candidates whose energy plus
+    ``lb_home_wh`` exceeds the budget are dropped. ``cand`` must have room. Returns the new
+    candidate count."""
+    return extend_cols(
+        pool[:, T],
+        pool[:, E],
+        pool[:, M],
+        a0,
+        a1,
+        row,
+        levels,
+        length,
+        deadline,
+        service,
+        hover_w,
+        lb_home_wh,
+        budget,
+        cand,
+        nc,
+    )
+
+
+@jit
+def extend_cols(
+    ts: NDArray[np.float64],
+    es: NDArray[np.float64],
+    ms: NDArray[Any],
+    a0: int,
+    a1: int,
+    row: NDArray[np.float64],
+    levels: NDArray[np.float64],
+    length: float,
+    deadline: float,
+    service: float,
+    hover_w: float,
+    lb_home_wh: float,
+    budget: float,
+    cand: NDArray[np.float64],
+    nc: int,
+) -> int:
+    """:func:`extend` for labels held as columns: times ``ts`` (s), energies ``es`` (Wh) and
+    misses ``ms`` (any number type)."""
+    for a in range(a0, a1):
+        for k in range(levels.size):
+            pw = row[k]
+            if pw == INF:
+                continue
+            v = levels[k]
+            t2 = ts[a] + length / v
+            e2 = es[a] + pw * length / v / 3600.0
+            m2 = float(ms[a])
+            if t2 > deadline:
+                m2 += 1.0
+            if service > 0:
+                e2 = e2 + hover_w * service / 3600.0
+            t2 = t2 + service
+            if e2 + lb_home_wh > budget + ENERGY_TOL_WH:
+                continue
+            cand[nc, M] = m2
+            cand[nc, T] = t2
+            cand[nc, E] = e2
+            cand[nc, PAR] = a
+            cand[nc, LVL] = k
+            nc += 1
+    return nc
+
+
+@jit
+def pareto_keep(cand: NDArray[np.float64], nc: int, n_miss: int) -> NDArray[np.int64]:
+    """Rows of the non-dominated labels among ``cand[:nc]`` by (misses, time, energy)."""
+    order = np.argsort(cand[:nc, T], kind="mergesort")
+    # Within runs of equal time, order by (energy, misses) so that dominators come first.
+    i = 0
+    while i < nc:
+        j = i + 1
+        while j < nc and cand[order[j], T] == cand[order[i], T]:
+            j += 1
+        for a in range(i + 1, j):
+            x = order[a]
+            b = a - 1
+            while b >= i and (
+                cand[order[b], E] > cand[x, E]
+                or (cand[order[b], E] == cand[x, E] and cand[order[b], M] > cand[x, M])
+            ):
+                order[b + 1] = order[b]
+                b -= 1
+            order[b + 1] = x
+        i = j
+    best_e = np.full(n_miss + 2, INF)
+    keep = np.empty(nc, dtype=np.int64)
+    nk = 0
+    for a in range(nc):
+        x = order[a]
+        m = int(cand[x, M])
+        lim = INF
+        for q in range(min(m, n_miss + 1) + 1):
+            lim = min(lim, best_e[q])
+        if lim <= cand[x, E]:
+            continue
+        keep[nk] = x
+        nk += 1
+        best_e[m] = min(best_e[m], cand[x, E])
+    return keep[:nk]
+
+
+@jit
+def store(
+    pool: NDArray[np.float64],
+    used: int,
+    cand: NDArray[np.float64],
+    keep: NDArray[np.int64],
+    node: int,
+) -> tuple[NDArray[np.float64], int]:
+    """Append the candidate rows ``keep`` to the pool as labels at waypoint ``node``."""
+    pool = grow(pool, used, keep.size)
+    for x in keep:
+        for c in range(NODE):
+            pool[used, c] = cand[x, c]
+        pool[used, NODE] = node
+        used += 1
+    return pool, used
+
+
+@jit
+def trace_back(
+    pool: NDArray[np.float64], a: int, order: NDArray[np.int64], lvl: NDArray[np.int64]
+) -> int:
+    """Fill ``order`` and ``lvl`` with the waypoints and leg levels that led to label ``a``;
+    returns how many waypoints."""
+    nv = 0
+    x = a
+    while x > 0:
+        nv += 1
+        x = int(pool[x, PAR])
+    x = a
+    for d in range(nv - 1, -1, -1):
+        order[d] = int(pool[x, NODE])
+        lvl[d] = int(pool[x, LVL])
+        x = int(pool[x, PAR])
+    return nv
+
+
+@jit
+def home_bound_wh(
+    kind: int,
+    p: NDArray[np.float64],
+    mass_kg: float,
+    levels: NDArray[np.float64],
+    mtom: float,
+    length: float,
+    row: NDArray[np.float64],
+) -> tuple[float, int]:
+    """Least energy (Wh) to fly ``length`` m at ``mass_kg`` over the allowed levels, and
+    that level (inf and -1 if none is allowed)."""
+    kr = power_row(kind, p, mass_kg, levels, mtom, row, False)
+    if kr < 0:
+        return INF, -1
+    return row[kr] * length / levels[kr] / 3600.0, kr
