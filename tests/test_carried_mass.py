@@ -126,13 +126,13 @@ def test_kernel_energies_equal_the_evaluator_bit_for_bit(problem: Problem) -> No
     a = arrays(problem)
     n = problem.n
     results = [
-        greedy_kernel(*a.args(), a.budget, 0.0)[:6],
-        brute_kernel(*a.args(), a.budget, 0.0)[1:7],
-        exact_kernel(*a.args(), a.budget, n + 1, n + 1, np.inf, 0.0, 1 << 20)[1:7],
+        greedy_kernel(a, 0.0)[:6],
+        brute_kernel(a, 0.0)[1:7],
+        exact_kernel(a, n + 1, n + 1, np.inf, 0.0, 1 << 20)[1:7],
     ]
     for order, nv, lvl, _m, _s, e in results:
         if not np.isfinite(e) or nv == 0:
             continue
         visit = [int(i) for i in order[:nv]]
-        speeds = [float(a.levels[int(k)]) for k in lvl[: nv + 1]]
+        speeds = [float(a.levels_ms[int(k)]) for k in lvl[: nv + 1]]
         assert evaluate(problem, visit, speeds).energy_wh == e

@@ -23,7 +23,13 @@ from uavplan.problem import Problem
 from uavplan.schedule import Plan
 from uavplan.solvers import greedy
 from uavplan.solvers._kernels.anneal import anneal_kernel
-from uavplan.solvers.base import Guarantee, arrays, labelled, plan_from_levels, status_of
+from uavplan.solvers.base import (
+    Guarantee,
+    arrays,
+    labelled,
+    plan_from_levels,
+    status_of,
+)
 from uavplan.solvers.speeds import best_speeds_within
 
 name = "anneal"
@@ -75,10 +81,10 @@ def solve(
     perm0 = np.array(visited + rest, dtype=np.int64)
     lvl0 = np.zeros(problem.n + 1, dtype=np.int64)
     for pos, v in enumerate(start.speeds_ms):
-        lvl0[pos] = int(np.argmin(np.abs(a.levels - v)))
+        lvl0[pos] = int(np.argmin(np.abs(a.levels_ms - v)))
     remaining = max((time_limit_s - (time.perf_counter() - t0)) * (1 - FINISH_FRACTION), 1e-3)
     perm, nv, lvl, m, s, e, iters, accepted = anneal_kernel(
-        *a.args(), a.budget, perm0, len(visited), lvl0, iterations, t_start, t_end, seed, remaining
+        a, perm0, len(visited), lvl0, iterations, t_start, t_end, seed, remaining
     )
     cut = int(iters) < iterations or start.stats.get("status") == "time_limit"
     stats: AnnealStats = {

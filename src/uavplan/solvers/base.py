@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from typing import Literal, Protocol
 
 import numpy as np
@@ -12,6 +12,7 @@ from numpy.typing import NDArray
 from uavplan.errors import SolverError  # also importable from here, its former home
 from uavplan.problem import Problem
 from uavplan.schedule import Plan, evaluate
+from uavplan.solvers._kernels.common import KernelProblem
 from uavplan.tolerances import KERNEL_AGREE_REL
 
 COMPLETE = "complete"
@@ -29,87 +30,29 @@ def status_of(*, cut: bool) -> str:
     return TIME_LIMIT if cut else COMPLETE
 
 
-@dataclass(frozen=True)
-class Arrays:
-    """The problem flattened for the kernels. Node 0 is the depot, node i + 1 waypoint i.
-
-    Units: dist m, pay kg, dl s, sv s, levels m/s, masses kg, budget Wh.
-
-    A start state (:class:`uavplan.problem.Start`) needs no change to the kernels, which
-    index ``dist[from, to]`` and start at node 0 at time 0:
-
-    - ``dist`` is the problem's ``leg_distances_m``: row 0 holds the distances from the start
-      position (``dist[0, j]``, every first leg) and column 0 those to the depot
-      (``dist[j, 0]``, every return leg); ``dist[0, 0]`` is start -> depot, the plan that
-      visits nothing. Between waypoints it is the symmetric matrix of real points.
-    - ``dl`` holds the deadlines minus the start time, so that the kernels' clock (0 at the
-      start) compares as the evaluator does; a deadline already passed is negative, a certain
-      miss.
-    - ``m0`` includes the start's ``carried_kg``; ``budget`` is the start's energy minus the
-      reserve.
-    """
-
-    kind: int
-    p: NDArray[np.float64]
-    dist: NDArray[np.float64]
-    pay: NDArray[np.float64]
-    dl: NDArray[np.float64]
-    sv: NDArray[np.float64]
-    levels: NDArray[np.float64]
-    mtom: float
-    m0: float
-    budget: float
-
-    def args(
-        self,
-    ) -> tuple[
-        int,
-        NDArray[np.float64],
-        NDArray[np.float64],
-        NDArray[np.float64],
-        NDArray[np.float64],
-        NDArray[np.float64],
-        NDArray[np.float64],
-        float,
-        float,
-    ]:
-        """The leading arguments every kernel takes, in order (without the budget)."""
-        return (
-            self.kind,
-            self.p,
-            self.dist,
-            self.pay,
-            self.dl,
-            self.sv,
-            self.levels,
-            self.mtom,
-            self.m0,
-        )
-
-
-def arrays(problem: Problem) -> Arrays:
-    """Flatten a problem into :class:`Arrays`."""
+def arrays(problem: Problem) -> KernelProblem:
+    """Flatten a problem into the one :class:`KernelProblem` every kernel takes."""
     wps = problem.waypoints
     d = problem.drone
     zero = np.zeros(1)
     t0 = problem.start_time_s
-    return Arrays(
-        kind=int(d.power.kind),
-        p=np.ascontiguousarray(d.power.params, dtype=np.float64),
-        dist=np.ascontiguousarray(problem.leg_distances_m, dtype=np.float64),
-        pay=np.concatenate([zero, [w.payload_kg for w in wps]]).astype(np.float64),
-        dl=np.concatenate([zero, [w.deadline_s - t0 for w in wps]]).astype(np.float64),
-        sv=np.concatenate([zero, [w.service_s for w in wps]]).astype(np.float64),
-        levels=np.ascontiguousarray(d.speed_levels_ms, dtype=np.float64),
-        mtom=float(d.max_takeoff_mass_kg),
-        m0=float(problem.takeoff_mass_kg),
-        budget=float(problem.energy_budget_wh),
+    return KernelProblem(
+        power_kind=int(d.power.kind),
+        power_params=np.ascontiguousarray(d.power.params, dtype=np.float64),
+        dist_m=np.ascontiguousarray(problem.leg_distances_m, dtype=np.float64),
+        payload_kg=np.concatenate([zero, [w.payload_kg for w in wps]]).astype(np.float64),
+        deadline_s=np.concatenate([zero, [w.deadline_s - t0 for w in wps]]).astype(np.float64),
+        service_s=np.concatenate([zero, [w.service_s for w in wps]]).astype(np.float64),
+        levels_ms=np.ascontiguousarray(d.speed_levels_ms, dtype=np.float64),
+        max_takeoff_kg=float(d.max_takeoff_mass_kg),
+        takeoff_kg=float(problem.takeoff_mass_kg),
+        budget_wh=float(problem.energy_budget_wh),
     )
 
 
 def plan_from_levels(
     problem: Problem,
-    a: Arrays,
+    a: KernelProblem,
     order: NDArray[np.int64],
     nv: int,
     lvl: NDArray[np.int64],
@@ -129,7 +72,7 @@ def plan_from_levels(
     passed).
     """
     visit = [int(i) for i in order[:nv]]
-    speeds = [float(a.levels[int(k)]) for k in lvl[: nv + 1]]
+    speeds = [float(a.levels_ms[int(k)]) for k in lvl[: nv + 1]]
     plan = evaluate(problem, visit, speeds, method=method, optimal=optimal, stats=dict(stats))
     if not plan.feasible:
         raise SolverError(f"{method}: returned an infeasible plan ({'; '.join(plan.violations)})")

@@ -44,7 +44,7 @@ def solve(problem: Problem, *, time_limit_s: float = 60.0, seed: int = 0) -> Pla
     t0 = time.perf_counter()
     a = arrays(problem)
     remaining = max(time_limit_s - (time.perf_counter() - t0), 1e-3)
-    done, order, nv, lvl, m, s, e, closed = brute_kernel(*a.args(), a.budget, remaining)
+    done, order, nv, lvl, m, s, e, closed = brute_kernel(a, remaining)
     wall = (time.perf_counter() - t0) * 1e3
     stats: BruteStats = {
         "status": "optimal" if done else status_of(cut=True),

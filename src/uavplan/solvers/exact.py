@@ -148,13 +148,16 @@ def solve(
         incumbent
         if incumbent is not None
         else anneal.solve(
-            problem, seed=seed, iterations=anneal_iterations, time_limit_s=time_limit_s / 4
+            problem,
+            seed=seed,
+            iterations=anneal_iterations,
+            time_limit_s=time_limit_s / 4,
         )
     )
     a = arrays(problem)
     remaining = max(time_limit_s - (time.perf_counter() - t0), 1e-3)
     status, order, nv, lvl, m, s, e, stored, created = exact_kernel(
-        *a.args(), a.budget, inc.missed, len(inc.skipped), inc.energy_wh, remaining, max_labels
+        a, inc.missed, len(inc.skipped), inc.energy_wh, remaining, max_labels
     )
     status = int(status)
     stats: ExactStats = {

@@ -44,13 +44,13 @@ def solve(problem: Problem, *, time_limit_s: float = 1.0, seed: int = 0) -> Plan
     t0 = time.perf_counter()
     a = arrays(problem)
     remaining = max(time_limit_s - (time.perf_counter() - t0), 1e-3)
-    order, nv, lvl, m, s, e, base, cut = greedy_kernel(*a.args(), a.budget, remaining)
+    order, nv, lvl, m, s, e, base, cut = greedy_kernel(a, remaining)
     wall = (time.perf_counter() - t0) * 1e3
     stats: GreedyStats = {
         "status": status_of(cut=bool(cut)),
         "wall_ms": wall,
-        "speed_level_ms": float(a.levels[base]),
-        "levels_tried": int(a.levels.size),
+        "speed_level_ms": float(a.levels_ms[base]),
+        "levels_tried": int(a.levels_ms.size),
     }
     return plan_from_levels(
         problem,

@@ -97,10 +97,10 @@ def solve(
     perm0 = np.array(visited + rest, dtype=np.int64)
     lvl0 = np.zeros(problem.n + 1, dtype=np.int64)
     for pos, v in enumerate(start.speeds_ms):
-        lvl0[pos] = int(np.argmin(np.abs(a.levels - v)))
+        lvl0[pos] = int(np.argmin(np.abs(a.levels_ms - v)))
     remaining = max(time_limit_s - (time.perf_counter() - t0), 1e-3)
     perm, nv, lvl, m, s, e, evals, kicks, bests, stopped = ils_kernel(
-        *a.args(), a.budget, perm0, len(visited), lvl0, budget, seed, remaining
+        a, perm0, len(visited), lvl0, budget, seed, remaining
     )
     stats: IlsStats = {
         "status": "time_limit" if stopped else "complete",

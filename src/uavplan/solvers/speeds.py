@@ -23,7 +23,10 @@ name = "speeds"
 
 
 def best_speeds(
-    problem: Problem, order: Sequence[int] | Sequence[str], *, time_limit_s: float | None = None
+    problem: Problem,
+    order: Sequence[int] | Sequence[str],
+    *,
+    time_limit_s: float | None = None,
 ) -> Plan | None:
     """The plan with the best speed levels for ``order`` (indices or ids), or None if no
     choice of levels fits the energy budget, or if ``time_limit_s`` (s; None: no limit) ran
@@ -42,7 +45,7 @@ def best_speeds_within(
     remaining = 0.0
     if time_limit_s is not None:
         remaining = max(time_limit_s - (time.perf_counter() - t0), 1e-3)
-    found, m, e, lvl, created, cut = speeds_kernel(*a.args(), a.budget, idx, idx.size, remaining)
+    found, m, e, lvl, created, cut = speeds_kernel(a, idx, idx.size, remaining)
     wall = (time.perf_counter() - t0) * 1e3
     if not found:
         return None, bool(cut)
@@ -55,7 +58,11 @@ def best_speeds_within(
         lvl,
         method=name,
         optimal=False,
-        stats={"status": status_of(cut=bool(cut)), "wall_ms": wall, "labels": int(created)},
+        stats={
+            "status": status_of(cut=bool(cut)),
+            "wall_ms": wall,
+            "labels": int(created),
+        },
         claimed=(int(m) + skipped, skipped, float(e)),
     )
     return plan, False

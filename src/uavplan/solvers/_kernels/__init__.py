@@ -3,14 +3,16 @@
 Modules: :mod:`.common` (clock, speed levels a mass allows, power row, objective order,
 time limit), :mod:`.labels` (the Pareto label pool), :mod:`.tour` (one tour's figures),
 and one module per algorithm: :mod:`.greedy`, :mod:`.anneal`, :mod:`.speeds`,
-:mod:`.brute`, :mod:`.exact`, :mod:`.ils` (with :mod:`.ils_tables` and :mod:`.ils_moves`).
+:mod:`.brute`, :mod:`.exact` (with :mod:`.exact_sets`), :mod:`.ils` (with
+:mod:`.ils_tables` and :mod:`.ils_moves`).
 
 Conventions shared by every kernel:
 
-- node 0 is the depot, node ``i + 1`` is waypoint ``i``; ``dist`` is the (n+1, n+1)
-  distance matrix (m); ``pay``, ``dl`` and ``sv`` hold payload (kg), deadline (s) and
-  service time (s) per node (index 0 unused);
-- ``levels`` are the quantized speeds (m/s, increasing); a leg flies at one level;
+- every kernel takes the problem as one :class:`~.common.KernelProblem`: node 0 is the
+  depot, node ``i + 1`` is waypoint ``i``; ``dist_m`` is the (n+1, n+1) distance matrix
+  (m); ``payload_kg``, ``deadline_s`` and ``service_s`` hold payload (kg), deadline (s)
+  and service time (s) per node (index 0 unused);
+- ``levels_ms`` are the quantized speeds (m/s, increasing); a leg flies at one level;
 - a leg's energy is ``P(mass, v) * l / v / 3600`` Wh and a service hover
   ``P(mass, 0) * s / 3600`` Wh, computed with the same expressions, in the same order, as
   :func:`uavplan.schedule.evaluate`, so a kernel's figures equal the evaluator's.

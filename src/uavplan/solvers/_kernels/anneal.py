@@ -12,7 +12,9 @@ from uavplan.carried_mass import (
 from uavplan.solvers._kernels.common import (
     CHECK_EVERY,
     INF,
+    KernelProblem,
     better,
+    jit_inline,
     now,
     out_of_time,
 )
@@ -46,29 +48,196 @@ def _randint(state: NDArray[np.int64], n: int) -> int:
 
 
 @jit
-def _cost(miss: int, late: float, e: float, ok: bool, n: int, nv: int, budget: float) -> float:
+def _cost(miss: int, late: float, e: float, ok: bool, n: int, nv: int, budget_wh: float) -> float:
     """The annealer's guiding cost (see :func:`anneal_kernel`): misses, plus
     :data:`SKIP_WEIGHT` per skipped waypoint, :data:`LATENESS_WEIGHT` per unit of lateness and
     :data:`ENERGY_WEIGHT` per budget of energy; a plan over budget (or with a leg it cannot
     fly) pays :data:`OVER_BUDGET_PENALTY` plus :data:`OVER_BUDGET_WEIGHT` per budget over."""
-    c = miss + SKIP_WEIGHT * (n - nv) + LATENESS_WEIGHT * late + ENERGY_WEIGHT * e / budget
-    if not ok or e > budget + ENERGY_TOL_WH:
-        c += OVER_BUDGET_PENALTY + OVER_BUDGET_WEIGHT * max(e - budget, 0.0) / budget
+    c = miss + SKIP_WEIGHT * (n - nv) + LATENESS_WEIGHT * late + ENERGY_WEIGHT * e / budget_wh
+    if not ok or e > budget_wh + ENERGY_TOL_WH:
+        c += OVER_BUDGET_PENALTY + OVER_BUDGET_WEIGHT * max(e - budget_wh, 0.0) / budget_wh
     return c
 
 
 @jit
+def mean_deadline(problem: KernelProblem) -> float:
+    """Mean deadline (s) of the waypoints, at least 1 s: the unit of lateness."""
+    n = problem.dist_m.shape[0] - 1
+    mean_deadline_s = 0.0
+    for j in range(1, n + 1):
+        mean_deadline_s += problem.deadline_s[j]
+    return max(mean_deadline_s / n, 1.0)
+
+
+# ---------------------------------------------------------------------------------------
+# The moves. Each changes the candidate (``perm``: the order, its first ``nv`` entries
+# visited; ``lvl``: the level per leg) in place, drawing from the random stream ``state``.
+
+
+@jit_inline
+def swap_move(perm: NDArray[np.int64], nv: int, state: NDArray[np.int64]) -> None:
+    """Swap two visited waypoints."""
+    a = _randint(state, nv)
+    b = _randint(state, nv)
+    perm[a], perm[b] = perm[b], perm[a]
+
+
+@jit_inline
+def insert_move(perm: NDArray[np.int64], nv: int, state: NDArray[np.int64]) -> None:
+    """Move one visited waypoint to another place among the visited."""
+    a = _randint(state, nv)
+    b = _randint(state, nv)
+    x = perm[a]
+    if a < b:
+        for q in range(a, b):
+            perm[q] = perm[q + 1]
+    else:
+        for q in range(a, b, -1):
+            perm[q] = perm[q - 1]
+    perm[b] = x
+
+
+@jit_inline
+def reverse_move(perm: NDArray[np.int64], nv: int, state: NDArray[np.int64]) -> None:
+    """2-opt: reverse a segment of the visited waypoints."""
+    a = _randint(state, nv)
+    b = _randint(state, nv)
+    if a > b:
+        a, b = b, a
+    while a < b:
+        perm[a], perm[b] = perm[b], perm[a]
+        a += 1
+        b -= 1
+
+
+@jit_inline
+def skip_move(
+    perm: NDArray[np.int64], lvl: NDArray[np.int64], nv: int, state: NDArray[np.int64]
+) -> int:
+    """Move a visited waypoint to the skipped part; returns the new visited count."""
+    a = _randint(state, nv)
+    x = perm[a]
+    for q in range(a, nv - 1):
+        perm[q] = perm[q + 1]
+    perm[nv - 1] = x
+    for q in range(a, nv):
+        lvl[q] = lvl[q + 1]
+    return nv - 1
+
+
+@jit_inline
+def unskip_move(
+    problem: KernelProblem,
+    perm: NDArray[np.int64],
+    lvl: NDArray[np.int64],
+    nv: int,
+    state: NDArray[np.int64],
+    trial_perm: NDArray[np.int64],
+    trial_lvl: NDArray[np.int64],
+    used: NDArray[np.int64],
+    mean_deadline_s: float,
+    acc: NDArray[np.float64],
+) -> int:
+    """Insert a skipped waypoint at the best (by :func:`_cost`) of up to 6 places, flown at
+    the top level; ``trial_perm``, ``trial_lvl``, ``used`` and ``acc`` are scratch. Returns
+    the new visited count."""
+    n = problem.dist_m.shape[0] - 1
+    nlev = problem.levels_ms.size
+    a = nv + _randint(state, n - nv)
+    x = perm[a]
+    perm[a] = perm[nv]
+    perm[nv] = x
+    lvl[nv + 1] = lvl[nv]
+    lvl[nv] = nlev - 1
+    nv += 1
+    ntry = min(nv, 6)
+    best_b = nv - 1
+    best_c = INF
+    for tr in range(ntry):
+        b = tr if nv <= 6 else _randint(state, nv)
+        trial_perm[:] = perm
+        trial_lvl[:] = lvl
+        for q in range(nv - 1, b, -1):
+            trial_perm[q] = trial_perm[q - 1]
+            trial_lvl[q] = trial_lvl[q - 1]
+        trial_perm[b] = x
+        trial_lvl[b] = nlev - 1
+        tm, tl, te, tok = tour_eval(problem, trial_perm, nv, trial_lvl, used, mean_deadline_s, acc)
+        tc = _cost(tm, tl, te, tok, n, nv, problem.budget_wh)
+        if tc < best_c:
+            best_c = tc
+            best_b = b
+    for q in range(nv - 1, best_b, -1):
+        perm[q] = perm[q - 1]
+        lvl[q] = lvl[q - 1]
+    perm[best_b] = x
+    lvl[best_b] = nlev - 1
+    return nv
+
+
+@jit_inline
+def exchange_move(perm: NDArray[np.int64], nv: int, n: int, state: NDArray[np.int64]) -> None:
+    """Exchange a visited and a skipped waypoint."""
+    a = _randint(state, nv)
+    b = nv + _randint(state, n - nv)
+    perm[a], perm[b] = perm[b], perm[a]
+
+
+@jit_inline
+def level_move(lvl: NDArray[np.int64], nv: int, nlev: int, state: NDArray[np.int64]) -> None:
+    """Change the speed level of one leg: to any level, or one up, or one down."""
+    a = _randint(state, nv + 1)
+    if _rand(state) < 0.5:
+        lvl[a] = _randint(state, nlev)
+    elif _rand(state) < 0.5:
+        lvl[a] = min(lvl[a] + 1, nlev - 1)
+    else:
+        lvl[a] = max(lvl[a] - 1, 0)
+
+
+@jit_inline
+def propose(
+    problem: KernelProblem,
+    perm: NDArray[np.int64],
+    lvl: NDArray[np.int64],
+    nv: int,
+    state: NDArray[np.int64],
+    trial_perm: NDArray[np.int64],
+    trial_lvl: NDArray[np.int64],
+    used: NDArray[np.int64],
+    mean_deadline_s: float,
+    acc: NDArray[np.float64],
+) -> int:
+    """Draw one of the seven moves and apply it to the candidate (a move that does not fit
+    the visited count changes a speed level instead); returns the new visited count."""
+    n = problem.dist_m.shape[0] - 1
+    move = _randint(state, 7)
+    if move == 0 and nv >= 2:
+        swap_move(perm, nv, state)
+    elif move == 1 and nv >= 2:
+        insert_move(perm, nv, state)
+    elif move == 2 and nv >= 3:
+        reverse_move(perm, nv, state)
+    elif move == 3 and nv >= 1:
+        nv = skip_move(perm, lvl, nv, state)
+    elif move == 4 and nv < n:
+        nv = unskip_move(
+            problem, perm, lvl, nv, state, trial_perm, trial_lvl, used, mean_deadline_s, acc
+        )
+    elif move == 5 and 0 < nv < n:
+        exchange_move(perm, nv, n, state)
+    else:
+        level_move(lvl, nv, problem.levels_ms.size, state)
+    return nv
+
+
+# ---------------------------------------------------------------------------------------
+# The annealing loop.
+
+
+@jit
 def anneal_kernel(
-    kind: int,
-    p: NDArray[np.float64],
-    dist: NDArray[np.float64],
-    pay: NDArray[np.float64],
-    dl: NDArray[np.float64],
-    sv: NDArray[np.float64],
-    levels: NDArray[np.float64],
-    mtom: float,
-    m0: float,
-    budget: float,
+    problem: KernelProblem,
     perm0: NDArray[np.int64],
     nv0: int,
     lvl0: NDArray[np.int64],
@@ -78,50 +247,33 @@ def anneal_kernel(
     seed: int,
     time_limit: float,
 ) -> tuple[NDArray[np.int64], int, NDArray[np.int64], int, int, float, int, int]:
-    """Anneal from (perm0[:nv0], lvl0). Cost = misses + 0.5 skipped + 0.3 lateness
-    + energy / budget, plus 10 + 10 x excess / budget when over budget; lateness sums
+    """Anneal from (perm0[:nv0], lvl0) by the cost of :func:`_cost`; lateness sums
     min(1, delay / mean deadline) over late stops, so a late visit costs less than a skip.
-    Moves: swap, insert, 2-opt reversal, skip, unskip (at the best of up to 6 places),
-    exchange of a visited and a skipped waypoint, speed level change.
+    Moves (:func:`propose`): swap, insert, 2-opt reversal, skip, unskip (at the best of up
+    to 6 places), exchange of a visited and a skipped waypoint, speed level change.
 
     Returns (best perm, best visited count, best levels, misses, skipped, energy Wh,
     iterations run, moves accepted). The best is kept by the true objective among feasible
     tours only.
     """
-    n = dist.shape[0] - 1
-    nlev = levels.size
+    n = problem.dist_m.shape[0] - 1
     state = np.zeros(1, dtype=np.int64)
     state[0] = (seed % 2147483646) + 1
-    mean_dl = 0.0
-    for j in range(1, n + 1):
-        mean_dl += dl[j]
-    mean_dl = max(mean_dl / n, 1.0)
+    mean_deadline_s = mean_deadline(problem)
     perm = perm0.copy()
     lvl = lvl0.copy()
     nv = nv0
     used = np.zeros(n + 1, dtype=np.int64)
-    cperm = perm.copy()
-    clvl = lvl.copy()
-    tperm = perm.copy()
-    tlvl = lvl.copy()
-
+    cand_perm, cand_lvl = perm.copy(), lvl.copy()
+    trial_perm, trial_lvl = perm.copy(), lvl.copy()
     acc = np.zeros(TERMS)
-    miss, late, e, ok = tour_eval(
-        kind, p, dist, pay, dl, sv, levels, mtom, m0, perm, nv, lvl, used, mean_dl, acc
-    )
+    miss, late, e, ok = tour_eval(problem, perm, nv, lvl, used, mean_deadline_s, acc)
     lvl[: nv + 1] = used[: nv + 1]
-
-    cost = _cost(miss, late, e, ok, n, nv, budget)
-    best_perm = perm.copy()
-    best_lvl = lvl.copy()
-    best_nv = nv
-    best_m = n + 1
-    best_s = n + 1
-    best_e = INF
-    if ok and e <= budget + ENERGY_TOL_WH:
-        best_m = miss + n - nv
-        best_s = n - nv
-        best_e = e
+    cost = _cost(miss, late, e, ok, n, nv, problem.budget_wh)
+    best_perm, best_lvl, best_nv = perm.copy(), lvl.copy(), nv
+    best_m, best_s, best_e = n + 1, n + 1, INF
+    if ok and e <= problem.budget_wh + ENERGY_TOL_WH:
+        best_m, best_s, best_e = miss + n - nv, n - nv, e
     temp = t_start
     alpha = (t_end / t_start) ** (1.0 / max(iterations, 1))
     accepted = 0
@@ -136,118 +288,36 @@ def anneal_kernel(
             next_check = work + CHECK_EVERY
             if out_of_time(start_clock, time_limit):
                 break
-        cperm[:] = perm
-        clvl[:] = lvl
-        cnv = nv
-        move = _randint(state, 7)
-        if move == 0 and cnv >= 2:  # swap
-            a = _randint(state, cnv)
-            b = _randint(state, cnv)
-            cperm[a], cperm[b] = cperm[b], cperm[a]
-        elif move == 1 and cnv >= 2:  # insert
-            a = _randint(state, cnv)
-            b = _randint(state, cnv)
-            x = cperm[a]
-            if a < b:
-                for q in range(a, b):
-                    cperm[q] = cperm[q + 1]
-            else:
-                for q in range(a, b, -1):
-                    cperm[q] = cperm[q - 1]
-            cperm[b] = x
-        elif move == 2 and cnv >= 3:  # 2-opt: reverse a segment
-            a = _randint(state, cnv)
-            b = _randint(state, cnv)
-            if a > b:
-                a, b = b, a
-            while a < b:
-                cperm[a], cperm[b] = cperm[b], cperm[a]
-                a += 1
-                b -= 1
-        elif move == 3 and cnv >= 1:  # skip: move a visited waypoint to the skipped part
-            a = _randint(state, cnv)
-            x = cperm[a]
-            for q in range(a, cnv - 1):
-                cperm[q] = cperm[q + 1]
-            cperm[cnv - 1] = x
-            for q in range(a, cnv):
-                clvl[q] = clvl[q + 1]
-            cnv -= 1
-        elif move == 4 and cnv < n:  # unskip: insert a skipped waypoint at its best of <= 6 places
-            a = cnv + _randint(state, n - cnv)
-            x = cperm[a]
-            cperm[a] = cperm[cnv]
-            cperm[cnv] = x
-            clvl[cnv + 1] = clvl[cnv]
-            clvl[cnv] = nlev - 1
-            cnv += 1
-            ntry = cnv if cnv <= 6 else 6
-            best_b = cnv - 1
-            best_c = INF
-            for tr in range(ntry):
-                b = tr if cnv <= 6 else _randint(state, cnv)
-                tperm[:] = cperm
-                tlvl[:] = clvl
-                for q in range(cnv - 1, b, -1):
-                    tperm[q] = tperm[q - 1]
-                    tlvl[q] = tlvl[q - 1]
-                tperm[b] = x
-                tlvl[b] = nlev - 1
-                tm, tl, te, tok = tour_eval(
-                    kind,
-                    p,
-                    dist,
-                    pay,
-                    dl,
-                    sv,
-                    levels,
-                    mtom,
-                    m0,
-                    tperm,
-                    cnv,
-                    tlvl,
-                    used,
-                    mean_dl,
-                    acc,
-                )
-                tc = _cost(tm, tl, te, tok, n, cnv, budget)
-                if tc < best_c:
-                    best_c = tc
-                    best_b = b
-            for q in range(cnv - 1, best_b, -1):
-                cperm[q] = cperm[q - 1]
-                clvl[q] = clvl[q - 1]
-            cperm[best_b] = x
-            clvl[best_b] = nlev - 1
-        elif move == 5 and 0 < cnv < n:  # exchange a visited and a skipped waypoint
-            a = _randint(state, cnv)
-            b = cnv + _randint(state, n - cnv)
-            cperm[a], cperm[b] = cperm[b], cperm[a]
-        else:  # speed level of one leg
-            a = _randint(state, cnv + 1)
-            if _rand(state) < 0.5:
-                clvl[a] = _randint(state, nlev)
-            elif _rand(state) < 0.5:
-                clvl[a] = min(clvl[a] + 1, nlev - 1)
-            else:
-                clvl[a] = max(clvl[a] - 1, 0)
-        cm, cl, ce, cok = tour_eval(
-            kind, p, dist, pay, dl, sv, levels, mtom, m0, cperm, cnv, clvl, used, mean_dl, acc
+        cand_perm[:] = perm
+        cand_lvl[:] = lvl
+        cand_visited = propose(
+            problem,
+            cand_perm,
+            cand_lvl,
+            nv,
+            state,
+            trial_perm,
+            trial_lvl,
+            used,
+            mean_deadline_s,
+            acc,
         )
-        clvl[: cnv + 1] = used[: cnv + 1]
-        ccost = _cost(cm, cl, ce, cok, n, cnv, budget)
-        feas = cok and ce <= budget + ENERGY_TOL_WH
+        cm, cl, ce, cok = tour_eval(
+            problem, cand_perm, cand_visited, cand_lvl, used, mean_deadline_s, acc
+        )
+        cand_lvl[: cand_visited + 1] = used[: cand_visited + 1]
+        ccost = _cost(cm, cl, ce, cok, n, cand_visited, problem.budget_wh)
+        feas = cok and ce <= problem.budget_wh + ENERGY_TOL_WH
         delta = ccost - cost
         if delta <= 0 or _rand(state) < np.exp(-delta / temp):
-            perm[:] = cperm
-            lvl[:] = clvl
-            nv = cnv
+            perm[:] = cand_perm
+            lvl[:] = cand_lvl
+            nv = cand_visited
             cost = ccost
             accepted += 1
-            if feas and better(cm + n - cnv, n - cnv, ce, best_m, best_s, best_e):
-                best_m = cm + n - cnv
-                best_s = n - cnv
-                best_e = ce
+            skipped = n - cand_visited
+            if feas and better(cm + skipped, skipped, ce, best_m, best_s, best_e):
+                best_m, best_s, best_e = cm + skipped, skipped, ce
                 best_perm[:] = perm
                 best_lvl[:] = lvl
                 best_nv = nv

@@ -15,6 +15,7 @@ from uavplan.carried_mass import (
 )
 from uavplan.power.kernel import power_at
 from uavplan.solvers._kernels.common import (
+    KernelProblem,
     better,
     now,
     out_of_time,
@@ -37,16 +38,7 @@ from uavplan.tolerances import ENERGY_TOL_WH
 
 @jit
 def brute_kernel(
-    kind: int,
-    p: NDArray[np.float64],
-    dist: NDArray[np.float64],
-    pay: NDArray[np.float64],
-    dl: NDArray[np.float64],
-    sv: NDArray[np.float64],
-    levels: NDArray[np.float64],
-    mtom: float,
-    m0: float,
-    budget: float,
+    problem: KernelProblem,
     time_limit: float,
 ) -> tuple[bool, NDArray[np.int64], int, NDArray[np.int64], int, int, float, int]:
     """Depth-first enumeration of every visiting sequence (every permutation of every
@@ -57,8 +49,8 @@ def brute_kernel(
     Returns (completed, order, visited count, levels per leg, misses, skipped, energy Wh,
     sequences closed).
     """
-    n = dist.shape[0] - 1
-    nlev = levels.size
+    n = problem.dist_m.shape[0] - 1
+    nlev = problem.levels_ms.size
     row = np.empty(nlev)
     pool = new_pool(1024)
     cand = np.empty((1024 * nlev, NCOL))
@@ -70,7 +62,7 @@ def brute_kernel(
     accs = np.zeros((n + 2, TERMS))  # the carried mass at each depth, as exact partials
     nterms = np.zeros(n + 2, dtype=np.int64)
     inpath = np.zeros(n + 1, dtype=np.bool_)
-    nterms[0] = mass_begin(accs[0], m0)
+    nterms[0] = mass_begin(accs[0], problem.takeoff_kg)
     massd[0] = mass_value(accs[0], nterms[0])
     best_m = n
     best_s = n
@@ -78,8 +70,16 @@ def brute_kernel(
     best_nv = 0
     best_order = np.zeros(n, dtype=np.int64)
     best_lvl = np.zeros(n + 1, dtype=np.int64)
-    kr0 = power_row(kind, p, m0, levels, mtom, row, False)
-    best_lvl[0] = kr0 if kr0 >= 0 else 0
+    start_home_level = power_row(
+        problem.power_kind,
+        problem.power_params,
+        problem.takeoff_kg,
+        problem.levels_ms,
+        problem.max_takeoff_kg,
+        row,
+        False,
+    )
+    best_lvl[0] = max(start_home_level, 0)
     closed = 1
     depth = 0
     nxt[0] = 1
@@ -101,13 +101,33 @@ def brute_kernel(
             continue
         nxt[depth] = j + 1
         mass = massd[depth]
-        power_row(kind, p, mass, levels, mtom, row, True)
-        ph = power_at(kind, p, mass, 0.0)
+        power_row(
+            problem.power_kind,
+            problem.power_params,
+            mass,
+            problem.levels_ms,
+            problem.max_takeoff_kg,
+            row,
+            True,
+        )
+        ph = power_at(problem.power_kind, problem.power_params, mass, 0.0)
         a0 = off[depth]
         a1 = off[depth + 1]
         cand = grow(cand, 0, (a1 - a0) * nlev)
         nc = extend(
-            pool, a0, a1, row, levels, dist[path[depth], j], dl[j], sv[j], ph, 0.0, budget, cand, 0
+            pool,
+            a0,
+            a1,
+            row,
+            problem.levels_ms,
+            problem.dist_m[path[depth], j],
+            problem.deadline_s[j],
+            problem.service_s[j],
+            ph,
+            0.0,
+            problem.budget_wh,
+            cand,
+            0,
         )
         if nc == 0:
             continue
@@ -117,22 +137,30 @@ def brute_kernel(
         path[depth] = j
         inpath[j] = True
         c = mass_copy(accs[depth - 1], nterms[depth - 1], accs[depth])
-        nterms[depth] = mass_add(accs[depth], c, -pay[j])
+        nterms[depth] = mass_add(accs[depth], c, -problem.payload_kg[j])
         massd[depth] = mass_value(accs[depth], nterms[depth])
         off[depth + 1] = used
         nxt[depth] = 1
         closed += 1
-        e_home, kr = home_bound_wh(kind, p, massd[depth], levels, mtom, dist[j, 0], row)
+        e_home, home_level = home_bound_wh(
+            problem.power_kind,
+            problem.power_params,
+            massd[depth],
+            problem.levels_ms,
+            problem.max_takeoff_kg,
+            problem.dist_m[j, 0],
+            row,
+        )
         skipped = n - depth
         for a in range(a1, used):
             e_tot = pool[a, E] + e_home
             m = int(pool[a, M]) + skipped
-            if e_tot <= budget + ENERGY_TOL_WH and better(
+            if e_tot <= problem.budget_wh + ENERGY_TOL_WH and better(
                 m, skipped, e_tot, best_m, best_s, best_e
             ):
                 best_m = m
                 best_s = skipped
                 best_e = e_tot
                 best_nv = trace_back(pool, a, best_order, best_lvl)
-                best_lvl[depth] = kr
+                best_lvl[depth] = home_level
     return completed, best_order, best_nv, best_lvl, best_m, best_s, best_e, closed

@@ -4,6 +4,8 @@ powers per level, the objective order and the time limit."""
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
+from typing import Any, NamedTuple, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -11,6 +13,56 @@ from numpy.typing import NDArray
 from uavplan._jit import HAVE_NUMBA, jit
 from uavplan.power.kernel import max_speed_at, power_at
 from uavplan.tolerances import ENERGY_TIE_WH, MASS_TOL_KG, SPEED_TOL_MS
+
+
+class KernelProblem(NamedTuple):
+    """A problem flattened for the kernels (built by :func:`uavplan.solvers.base.arrays`);
+    numba takes it as one argument. Node 0 is the depot, node ``i + 1`` waypoint ``i``.
+
+    A start state needs no change to the kernels, which index ``dist_m[from, to]`` and start
+    at node 0 at time 0: row 0 of ``dist_m`` holds the distances from the start position and
+    column 0 those to the depot; ``deadline_s`` is shifted by the start time (a deadline
+    already passed is negative, a certain miss); ``takeoff_kg`` includes the parcels carried
+    at the start and ``budget_wh`` is the start's energy minus the reserve.
+    """
+
+    power_kind: int
+    """Power model family (:mod:`uavplan.power.kernel`)."""
+    power_params: NDArray[np.float64]
+    """The power model's parameters."""
+    dist_m: NDArray[np.float64]
+    """Leg lengths (m), (n + 1) x (n + 1)."""
+    payload_kg: NDArray[np.float64]
+    """Parcel mass (kg) dropped per node (negative for a pickup; 0 at the depot)."""
+    deadline_s: NDArray[np.float64]
+    """Deadline (s after the start) per node."""
+    service_s: NDArray[np.float64]
+    """Service hover (s) per node."""
+    levels_ms: NDArray[np.float64]
+    """Speed levels (m/s), increasing."""
+    max_takeoff_kg: float
+    """Maximum take-off mass (kg)."""
+    takeoff_kg: float
+    """Mass (kg) at the start: the drone and every parcel on board."""
+    budget_wh: float
+    """Energy (Wh) the flight may use."""
+
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+
+def jit_inline(func: F) -> F:
+    """:func:`uavplan._jit.jit`, and inlined into its callers by numba: the candidate
+    judgement and the annealing moves run millions of times, and a call would pay for the
+    reference counts of every array it is passed."""
+    if not HAVE_NUMBA:
+        return func
+    import numba
+
+    njit: Callable[..., Any] = numba.njit
+    compiled: F = njit(cache=True, inline="always")(func)
+    return compiled
+
 
 INF = np.inf
 CHECK_EVERY = 2048
@@ -39,26 +91,30 @@ else:  # pragma: no cover - depends on the environment
 
 @jit
 def top_level(
-    kind: int, p: NDArray[np.float64], mass: float, levels: NDArray[np.float64], mtom: float
+    power_kind: int,
+    power_params: NDArray[np.float64],
+    mass: float,
+    levels_ms: NDArray[np.float64],
+    max_takeoff_kg: float,
 ) -> int:
     """Index of the fastest level allowed at ``mass`` (kg); -1 if none is."""
-    if mass > mtom + MASS_TOL_KG:
+    if mass > max_takeoff_kg + MASS_TOL_KG:
         return -1
-    vmax = max_speed_at(kind, p, mass)
+    vmax = max_speed_at(power_kind, power_params, mass)
     k = -1
-    for i in range(levels.size):
-        if levels[i] <= vmax + SPEED_TOL_MS:
+    for i in range(levels_ms.size):
+        if levels_ms[i] <= vmax + SPEED_TOL_MS:
             k = i
     return k
 
 
 @jit
 def power_row(
-    kind: int,
-    p: NDArray[np.float64],
+    power_kind: int,
+    power_params: NDArray[np.float64],
     mass: float,
-    levels: NDArray[np.float64],
-    mtom: float,
+    levels_ms: NDArray[np.float64],
+    max_takeoff_kg: float,
     out: NDArray[np.float64],
     prune_dominated: bool,
 ) -> int:
@@ -67,15 +123,15 @@ def power_row(
 
     Returns the index of the level of least energy per metre (-1 if none is allowed).
     """
-    top = top_level(kind, p, mass, levels, mtom)
+    top = top_level(power_kind, power_params, mass, levels_ms, max_takeoff_kg)
     best = -1
     best_epm = INF
-    for k in range(levels.size - 1, -1, -1):
+    for k in range(levels_ms.size - 1, -1, -1):
         if k > top:
             out[k] = INF
             continue
-        pw = power_at(kind, p, mass, levels[k])
-        epm = pw / levels[k]
+        pw = power_at(power_kind, power_params, mass, levels_ms[k])
+        epm = pw / levels_ms[k]
         if prune_dominated and epm >= best_epm:
             out[k] = INF
         else:

@@ -17,6 +17,7 @@ from uavplan.power.kernel import power_at
 from uavplan.solvers._kernels.common import (
     CHECK_EVERY,
     INF,
+    KernelProblem,
     better,
     now,
     out_of_time,
@@ -28,16 +29,7 @@ from uavplan.tolerances import ENERGY_TOL_WH
 
 @jit
 def greedy_kernel(
-    kind: int,
-    p: NDArray[np.float64],
-    dist: NDArray[np.float64],
-    pay: NDArray[np.float64],
-    dl: NDArray[np.float64],
-    sv: NDArray[np.float64],
-    levels: NDArray[np.float64],
-    mtom: float,
-    m0: float,
-    budget: float,
+    problem: KernelProblem,
     time_limit: float,
 ) -> tuple[NDArray[np.int64], int, NDArray[np.int64], int, int, float, int, bool]:
     """For each speed level L: fly to the nearest unvisited waypoint at L (or the fastest
@@ -50,8 +42,8 @@ def greedy_kernel(
     Returns (order, visited count, levels per leg, misses, skipped, energy Wh, best L,
     cut by the time limit).
     """
-    n = dist.shape[0] - 1
-    nlev = levels.size
+    n = problem.dist_m.shape[0] - 1
+    nlev = problem.levels_ms.size
     row = np.empty(nlev)
     best_order = np.zeros(n, dtype=np.int64)
     best_lvl = np.zeros(n + 1, dtype=np.int64)
@@ -75,7 +67,7 @@ def greedy_kernel(
         if cut:
             break
         visited[:] = False
-        nm = mass_begin(acc, m0)
+        nm = mass_begin(acc, problem.takeoff_kg)
         mass = mass_value(acc, nm)
         t = 0.0
         e = 0.0
@@ -87,7 +79,7 @@ def greedy_kernel(
             for j in range(1, n + 1):
                 if not visited[j]:
                     cand[nc] = j
-                    cd[nc] = dist[cur, j]
+                    cd[nc] = problem.dist_m[cur, j]
                     nc += 1
             if nc == 0:
                 break
@@ -99,12 +91,18 @@ def greedy_kernel(
                     break
             idx = np.argsort(cd[:nc], kind="mergesort")
             chosen = -1
-            top = top_level(kind, p, mass, levels, mtom)
+            top = top_level(
+                problem.power_kind,
+                problem.power_params,
+                mass,
+                problem.levels_ms,
+                problem.max_takeoff_kg,
+            )
             if top >= 0:
-                k = base if base <= top else top
-                v = levels[k]
-                pw = power_at(kind, p, mass, v)
-                ph = power_at(kind, p, mass, 0.0)
+                k = min(base, top)
+                v = problem.levels_ms[k]
+                pw = power_at(problem.power_kind, problem.power_params, mass, v)
+                ph = power_at(problem.power_kind, problem.power_params, mass, 0.0)
                 for a in range(nc):
                     work += nlev
                     if work >= next_check:
@@ -113,24 +111,32 @@ def greedy_kernel(
                             cut = True
                             break
                     j = cand[idx[a]]
-                    length = dist[cur, j]
+                    length = problem.dist_m[cur, j]
                     e2 = e + pw * length / v / 3600.0
-                    if sv[j] > 0:
-                        e2 = e2 + ph * sv[j] / 3600.0
-                    m2 = mass_after(acc, nm, -pay[j], scratch)
-                    kr = power_row(kind, p, m2, levels, mtom, row, False)
-                    if kr < 0:
+                    if problem.service_s[j] > 0:
+                        e2 = e2 + ph * problem.service_s[j] / 3600.0
+                    m2 = mass_after(acc, nm, -problem.payload_kg[j], scratch)
+                    home_level = power_row(
+                        problem.power_kind,
+                        problem.power_params,
+                        m2,
+                        problem.levels_ms,
+                        problem.max_takeoff_kg,
+                        row,
+                        False,
+                    )
+                    if home_level < 0:
                         continue
-                    back = dist[j, 0]
-                    e_home = row[kr] * back / levels[kr] / 3600.0
-                    if e2 + e_home <= budget + ENERGY_TOL_WH:
+                    back = problem.dist_m[j, 0]
+                    e_home = row[home_level] * back / problem.levels_ms[home_level] / 3600.0
+                    if e2 + e_home <= problem.budget_wh + ENERGY_TOL_WH:
                         chosen = j
                         t = t + length / v
-                        if t > dl[j]:
+                        if t > problem.deadline_s[j]:
                             miss += 1
-                        t = t + sv[j]
+                        t = t + problem.service_s[j]
                         e = e2
-                        nm = mass_add(acc, nm, -pay[j])
+                        nm = mass_add(acc, nm, -problem.payload_kg[j])
                         mass = m2
                         order[nv] = j - 1
                         lvl[nv] = k
@@ -140,14 +146,24 @@ def greedy_kernel(
                         break
             if chosen < 0 or cut:
                 break
-        kr = power_row(kind, p, mass, levels, mtom, row, False)
-        if kr < 0:
+        home_level = power_row(
+            problem.power_kind,
+            problem.power_params,
+            mass,
+            problem.levels_ms,
+            problem.max_takeoff_kg,
+            row,
+            False,
+        )
+        if home_level < 0:
             continue
-        e = e + row[kr] * dist[cur, 0] / levels[kr] / 3600.0
-        lvl[nv] = kr
+        e = e + row[home_level] * problem.dist_m[cur, 0] / problem.levels_ms[home_level] / 3600.0
+        lvl[nv] = home_level
         skipped = n - nv
         total_m = miss + skipped
-        if e <= budget + ENERGY_TOL_WH and better(total_m, skipped, e, best_m, best_s, best_e):
+        if e <= problem.budget_wh + ENERGY_TOL_WH and better(
+            total_m, skipped, e, best_m, best_s, best_e
+        ):
             best_m = total_m
             best_s = skipped
             best_e = e

@@ -25,7 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from uavplan._jit import jit
-from uavplan.solvers._kernels.common import INF, better, now
+from uavplan.solvers._kernels.common import INF, KernelProblem, better, now
 from uavplan.solvers._kernels.ils_moves import (
     mv_remove,
     mv_reverse,
@@ -51,12 +51,12 @@ from uavplan.tolerances import ENERGY_TOL_WH
 
 
 @jit
-def nearest(dist: NDArray[np.float64], k: int) -> NDArray[np.int64]:
+def nearest(dist_m: NDArray[np.float64], k: int) -> NDArray[np.int64]:
     """The ``k`` nearest waypoints (indices) of every node, the depot's (row 0) too."""
-    n = dist.shape[0] - 1
+    n = dist_m.shape[0] - 1
     near = np.zeros((n + 1, max(k, 1)), dtype=np.int64)
     for i in range(n + 1):
-        d = dist[i, 1:].copy()
+        d = dist_m[i, 1:].copy()
         if i > 0:
             d[i - 1] = INF
         idx = np.argsort(d, kind="mergesort")
@@ -67,16 +67,7 @@ def nearest(dist: NDArray[np.float64], k: int) -> NDArray[np.int64]:
 
 @jit
 def ils_kernel(
-    kind: int,
-    p: NDArray[np.float64],
-    dist: NDArray[np.float64],
-    pay: NDArray[np.float64],
-    dl: NDArray[np.float64],
-    sv: NDArray[np.float64],
-    levels: NDArray[np.float64],
-    mtom: float,
-    m0: float,
-    budget: float,
+    problem: KernelProblem,
     perm0: NDArray[np.int64],
     nv0: int,
     lvl0: NDArray[np.int64],
@@ -100,24 +91,49 @@ def ils_kernel(
     Returns (best perm, visited count, levels per leg, misses, skipped, energy Wh,
     evaluations made, kicks, new bests, stopped by the time limit).
     """
-    n = dist.shape[0] - 1
-    nlev = levels.size
+    n = problem.dist_m.shape[0] - 1
+    nlev = problem.levels_ms.size
     state = np.zeros(1, dtype=np.int64)
     state[0] = (seed % 2147483646) + 1
     # the lightest and heaviest carried mass any flight can have
-    m_lo = m0
-    m_hi = m0
+    m_lo = problem.takeoff_kg
+    m_hi = problem.takeoff_kg
     for j in range(1, n + 1):
-        if pay[j] > 0:
-            m_lo -= pay[j]
+        if problem.payload_kg[j] > 0:
+            m_lo -= problem.payload_kg[j]
         else:
-            m_hi -= pay[j]
+            m_hi -= problem.payload_kg[j]
     m_hi = max(m_hi, m_lo + 1e-6)
-    epm, hov, topc, retc, nd = mass_tables(kind, p, levels, mtom, m_lo, m_hi)
+    epm, hov, topc, retc, nd = mass_tables(
+        problem.power_kind,
+        problem.power_params,
+        problem.levels_ms,
+        problem.max_takeoff_kg,
+        m_lo,
+        m_hi,
+    )
     inv_step = (GRID - 1) / (m_hi - m_lo)
-    tb = (dist, pay, dl, sv, 1.0 / levels, epm, hov, topc, retc, budget, m_lo, inv_step)
-    near = nearest(dist, min(NEAR, n - 1) if n > 1 else 0)
-    pre = (np.zeros(n + 1), np.zeros(n + 1), np.zeros(n + 1, dtype=np.int64), np.zeros(n + 1))
+    tb = (
+        problem.dist_m,
+        problem.payload_kg,
+        problem.deadline_s,
+        problem.service_s,
+        1.0 / problem.levels_ms,
+        epm,
+        hov,
+        topc,
+        retc,
+        problem.budget_wh,
+        m_lo,
+        inv_step,
+    )
+    near = nearest(problem.dist_m, min(NEAR, n - 1) if n > 1 else 0)
+    pre = (
+        np.zeros(n + 1),
+        np.zeros(n + 1),
+        np.zeros(n + 1, dtype=np.int64),
+        np.zeros(n + 1),
+    )
     posof = np.zeros(n, dtype=np.int64)
     cand = perm0.copy()
     out = perm0.copy()
@@ -128,17 +144,15 @@ def ils_kernel(
     nlv = np.full(n + 1, nlev - 1, dtype=np.int64)
     for pos in range(nv0):
         nlv[perm0[pos] + 1] = lvl0[pos]
-    cur_m, cur_e = full_score(tb, perm, nv, nlv, m0)
+    cur_m, cur_e = full_score(tb, perm, nv, nlv, problem.takeoff_kg)
     # the best, judged exactly
     best_perm = perm.copy()
     best_nlv = nlv.copy()
     best_nv = nv
     best_lvl = np.zeros(n + 1, dtype=np.int64)
     best_m, best_s, best_e = n + 1, n + 1, INF
-    m_ex, e_ex, ok_ex = exact_eval(
-        kind, p, dist, pay, dl, sv, levels, mtom, m0, perm, nv, nlv, best_lvl
-    )
-    if ok_ex and e_ex <= budget + ENERGY_TOL_WH:
+    m_ex, e_ex, ok_ex = exact_eval(problem, perm, nv, nlv, best_lvl)
+    if ok_ex and e_ex <= problem.budget_wh + ENERGY_TOL_WH:
         best_m, best_s, best_e = m_ex + n - nv, n - nv, e_ex
     # the walk
     walk_perm = perm.copy()
@@ -156,7 +170,7 @@ def ils_kernel(
         improved = True
         while improved and not stopped:
             improved = False
-            table_prefix(tb, perm, nv, nlv, m0, pre)
+            table_prefix(tb, perm, nv, nlv, problem.takeoff_kg, pre)
             for q in range(n):
                 posof[perm[q]] = q
             for step in range(7):
@@ -166,7 +180,20 @@ def ils_kernel(
                 got = -1
                 if step == 0:
                     ev, got, cm, ce = scan_relocate(
-                        tb, pre, perm, nv, nlv, cur_m, cur_e, 1, 1, near, posof, cand, out, state
+                        tb,
+                        pre,
+                        perm,
+                        nv,
+                        nlv,
+                        cur_m,
+                        cur_e,
+                        1,
+                        1,
+                        near,
+                        posof,
+                        cand,
+                        out,
+                        state,
                     )
                 elif step == 1:
                     ev, got, cm, ce = scan_exchange(
@@ -190,7 +217,20 @@ def ils_kernel(
                     )
                 elif step == 3:
                     ev, got, cm, ce = scan_relocate(
-                        tb, pre, perm, nv, nlv, cur_m, cur_e, 2, 3, near, posof, cand, out, state
+                        tb,
+                        pre,
+                        perm,
+                        nv,
+                        nlv,
+                        cur_m,
+                        cur_e,
+                        2,
+                        3,
+                        near,
+                        posof,
+                        cand,
+                        out,
+                        state,
                     )
                 elif step == 5:
                     ev, got, cm, ce = scan_insert(
@@ -215,16 +255,7 @@ def ils_kernel(
         if better(cur_m, n - nv, cur_e, best_m, best_s, best_e + 1e-9 * best_e):
             remaining = time_limit - (now() - clock) if time_limit > 0 else 0.0
             found, _, _, slv, _, _ = speeds_kernel(
-                kind,
-                p,
-                dist,
-                pay,
-                dl,
-                sv,
-                levels,
-                mtom,
-                m0,
-                budget,
+                problem,
                 perm,
                 nv,
                 max(remaining, 1e-6) if time_limit > 0 else 0.0,
@@ -232,12 +263,10 @@ def ils_kernel(
             if found:
                 for pos in range(nv):
                     nlv[perm[pos] + 1] = slv[pos]
-            m_ex, e_ex, ok_ex = exact_eval(
-                kind, p, dist, pay, dl, sv, levels, mtom, m0, perm, nv, nlv, used
-            )
+            m_ex, e_ex, ok_ex = exact_eval(problem, perm, nv, nlv, used)
             if (
                 ok_ex
-                and e_ex <= budget + ENERGY_TOL_WH
+                and e_ex <= problem.budget_wh + ENERGY_TOL_WH
                 and better(m_ex + n - nv, n - nv, e_ex, best_m, best_s, best_e)
             ):
                 best_m, best_s, best_e = m_ex + n - nv, n - nv, e_ex
@@ -247,7 +276,7 @@ def ils_kernel(
                 best_lvl[:] = used
                 bests += 1
                 stale = 0
-            cur_m, cur_e = full_score(tb, perm, nv, nlv, m0)
+            cur_m, cur_e = full_score(tb, perm, nv, nlv, problem.takeoff_kg)
         if stopped or evals >= evaluations:
             break
         if time_limit > 0 and now() - clock > time_limit:
@@ -265,7 +294,7 @@ def ils_kernel(
             walk_perm[:] = best_perm
             walk_nlv[:] = best_nlv
             walk_nv = best_nv
-            walk_m, _ = full_score(tb, walk_perm, walk_nv, walk_nlv, m0)
+            walk_m, _ = full_score(tb, walk_perm, walk_nv, walk_nlv, problem.takeoff_kg)
         # ---- kick: skip a few visited waypoints, reverse a random segment
         kicks += 1
         perm[:] = walk_perm
@@ -286,6 +315,17 @@ def ils_kernel(
             if b > a:
                 mv_reverse(perm, a, b, cand)
                 perm[:] = cand
-        cur_m, cur_e = full_score(tb, perm, nv, nlv, m0)
+        cur_m, cur_e = full_score(tb, perm, nv, nlv, problem.takeoff_kg)
         evals += 1
-    return best_perm, best_nv, best_lvl, best_m, best_s, best_e, evals, kicks, bests, stopped
+    return (
+        best_perm,
+        best_nv,
+        best_lvl,
+        best_m,
+        best_s,
+        best_e,
+        evals,
+        kicks,
+        bests,
+        stopped,
+    )

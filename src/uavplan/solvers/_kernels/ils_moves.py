@@ -7,13 +7,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from uavplan._jit import jit
-from uavplan.solvers._kernels.common import better
+from uavplan.solvers._kernels.common import better, jit_inline
 from uavplan.solvers._kernels.ils_tables import (
     BIG,
     Prefix,
     Tables,
     cell_of,
-    jit_inline,
     randint,
     score,
 )
@@ -118,11 +117,11 @@ def scan_insert(
     for r in range(n - nv):
         j = nv + (r + off) % (n - nv)
         for b in range(nv + 1):
-            cnv = mv_insert(perm, nv, j, b, cand)
+            cand_visited = mv_insert(perm, nv, j, b, cand)
             evals += 1
-            cm, ce = score(tb, pre, cand, cnv, nlv, b, bm)
-            if cm < BIG and better(cm, n - cnv, ce, bm, bs, be):
-                bm, bs, be, got = cm, n - cnv, ce, cnv
+            cm, ce = score(tb, pre, cand, cand_visited, nlv, b, bm)
+            if cm < BIG and better(cm, n - cand_visited, ce, bm, bs, be):
+                bm, bs, be, got = cm, n - cand_visited, ce, cand_visited
                 out[:] = cand
         if got >= 0:
             break
@@ -147,11 +146,11 @@ def scan_remove(
     bs = n - nv
     got = -1
     for a in range(nv):
-        cnv = mv_remove(perm, nv, a, cand)
+        cand_visited = mv_remove(perm, nv, a, cand)
         evals += 1
-        cm, ce = score(tb, pre, cand, cnv, nlv, a, bm)
-        if cm < BIG and better(cm, n - cnv, ce, bm, bs, be):
-            bm, bs, be, got = cm, n - cnv, ce, cnv
+        cm, ce = score(tb, pre, cand, cand_visited, nlv, a, bm)
+        if cm < BIG and better(cm, n - cand_visited, ce, bm, bs, be):
+            bm, bs, be, got = cm, n - cand_visited, ce, cand_visited
             out[:] = cand
     return evals, got, bm, be
 

@@ -3,32 +3,13 @@ and the candidate judgement (see :mod:`uavplan.solvers._kernels.ils`)."""
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from typing import Any, TypeVar
-
 import numpy as np
 from numpy.typing import NDArray
 
-from uavplan._jit import HAVE_NUMBA, jit
+from uavplan._jit import jit
 from uavplan.carried_mass import TERMS, mass_add, mass_begin, mass_value
 from uavplan.power.kernel import power_at
-from uavplan.solvers._kernels.common import INF, power_row, top_level
-
-F = TypeVar("F", bound=Callable[..., Any])
-
-
-def jit_inline(func: F) -> F:
-    """:func:`uavplan._jit.jit`, and inlined into its callers by numba: the candidate
-    judgement runs millions of times, and a call would pay for the reference counts of
-    every array it is passed."""
-    if not HAVE_NUMBA:
-        return func
-    import numba
-
-    njit: Callable[..., Any] = numba.njit
-    compiled: F = njit(cache=True, inline="always")(func)
-    return compiled
-
+from uavplan.solvers._kernels.common import INF, KernelProblem, jit_inline, power_row, top_level
 
 GRID = 513
 """Masses (grid points) in the power tables."""
@@ -52,9 +33,10 @@ Tables = tuple[
     float,
     float,
 ]
-"""What :func:`table_eval` judges with: dist, pay, dl, sv, 1 / levels (s/m); energy per
-metre (Wh/m, grid x level), hover energy per second (Wh/s), fastest and least-energy level
-per cell; budget (Wh), lightest mass (kg), grid points per kg."""
+"""What :func:`table_eval` judges with: distances (m), payloads (kg), deadlines (s), service
+times (s), 1 / levels (s/m); energy per metre (Wh/m, grid x level), hover energy per second
+(Wh/s), fastest and least-energy level per cell; budget (Wh), lightest mass (kg), grid points
+per kg."""
 Prefix = tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64], NDArray[np.float64]]
 """Time (s), energy (Wh), misses and mass (kg) before each leg of the current solution."""
 
@@ -85,10 +67,10 @@ def randint(state: NDArray[np.int64], n: int) -> int:
 
 @jit
 def mass_tables(
-    kind: int,
-    p: NDArray[np.float64],
-    levels: NDArray[np.float64],
-    mtom: float,
+    power_kind: int,
+    power_params: NDArray[np.float64],
+    levels_ms: NDArray[np.float64],
+    max_takeoff_kg: float,
     m_lo: float,
     m_hi: float,
 ) -> tuple[
@@ -103,7 +85,7 @@ def mass_tables(
     points ``g`` and ``g + 1``: the fastest level allowed at both ends (-1 if none), the
     level of least energy per metre allowed at both ends, and which levels are not dominated
     (no faster level costs no more per metre) at the cell's lower end."""
-    nlev = levels.size
+    nlev = levels_ms.size
     epm = np.empty((GRID, nlev))
     hov = np.empty(GRID)
     top = np.empty(GRID, dtype=np.int64)
@@ -111,13 +93,15 @@ def mass_tables(
     step = (m_hi - m_lo) / (GRID - 1)
     for g in range(GRID):
         m = m_lo + g * step
-        top[g] = top_level(kind, p, m, levels, mtom)
+        top[g] = top_level(power_kind, power_params, m, levels_ms, max_takeoff_kg)
         for k in range(nlev):
             if k <= top[g]:
-                epm[g, k] = power_at(kind, p, m, levels[k]) / levels[k] / 3600.0
+                epm[g, k] = (
+                    power_at(power_kind, power_params, m, levels_ms[k]) / levels_ms[k] / 3600.0
+                )
             else:
                 epm[g, k] = INF
-        hov[g] = power_at(kind, p, m, 0.0) / 3600.0
+        hov[g] = power_at(power_kind, power_params, m, 0.0) / 3600.0
     topc = np.empty(GRID - 1, dtype=np.int64)
     retc = np.empty(GRID - 1, dtype=np.int64)
     nd = np.zeros((GRID - 1, nlev), dtype=np.bool_)
@@ -132,7 +116,15 @@ def mass_tables(
                 best_e = e
                 best = k
         retc[c] = best
-        power_row(kind, p, m_lo + c * step, levels, mtom, row, True)
+        power_row(
+            power_kind,
+            power_params,
+            m_lo + c * step,
+            levels_ms,
+            max_takeoff_kg,
+            row,
+            True,
+        )
         for k in range(tk + 1):
             nd[c, k] = row[k] != INF
     return epm, hov, topc, retc, nd
@@ -171,7 +163,20 @@ def table_eval(
     misses, mass kg) with the tables ``tb``. Returns (misses among visited, energy Wh), or
     (BIG, inf) as soon as the misses pass ``miss_cap``, the energy the budget, or a leg is
     not flyable."""
-    dist, pay, dl, sv, inv_v, epm, hov, topc, retc, budget, m_lo, inv_step = tb
+    (
+        dist_m,
+        payload_kg,
+        deadline_s,
+        service_s,
+        inv_v,
+        epm,
+        hov,
+        topc,
+        retc,
+        budget_wh,
+        m_lo,
+        inv_step,
+    ) = tb
     prev = 0 if lo == 0 else perm[lo - 1] + 1
     for pos in range(lo, nv):
         node = perm[pos] + 1
@@ -180,27 +185,27 @@ def table_eval(
         if tk < 0:
             return BIG, INF
         k = min(nlv[node], tk)
-        length = dist[prev, node]
+        length = dist_m[prev, node]
         t = t + length * inv_v[k]
         e = e + (epm[c, k] + f * (epm[c + 1, k] - epm[c, k])) * length
-        if t > dl[node]:
+        if t > deadline_s[node]:
             miss += 1
             if miss > miss_cap:
                 return BIG, INF
-        s = sv[node]
+        s = service_s[node]
         if s > 0:
             e = e + (hov[c] + f * (hov[c + 1] - hov[c])) * s
             t = t + s
-        if e > budget:
+        if e > budget_wh:
             return BIG, INF
-        mass = mass - pay[node]
+        mass = mass - payload_kg[node]
         prev = node
     c, f = cell_of(mass, m_lo, inv_step)
     k = retc[c]
     if k < 0:
         return BIG, INF
-    e = e + (epm[c, k] + f * (epm[c + 1, k] - epm[c, k])) * dist[prev, 0]
-    if e > budget:
+    e = e + (epm[c, k] + f * (epm[c + 1, k] - epm[c, k])) * dist_m[prev, 0]
+    if e > budget_wh:
         return BIG, INF
     return miss, e
 
@@ -211,17 +216,30 @@ def table_prefix(
     perm: NDArray[np.int64],
     nv: int,
     nlv: NDArray[np.int64],
-    m0: float,
+    takeoff_kg: float,
     pre: Prefix,
 ) -> None:
     """Record into ``pre`` (time s, energy Wh, misses, mass kg) the state before each leg
     of ``perm[:nv]`` and after the last stop, as :func:`table_eval` computes it."""
-    dist, pay, dl, sv, inv_v, epm, hov, topc, _, _, m_lo, inv_step = tb
+    (
+        dist_m,
+        payload_kg,
+        deadline_s,
+        service_s,
+        inv_v,
+        epm,
+        hov,
+        topc,
+        _,
+        _,
+        m_lo,
+        inv_step,
+    ) = tb
     pt, pe, pm, pmass = pre
     t = 0.0
     e = 0.0
     miss = 0
-    mass = m0
+    mass = takeoff_kg
     prev = 0
     for pos in range(nv):
         pt[pos] = t
@@ -231,16 +249,16 @@ def table_prefix(
         node = perm[pos] + 1
         c, f = cell_of(mass, m_lo, inv_step)
         k = min(nlv[node], max(topc[c], 0))
-        length = dist[prev, node]
+        length = dist_m[prev, node]
         t = t + length * inv_v[k]
         e = e + (epm[c, k] + f * (epm[c + 1, k] - epm[c, k])) * length
-        if t > dl[node]:
+        if t > deadline_s[node]:
             miss += 1
-        s = sv[node]
+        s = service_s[node]
         if s > 0:
             e = e + (hov[c] + f * (hov[c + 1] - hov[c])) * s
             t = t + s
-        mass = mass - pay[node]
+        mass = mass - payload_kg[node]
         prev = node
     pt[nv] = t
     pe[nv] = e
@@ -253,30 +271,36 @@ def score(
     tb: Tables,
     pre: Prefix,
     cand: NDArray[np.int64],
-    cnv: int,
+    cand_visited: int,
     nlv: NDArray[np.int64],
     lo: int,
     cap: int,
 ) -> tuple[int, float]:
-    """Total misses (skipped ones included) and energy (Wh) of the candidate ``cand[:cnv]``,
-    which flies the current solution's first ``lo`` legs; (BIG, inf) when it misses more
-    than ``cap`` or breaks the budget."""
+    """Total misses (skipped ones included) and energy (Wh) of the candidate
+    ``cand[:cand_visited]``, which flies the current solution's first ``lo`` legs; (BIG, inf)
+    when it misses more than ``cap`` or breaks the budget."""
     n = cand.size
     pt, pe, pm, pmass = pre
-    m, e = table_eval(tb, cand, cnv, nlv, lo, pt[lo], pe[lo], pm[lo], pmass[lo], cap - (n - cnv))
+    m, e = table_eval(
+        tb, cand, cand_visited, nlv, lo, pt[lo], pe[lo], pm[lo], pmass[lo], cap - (n - cand_visited)
+    )
     if m >= BIG:
         return BIG, INF
-    return m + n - cnv, e
+    return m + n - cand_visited, e
 
 
 @jit
 def full_score(
-    tb: Tables, perm: NDArray[np.int64], nv: int, nlv: NDArray[np.int64], m0: float
+    tb: Tables,
+    perm: NDArray[np.int64],
+    nv: int,
+    nlv: NDArray[np.int64],
+    takeoff_kg: float,
 ) -> tuple[int, float]:
     """Total misses and energy (Wh) of ``perm[:nv]`` with the tables; (BIG, inf) when it
     breaks the budget or a leg is not flyable."""
     n = perm.size
-    m, e = table_eval(tb, perm, nv, nlv, 0, 0.0, 0.0, 0, m0, BIG)
+    m, e = table_eval(tb, perm, nv, nlv, 0, 0.0, 0.0, 0, takeoff_kg, BIG)
     if m >= BIG:
         return BIG, INF
     return m + n - nv, e
@@ -284,15 +308,7 @@ def full_score(
 
 @jit
 def exact_eval(
-    kind: int,
-    p: NDArray[np.float64],
-    dist: NDArray[np.float64],
-    pay: NDArray[np.float64],
-    dl: NDArray[np.float64],
-    sv: NDArray[np.float64],
-    levels: NDArray[np.float64],
-    mtom: float,
-    m0: float,
+    problem: KernelProblem,
     perm: NDArray[np.int64],
     nv: int,
     nlv: NDArray[np.int64],
@@ -302,9 +318,9 @@ def exact_eval(
     allows) and home at the level of least energy, with the exact power formulas in the
     evaluator's order of operations; the levels flown go to ``used``. Returns (misses
     among visited, energy Wh, every leg flyable)."""
-    row = np.empty(levels.size)
+    row = np.empty(problem.levels_ms.size)
     acc = np.zeros(TERMS)
-    n_terms = mass_begin(acc, m0)
+    n_terms = mass_begin(acc, problem.takeoff_kg)
     mass = mass_value(acc, n_terms)
     t = 0.0
     e = 0.0
@@ -314,29 +330,48 @@ def exact_eval(
     for pos in range(nv + 1):
         node = perm[pos] + 1 if pos < nv else 0
         if node != 0:
-            top = top_level(kind, p, mass, levels, mtom)
+            top = top_level(
+                problem.power_kind,
+                problem.power_params,
+                mass,
+                problem.levels_ms,
+                problem.max_takeoff_kg,
+            )
             if top < 0:
                 ok = False
                 top = 0
-            k = nlv[node] if nlv[node] <= top else top
+            k = min(nlv[node], top)
         else:
-            k = power_row(kind, p, mass, levels, mtom, row, False)
+            k = power_row(
+                problem.power_kind,
+                problem.power_params,
+                mass,
+                problem.levels_ms,
+                problem.max_takeoff_kg,
+                row,
+                False,
+            )
             if k < 0:
                 ok = False
                 k = 0
         used[pos] = k
-        v = levels[k]
-        length = dist[prev, node]
-        pw = power_at(kind, p, mass, v)
+        v = problem.levels_ms[k]
+        length = problem.dist_m[prev, node]
+        pw = power_at(problem.power_kind, problem.power_params, mass, v)
         t = t + length / v
         e = e + pw * length / v / 3600.0
         if node != 0:
-            if t > dl[node]:
+            if t > problem.deadline_s[node]:
                 miss += 1
-            if sv[node] > 0:
-                e = e + power_at(kind, p, mass, 0.0) * sv[node] / 3600.0
-            t = t + sv[node]
-            n_terms = mass_add(acc, n_terms, -pay[node])
+            if problem.service_s[node] > 0:
+                e = (
+                    e
+                    + power_at(problem.power_kind, problem.power_params, mass, 0.0)
+                    * problem.service_s[node]
+                    / 3600.0
+                )
+            t = t + problem.service_s[node]
+            n_terms = mass_add(acc, n_terms, -problem.payload_kg[node])
             mass = mass_value(acc, n_terms)
         prev = node
     return miss, e, ok

@@ -46,13 +46,13 @@ def extend(
     a0: int,
     a1: int,
     row: NDArray[np.float64],
-    levels: NDArray[np.float64],
+    levels_ms: NDArray[np.float64],
     length: float,
     deadline: float,
     service: float,
     hover_w: float,
     lb_home_wh: float,
-    budget: float,
+    budget_wh: float,
     cand: NDArray[np.float64],
     nc: int,
 ) -> int:
@@ -68,13 +68,13 @@ def extend(
         a0,
         a1,
         row,
-        levels,
+        levels_ms,
         length,
         deadline,
         service,
         hover_w,
         lb_home_wh,
-        budget,
+        budget_wh,
         cand,
         nc,
     )
@@ -88,24 +88,24 @@ def extend_cols(
     a0: int,
     a1: int,
     row: NDArray[np.float64],
-    levels: NDArray[np.float64],
+    levels_ms: NDArray[np.float64],
     length: float,
     deadline: float,
     service: float,
     hover_w: float,
     lb_home_wh: float,
-    budget: float,
+    budget_wh: float,
     cand: NDArray[np.float64],
     nc: int,
 ) -> int:
     """:func:`extend` for labels held as columns: times ``ts`` (s), energies ``es`` (Wh) and
     misses ``ms`` (any number type)."""
     for a in range(a0, a1):
-        for k in range(levels.size):
+        for k in range(levels_ms.size):
             pw = row[k]
             if pw == INF:
                 continue
-            v = levels[k]
+            v = levels_ms[k]
             t2 = ts[a] + length / v
             e2 = es[a] + pw * length / v / 3600.0
             m2 = float(ms[a])
@@ -114,7 +114,7 @@ def extend_cols(
             if service > 0:
                 e2 = e2 + hover_w * service / 3600.0
             t2 = t2 + service
-            if e2 + lb_home_wh > budget + ENERGY_TOL_WH:
+            if e2 + lb_home_wh > budget_wh + ENERGY_TOL_WH:
                 continue
             cand[nc, M] = m2
             cand[nc, T] = t2
@@ -202,17 +202,17 @@ def trace_back(
 
 @jit
 def home_bound_wh(
-    kind: int,
-    p: NDArray[np.float64],
+    power_kind: int,
+    power_params: NDArray[np.float64],
     mass_kg: float,
-    levels: NDArray[np.float64],
-    mtom: float,
+    levels_ms: NDArray[np.float64],
+    max_takeoff_kg: float,
     length: float,
     row: NDArray[np.float64],
 ) -> tuple[float, int]:
     """Least energy (Wh) to fly ``length`` m at ``mass_kg`` over the allowed levels, and
     that level (inf and -1 if none is allowed)."""
-    kr = power_row(kind, p, mass_kg, levels, mtom, row, False)
-    if kr < 0:
+    home_level = power_row(power_kind, power_params, mass_kg, levels_ms, max_takeoff_kg, row, False)
+    if home_level < 0:
         return INF, -1
-    return row[kr] * length / levels[kr] / 3600.0, kr
+    return row[home_level] * length / levels_ms[home_level] / 3600.0, home_level

@@ -17,6 +17,7 @@ from uavplan.power.kernel import power_at
 from uavplan.solvers._kernels.common import (
     CHECK_EVERY,
     INF,
+    KernelProblem,
     now,
     out_of_time,
     power_row,
@@ -38,16 +39,7 @@ from uavplan.tolerances import ENERGY_TOL_WH
 
 @jit
 def speeds_kernel(
-    kind: int,
-    p: NDArray[np.float64],
-    dist: NDArray[np.float64],
-    pay: NDArray[np.float64],
-    dl: NDArray[np.float64],
-    sv: NDArray[np.float64],
-    levels: NDArray[np.float64],
-    mtom: float,
-    m0: float,
-    budget: float,
+    problem: KernelProblem,
     order: NDArray[np.int64],
     nv: int,
     time_limit: float,
@@ -61,8 +53,8 @@ def speeds_kernel(
     energy Wh, levels per leg, labels created, cut by ``time_limit``); a cut run has found
     nothing.
     """
-    n = dist.shape[0] - 1
-    nlev = levels.size
+    n = problem.dist_m.shape[0] - 1
+    nlev = problem.levels_ms.size
     row = np.empty(nlev)
     scratch = np.empty(nlev)
     pool = new_pool(64)
@@ -73,7 +65,7 @@ def speeds_kernel(
     created = 1
     acc = np.zeros(TERMS)
     scratch = np.zeros(TERMS)
-    nm = mass_begin(acc, m0)
+    nm = mass_begin(acc, problem.takeoff_kg)
     mass = mass_value(acc, nm)
     prev = 0
     out = np.zeros(nv + 1, dtype=np.int64)
@@ -87,32 +79,56 @@ def speeds_kernel(
             if out_of_time(t0, time_limit):
                 return False, 0, INF, out, created, True
         node = order[s] + 1
-        power_row(kind, p, mass, levels, mtom, row, True)
-        ph = power_at(kind, p, mass, 0.0)
-        nm = mass_add(acc, nm, -pay[node])
+        power_row(
+            problem.power_kind,
+            problem.power_params,
+            mass,
+            problem.levels_ms,
+            problem.max_takeoff_kg,
+            row,
+            True,
+        )
+        ph = power_at(problem.power_kind, problem.power_params, mass, 0.0)
+        nm = mass_add(acc, nm, -problem.payload_kg[node])
         m_next = mass_value(acc, nm)
         # the rest of the flight may drop more parcels: the lightest mass ahead
         nl = mass_copy(acc, nm, scratch)
         for q in range(s + 1, nv):
-            if pay[order[q] + 1] > 0:
-                nl = mass_add(scratch, nl, -pay[order[q] + 1])
+            if problem.payload_kg[order[q] + 1] > 0:
+                nl = mass_add(scratch, nl, -problem.payload_kg[order[q] + 1])
         m_lb = mass_value(scratch, nl)
-        lb_home, kb = home_bound_wh(kind, p, m_lb, levels, mtom, dist[node, 0], scratch)
-        if kb < 0:
-            lb_home, kb = home_bound_wh(kind, p, m_next, levels, mtom, dist[node, 0], scratch)
+        lb_home, bound_level = home_bound_wh(
+            problem.power_kind,
+            problem.power_params,
+            m_lb,
+            problem.levels_ms,
+            problem.max_takeoff_kg,
+            problem.dist_m[node, 0],
+            scratch,
+        )
+        if bound_level < 0:
+            lb_home, bound_level = home_bound_wh(
+                problem.power_kind,
+                problem.power_params,
+                m_next,
+                problem.levels_ms,
+                problem.max_takeoff_kg,
+                problem.dist_m[node, 0],
+                scratch,
+            )
         cand = grow(cand, 0, (off[s + 1] - off[s]) * nlev)
         nc = extend(
             pool,
             off[s],
             off[s + 1],
             row,
-            levels,
-            dist[prev, node],
-            dl[node],
-            sv[node],
+            problem.levels_ms,
+            problem.dist_m[prev, node],
+            problem.deadline_s[node],
+            problem.service_s[node],
             ph,
             lb_home,
-            budget,
+            problem.budget_wh,
             cand,
             0,
         )
@@ -124,19 +140,27 @@ def speeds_kernel(
         off[s + 2] = used
         mass = m_next
         prev = node
-    e_home, kr = home_bound_wh(kind, p, mass, levels, mtom, dist[prev, 0], row)
+    e_home, home_level = home_bound_wh(
+        problem.power_kind,
+        problem.power_params,
+        mass,
+        problem.levels_ms,
+        problem.max_takeoff_kg,
+        problem.dist_m[prev, 0],
+        row,
+    )
     best = -1
     bm = n + 1
     be = INF
     for a in range(off[nv], off[nv + 1]):
         e_tot = pool[a, E] + e_home
         m = int(pool[a, M])
-        if e_tot <= budget + ENERGY_TOL_WH and (m < bm or (m == bm and e_tot < be)):
+        if e_tot <= problem.budget_wh + ENERGY_TOL_WH and (m < bm or (m == bm and e_tot < be)):
             best = a
             bm = m
             be = e_tot
     if best < 0:
         return False, 0, INF, out, created, False
     trace_back(pool, best, np.empty(nv, dtype=np.int64), out)
-    out[nv] = kr
+    out[nv] = home_level
     return True, bm, be, out, created, False

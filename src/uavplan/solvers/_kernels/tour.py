@@ -13,33 +13,26 @@ from uavplan.carried_mass import (
 )
 from uavplan.power.kernel import power_at
 from uavplan.solvers._kernels.common import (
+    KernelProblem,
     top_level,
 )
 
 
 @jit
 def tour_eval(
-    kind: int,
-    p: NDArray[np.float64],
-    dist: NDArray[np.float64],
-    pay: NDArray[np.float64],
-    dl: NDArray[np.float64],
-    sv: NDArray[np.float64],
-    levels: NDArray[np.float64],
-    mtom: float,
-    m0: float,
+    problem: KernelProblem,
     perm: NDArray[np.int64],
     nv: int,
     lvl: NDArray[np.int64],
     used: NDArray[np.int64],
-    mean_dl: float,
+    mean_deadline_s: float,
     acc: NDArray[np.float64],
 ) -> tuple[int, float, float, bool]:
     """Fly ``perm[:nv]`` (waypoint indices) at levels ``lvl`` (clipped to what each leg's
     mass allows, written to ``used``); ``acc`` is scratch for the carried mass. Returns
-    (misses among visited, lateness: the sum of min(1, delay / mean_dl) over late stops,
+    (misses among visited, lateness: the sum of min(1, delay / mean_deadline_s) over late stops,
     energy Wh, every leg flyable)."""
-    nm = mass_begin(acc, m0)
+    nm = mass_begin(acc, problem.takeoff_kg)
     mass = mass_value(acc, nm)
     t = 0.0
     e = 0.0
@@ -49,25 +42,36 @@ def tour_eval(
     ok = True
     for pos in range(nv + 1):
         node = perm[pos] + 1 if pos < nv else 0
-        top = top_level(kind, p, mass, levels, mtom)
+        top = top_level(
+            problem.power_kind,
+            problem.power_params,
+            mass,
+            problem.levels_ms,
+            problem.max_takeoff_kg,
+        )
         if top < 0:
             ok = False
             top = 0
-        k = lvl[pos] if lvl[pos] <= top else top
+        k = min(lvl[pos], top)
         used[pos] = k
-        v = levels[k]
-        length = dist[prev, node]
-        pw = power_at(kind, p, mass, v)
+        v = problem.levels_ms[k]
+        length = problem.dist_m[prev, node]
+        pw = power_at(problem.power_kind, problem.power_params, mass, v)
         t = t + length / v
         e = e + pw * length / v / 3600.0
         if node != 0:
-            if t > dl[node]:
+            if t > problem.deadline_s[node]:
                 miss += 1
-                late += min(1.0, (t - dl[node]) / mean_dl)
-            if sv[node] > 0:
-                e = e + power_at(kind, p, mass, 0.0) * sv[node] / 3600.0
-            t = t + sv[node]
-            nm = mass_add(acc, nm, -pay[node])
+                late += min(1.0, (t - problem.deadline_s[node]) / mean_deadline_s)
+            if problem.service_s[node] > 0:
+                e = (
+                    e
+                    + power_at(problem.power_kind, problem.power_params, mass, 0.0)
+                    * problem.service_s[node]
+                    / 3600.0
+                )
+            t = t + problem.service_s[node]
+            nm = mass_add(acc, nm, -problem.payload_kg[node])
             mass = mass_value(acc, nm)
         prev = node
     return miss, late, e, ok
