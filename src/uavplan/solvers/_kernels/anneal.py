@@ -62,10 +62,12 @@ def _cost(miss: int, late: float, e: float, ok: bool, n: int, nv: int, budget_wh
 @jit
 def mean_deadline(problem: KernelProblem) -> float:
     """Mean deadline (s) of the waypoints, at least 1 s: the unit of lateness."""
-    n = problem.dist_m.shape[0] - 1
+    dist_m = problem.dist_m
+    deadline_s = problem.deadline_s
+    n = dist_m.shape[0] - 1
     mean_deadline_s = 0.0
     for j in range(1, n + 1):
-        mean_deadline_s += problem.deadline_s[j]
+        mean_deadline_s += deadline_s[j]
     return max(mean_deadline_s / n, 1.0)
 
 
@@ -141,8 +143,11 @@ def unskip_move(
     """Insert a skipped waypoint at the best (by :func:`_cost`) of up to 6 places, flown at
     the top level; ``trial_perm``, ``trial_lvl``, ``used`` and ``acc`` are scratch. Returns
     the new visited count."""
-    n = problem.dist_m.shape[0] - 1
-    nlev = problem.levels_ms.size
+    dist_m = problem.dist_m
+    levels_ms = problem.levels_ms
+    budget_wh = problem.budget_wh
+    n = dist_m.shape[0] - 1
+    nlev = levels_ms.size
     a = nv + _randint(state, n - nv)
     x = perm[a]
     perm[a] = perm[nv]
@@ -163,7 +168,7 @@ def unskip_move(
         trial_perm[b] = x
         trial_lvl[b] = nlev - 1
         tm, tl, te, tok = tour_eval(problem, trial_perm, nv, trial_lvl, used, mean_deadline_s, acc)
-        tc = _cost(tm, tl, te, tok, n, nv, problem.budget_wh)
+        tc = _cost(tm, tl, te, tok, n, nv, budget_wh)
         if tc < best_c:
             best_c = tc
             best_b = b
@@ -210,7 +215,9 @@ def propose(
 ) -> int:
     """Draw one of the seven moves and apply it to the candidate (a move that does not fit
     the visited count changes a speed level instead); returns the new visited count."""
-    n = problem.dist_m.shape[0] - 1
+    dist_m = problem.dist_m
+    levels_ms = problem.levels_ms
+    n = dist_m.shape[0] - 1
     move = _randint(state, 7)
     if move == 0 and nv >= 2:
         swap_move(perm, nv, state)
@@ -227,7 +234,7 @@ def propose(
     elif move == 5 and 0 < nv < n:
         exchange_move(perm, nv, n, state)
     else:
-        level_move(lvl, nv, problem.levels_ms.size, state)
+        level_move(lvl, nv, levels_ms.size, state)
     return nv
 
 
@@ -256,7 +263,9 @@ def anneal_kernel(
     iterations run, moves accepted). The best is kept by the true objective among feasible
     tours only.
     """
-    n = problem.dist_m.shape[0] - 1
+    dist_m = problem.dist_m
+    budget_wh = problem.budget_wh
+    n = dist_m.shape[0] - 1
     state = np.zeros(1, dtype=np.int64)
     state[0] = (seed % 2147483646) + 1
     mean_deadline_s = mean_deadline(problem)
@@ -269,10 +278,10 @@ def anneal_kernel(
     acc = np.zeros(TERMS)
     miss, late, e, ok = tour_eval(problem, perm, nv, lvl, used, mean_deadline_s, acc)
     lvl[: nv + 1] = used[: nv + 1]
-    cost = _cost(miss, late, e, ok, n, nv, problem.budget_wh)
+    cost = _cost(miss, late, e, ok, n, nv, budget_wh)
     best_perm, best_lvl, best_nv = perm.copy(), lvl.copy(), nv
     best_m, best_s, best_e = n + 1, n + 1, INF
-    if ok and e <= problem.budget_wh + ENERGY_TOL_WH:
+    if ok and e <= budget_wh + ENERGY_TOL_WH:
         best_m, best_s, best_e = miss + n - nv, n - nv, e
     temp = t_start
     alpha = (t_end / t_start) ** (1.0 / max(iterations, 1))
@@ -306,8 +315,8 @@ def anneal_kernel(
             problem, cand_perm, cand_visited, cand_lvl, used, mean_deadline_s, acc
         )
         cand_lvl[: cand_visited + 1] = used[: cand_visited + 1]
-        ccost = _cost(cm, cl, ce, cok, n, cand_visited, problem.budget_wh)
-        feas = cok and ce <= problem.budget_wh + ENERGY_TOL_WH
+        ccost = _cost(cm, cl, ce, cok, n, cand_visited, budget_wh)
+        feas = cok and ce <= budget_wh + ENERGY_TOL_WH
         delta = ccost - cost
         if delta <= 0 or _rand(state) < np.exp(-delta / temp):
             perm[:] = cand_perm

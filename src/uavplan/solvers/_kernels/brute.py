@@ -49,8 +49,18 @@ def brute_kernel(
     Returns (completed, order, visited count, levels per leg, misses, skipped, energy Wh,
     sequences closed).
     """
-    n = problem.dist_m.shape[0] - 1
-    nlev = problem.levels_ms.size
+    power_kind = problem.power_kind
+    power_params = problem.power_params
+    dist_m = problem.dist_m
+    payload_kg = problem.payload_kg
+    deadline_s = problem.deadline_s
+    service_s = problem.service_s
+    levels_ms = problem.levels_ms
+    max_takeoff_kg = problem.max_takeoff_kg
+    takeoff_kg = problem.takeoff_kg
+    budget_wh = problem.budget_wh
+    n = dist_m.shape[0] - 1
+    nlev = levels_ms.size
     row = np.empty(nlev)
     pool = new_pool(1024)
     cand = np.empty((1024 * nlev, NCOL))
@@ -62,7 +72,7 @@ def brute_kernel(
     accs = np.zeros((n + 2, TERMS))  # the carried mass at each depth, as exact partials
     nterms = np.zeros(n + 2, dtype=np.int64)
     inpath = np.zeros(n + 1, dtype=np.bool_)
-    nterms[0] = mass_begin(accs[0], problem.takeoff_kg)
+    nterms[0] = mass_begin(accs[0], takeoff_kg)
     massd[0] = mass_value(accs[0], nterms[0])
     best_m = n
     best_s = n
@@ -71,11 +81,11 @@ def brute_kernel(
     best_order = np.zeros(n, dtype=np.int64)
     best_lvl = np.zeros(n + 1, dtype=np.int64)
     start_home_level = power_row(
-        problem.power_kind,
-        problem.power_params,
-        problem.takeoff_kg,
-        problem.levels_ms,
-        problem.max_takeoff_kg,
+        power_kind,
+        power_params,
+        takeoff_kg,
+        levels_ms,
+        max_takeoff_kg,
         row,
         False,
     )
@@ -102,15 +112,15 @@ def brute_kernel(
         nxt[depth] = j + 1
         mass = massd[depth]
         power_row(
-            problem.power_kind,
-            problem.power_params,
+            power_kind,
+            power_params,
             mass,
-            problem.levels_ms,
-            problem.max_takeoff_kg,
+            levels_ms,
+            max_takeoff_kg,
             row,
             True,
         )
-        ph = power_at(problem.power_kind, problem.power_params, mass, 0.0)
+        ph = power_at(power_kind, power_params, mass, 0.0)
         a0 = off[depth]
         a1 = off[depth + 1]
         cand = grow(cand, 0, (a1 - a0) * nlev)
@@ -119,13 +129,13 @@ def brute_kernel(
             a0,
             a1,
             row,
-            problem.levels_ms,
-            problem.dist_m[path[depth], j],
-            problem.deadline_s[j],
-            problem.service_s[j],
+            levels_ms,
+            dist_m[path[depth], j],
+            deadline_s[j],
+            service_s[j],
             ph,
             0.0,
-            problem.budget_wh,
+            budget_wh,
             cand,
             0,
         )
@@ -137,25 +147,25 @@ def brute_kernel(
         path[depth] = j
         inpath[j] = True
         c = mass_copy(accs[depth - 1], nterms[depth - 1], accs[depth])
-        nterms[depth] = mass_add(accs[depth], c, -problem.payload_kg[j])
+        nterms[depth] = mass_add(accs[depth], c, -payload_kg[j])
         massd[depth] = mass_value(accs[depth], nterms[depth])
         off[depth + 1] = used
         nxt[depth] = 1
         closed += 1
         e_home, home_level = home_bound_wh(
-            problem.power_kind,
-            problem.power_params,
+            power_kind,
+            power_params,
             massd[depth],
-            problem.levels_ms,
-            problem.max_takeoff_kg,
-            problem.dist_m[j, 0],
+            levels_ms,
+            max_takeoff_kg,
+            dist_m[j, 0],
             row,
         )
         skipped = n - depth
         for a in range(a1, used):
             e_tot = pool[a, E] + e_home
             m = int(pool[a, M]) + skipped
-            if e_tot <= problem.budget_wh + ENERGY_TOL_WH and better(
+            if e_tot <= budget_wh + ENERGY_TOL_WH and better(
                 m, skipped, e_tot, best_m, best_s, best_e
             ):
                 best_m = m

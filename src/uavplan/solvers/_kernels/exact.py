@@ -15,6 +15,7 @@ from uavplan.solvers._kernels.common import (
     CHECK_EVERY,
     KernelProblem,
     better,
+    jit_inline,
     now,
     out_of_time,
     power_row,
@@ -58,32 +59,43 @@ def completion_bound(problem: KernelProblem) -> tuple[int, bool, float]:
     """The bitmask of the waypoints that drop a parcel, whether any picks one up, and the
     least energy per metre (J/m) at the lightest mass any flight can reach (every parcel
     dropped, no pickup): the energy bound's rate when there are no pickups."""
-    n = problem.dist_m.shape[0] - 1
+    power_kind = problem.power_kind
+    power_params = problem.power_params
+    dist_m = problem.dist_m
+    payload_kg = problem.payload_kg
+    levels_ms = problem.levels_ms
+    max_takeoff_kg = problem.max_takeoff_kg
+    takeoff_kg = problem.takeoff_kg
+    n = dist_m.shape[0] - 1
     drops = 0
     have_pickups = False
     for j in range(1, n + 1):
-        if problem.payload_kg[j] > 0:
+        if payload_kg[j] > 0:
             drops |= 1 << (j - 1)
-        if problem.payload_kg[j] < 0:
+        if payload_kg[j] < 0:
             have_pickups = True
-    row = np.empty(problem.levels_ms.size)
+    row = np.empty(levels_ms.size)
     acc = np.zeros(TERMS)
     bound_level = power_row(
-        problem.power_kind,
-        problem.power_params,
-        set_mass(problem.takeoff_kg, problem.payload_kg, drops, acc),
-        problem.levels_ms,
-        problem.max_takeoff_kg,
+        power_kind,
+        power_params,
+        set_mass(takeoff_kg, payload_kg, drops, acc),
+        levels_ms,
+        max_takeoff_kg,
         row,
         False,
     )
-    lb_epm_all = row[bound_level] / problem.levels_ms[bound_level] if bound_level >= 0 else 0.0
+    lb_epm_all = row[bound_level] / levels_ms[bound_level] if bound_level >= 0 else 0.0
     return drops, have_pickups, lb_epm_all
 
 
-@jit
+@jit_inline
 def extend_predecessors(
-    problem: KernelProblem,
+    dist_m: NDArray[np.float64],
+    deadline_s: NDArray[np.float64],
+    service_s: NDArray[np.float64],
+    levels_ms: NDArray[np.float64],
+    budget_wh: float,
     prev_pool: NDArray[np.float64],
     prev_miss: NDArray[np.int8],
     prev_start: NDArray[np.int32],
@@ -98,7 +110,7 @@ def extend_predecessors(
 ) -> int:
     """Extend the labels of predecessor set ``rp`` (by rank in the layer before, one run per
     last waypoint) to ``node`` at every level of ``row``; returns the candidate count."""
-    n = problem.dist_m.shape[0] - 1
+    n = dist_m.shape[0] - 1
     nc = 0
     for i in range(n):
         c = prev_cnt[rp * n + i]
@@ -112,22 +124,24 @@ def extend_predecessors(
                 a0,
                 a0 + c,
                 row,
-                problem.levels_ms,
-                problem.dist_m[here, node],
-                problem.deadline_s[node],
-                problem.service_s[node],
+                levels_ms,
+                dist_m[here, node],
+                deadline_s[node],
+                service_s[node],
                 hover_w,
                 lb_home_wh,
-                problem.budget_wh,
+                budget_wh,
                 cand,
                 nc,
             )
     return nc
 
 
-@jit
+@jit_inline
 def miss_bound_filter(
-    problem: KernelProblem,
+    dist_m: NDArray[np.float64],
+    deadline_s: NDArray[np.float64],
+    vtop: float,
     cand: NDArray[np.float64],
     nc: int,
     s: int,
@@ -141,17 +155,13 @@ def miss_bound_filter(
     that may still beat the best: their misses plus the waypoints out of reach in time even
     directly at the top speed do not exceed the best's misses (and, with equal misses and no
     skips in the best, their energy bound is lower). Returns how many are kept."""
-    n = problem.dist_m.shape[0] - 1
-    vtop = problem.levels_ms[problem.levels_ms.size - 1]
+    n = dist_m.shape[0] - 1
     w = 0
     for c in range(nc):
         t2 = cand[c, T]
         mlb = int(cand[c, M])
         for q in range(n):
-            if (
-                not (s >> q) & 1
-                and t2 + problem.dist_m[node, q + 1] / vtop > problem.deadline_s[q + 1]
-            ):
+            if not (s >> q) & 1 and t2 + dist_m[node, q + 1] / vtop > deadline_s[q + 1]:
                 mlb += 1
         if mlb > best_m:
             continue
@@ -163,7 +173,7 @@ def miss_bound_filter(
     return w
 
 
-@jit
+@jit_inline
 def store_labels(
     cand: NDArray[np.float64],
     keep: NDArray[np.int64],
@@ -190,7 +200,7 @@ def store_labels(
     return used
 
 
-@jit
+@jit_inline
 def close_labels(
     pool: NDArray[np.float64],
     miss: NDArray[np.int8],
@@ -228,8 +238,15 @@ def trace_plan(
 ) -> tuple[NDArray[np.int64], int, NDArray[np.int64]]:
     """The order, visited count and levels per leg (the way home at least energy) of trail
     entry ``best_label`` (-1: fly nowhere, home at once; -2: none, the incumbent stands)."""
-    n = problem.dist_m.shape[0] - 1
-    row = np.empty(problem.levels_ms.size)
+    power_kind = problem.power_kind
+    power_params = problem.power_params
+    dist_m = problem.dist_m
+    payload_kg = problem.payload_kg
+    levels_ms = problem.levels_ms
+    max_takeoff_kg = problem.max_takeoff_kg
+    takeoff_kg = problem.takeoff_kg
+    n = dist_m.shape[0] - 1
+    row = np.empty(levels_ms.size)
     acc = np.zeros(TERMS)
     order = np.zeros(n, dtype=np.int64)
     lvls = np.zeros(n + 1, dtype=np.int64)
@@ -240,21 +257,21 @@ def trace_plan(
         for d in range(nv):
             sfin |= 1 << order[d]
         lvls[nv] = power_row(
-            problem.power_kind,
-            problem.power_params,
-            set_mass(problem.takeoff_kg, problem.payload_kg, sfin, acc),
-            problem.levels_ms,
-            problem.max_takeoff_kg,
+            power_kind,
+            power_params,
+            set_mass(takeoff_kg, payload_kg, sfin, acc),
+            levels_ms,
+            max_takeoff_kg,
             row,
             False,
         )
     elif best_label == -1:
         home_level = power_row(
-            problem.power_kind,
-            problem.power_params,
-            problem.takeoff_kg,
-            problem.levels_ms,
-            problem.max_takeoff_kg,
+            power_kind,
+            power_params,
+            takeoff_kg,
+            levels_ms,
+            max_takeoff_kg,
             row,
             False,
         )
@@ -291,9 +308,19 @@ def exact_kernel(
     :data:`INCUMBENT_OPTIMAL`, :data:`STOPPED_BY_TIME` or :data:`STOPPED_BY_LABELS`; when
     stopped, the plan returned (if any) is the best found.
     """
+    power_kind = problem.power_kind
+    power_params = problem.power_params
+    dist_m = problem.dist_m
+    levels_ms = problem.levels_ms
+    max_takeoff_kg = problem.max_takeoff_kg
+    takeoff_kg = problem.takeoff_kg
+    budget_wh = problem.budget_wh
+    deadline_s = problem.deadline_s
+    service_s = problem.service_s
     t0 = now()
-    n = problem.dist_m.shape[0] - 1
-    nlev = problem.levels_ms.size
+    n = dist_m.shape[0] - 1
+    nlev = levels_ms.size
+    vtop = levels_ms[nlev - 1]
     binom = binomials(n)
     row = np.empty(nlev)
     drops, have_pickups, lb_epm_all = completion_bound(problem)
@@ -317,7 +344,7 @@ def exact_kernel(
     prev_pool = np.zeros((1, LIVE))
     prev_miss = np.zeros(1, dtype=np.int8)
     prev_base = 0  # trail entry of the layer pool's first row
-    prev_mass = np.full(1, problem.takeoff_kg)
+    prev_mass = np.full(1, takeoff_kg)
     prev_start = np.zeros(n, dtype=np.int32)
     prev_cnt = np.zeros(n, dtype=np.int32)
     prev_cnt[0] = 1
@@ -366,25 +393,29 @@ def exact_kernel(
                 continue
             mp = prev_mass[rp]
             power_row(
-                problem.power_kind,
-                problem.power_params,
+                power_kind,
+                power_params,
                 mp,
-                problem.levels_ms,
-                problem.max_takeoff_kg,
+                levels_ms,
+                max_takeoff_kg,
                 row,
                 True,
             )
-            ph = power_at(problem.power_kind, problem.power_params, mp, 0.0)
+            ph = power_at(power_kind, power_params, mp, 0.0)
             for j in range(n):
                 if (sp >> j) & 1:
                     continue
                 s = sp | (1 << j)
                 rs = subset_rank(s, binom)
                 node = j + 1
-                lbhome = problem.dist_m[node, 0] * lb_epm[rs] / 3600.0
+                lbhome = dist_m[node, 0] * lb_epm[rs] / 3600.0
                 cand = grow(cand, 0, npred * nlev)
                 nc = extend_predecessors(
-                    problem,
+                    dist_m,
+                    deadline_s,
+                    service_s,
+                    levels_ms,
+                    budget_wh,
                     prev_pool,
                     prev_miss,
                     prev_start,
@@ -399,7 +430,9 @@ def exact_kernel(
                 )
                 created += nc
                 work += nc
-                w = miss_bound_filter(problem, cand, nc, s, node, lbhome, best_m, best_s, best_e)
+                w = miss_bound_filter(
+                    dist_m, deadline_s, vtop, cand, nc, s, node, lbhome, best_m, best_s, best_e
+                )
                 if w == 0:
                     continue
                 keep = pareto_keep(cand, w, n)
@@ -422,7 +455,7 @@ def exact_kernel(
                 )
                 start[rs * n + j] = first
                 cnt[rs * n + j] = keep.size
-                e_home = ret_p[rs] * problem.dist_m[node, 0] / ret_v[rs] / 3600.0
+                e_home = ret_p[rs] * dist_m[node, 0] / ret_v[rs] / 3600.0
                 best_m, best_s, best_e, best_label = close_labels(
                     pool,
                     miss,
@@ -431,7 +464,7 @@ def exact_kernel(
                     base,
                     e_home,
                     skipped,
-                    problem.budget_wh,
+                    budget_wh,
                     best_m,
                     best_s,
                     best_e,

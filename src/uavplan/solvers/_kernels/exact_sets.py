@@ -91,37 +91,41 @@ def layer_tables(
     mass (kg), the power (W) and speed (m/s) of the least-energy way home, and the least
     energy per metre (J/m) at the lightest mass any completion can reach (every parcel of the
     bitmask ``drops`` dropped, no further pickup). Returns False if the time ran out."""
-    row = np.empty(problem.levels_ms.size)
+    power_kind = problem.power_kind
+    power_params = problem.power_params
+    payload_kg = problem.payload_kg
+    levels_ms = problem.levels_ms
+    max_takeoff_kg = problem.max_takeoff_kg
+    takeoff_kg = problem.takeoff_kg
+    row = np.empty(levels_ms.size)
     acc = np.zeros(TERMS)
     s = (1 << k) - 1
     for r in range(count):
         if (r & 127) == 127 and out_of_time(t0, time_limit):
             return False
-        mass[r] = set_mass(problem.takeoff_kg, problem.payload_kg, s, acc)
+        mass[r] = set_mass(takeoff_kg, payload_kg, s, acc)
         home_level = power_row(
-            problem.power_kind,
-            problem.power_params,
+            power_kind,
+            power_params,
             mass[r],
-            problem.levels_ms,
-            problem.max_takeoff_kg,
+            levels_ms,
+            max_takeoff_kg,
             row,
             True,
         )
         ret_p[r] = row[home_level] if home_level >= 0 else INF
-        ret_v[r] = problem.levels_ms[home_level] if home_level >= 0 else 1.0
+        ret_v[r] = levels_ms[home_level] if home_level >= 0 else 1.0
         if have_pickups:
             bound_level = power_row(
-                problem.power_kind,
-                problem.power_params,
-                set_mass(problem.takeoff_kg, problem.payload_kg, s | drops, acc),
-                problem.levels_ms,
-                problem.max_takeoff_kg,
+                power_kind,
+                power_params,
+                set_mass(takeoff_kg, payload_kg, s | drops, acc),
+                levels_ms,
+                max_takeoff_kg,
                 row,
                 False,
             )
-            lb_epm[r] = (
-                row[bound_level] / problem.levels_ms[bound_level] if bound_level >= 0 else 0.0
-            )
+            lb_epm[r] = row[bound_level] / levels_ms[bound_level] if bound_level >= 0 else 0.0
         else:
             lb_epm[r] = lb_epm_all
         if r + 1 < count:

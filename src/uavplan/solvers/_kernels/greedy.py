@@ -42,8 +42,18 @@ def greedy_kernel(
     Returns (order, visited count, levels per leg, misses, skipped, energy Wh, best L,
     cut by the time limit).
     """
-    n = problem.dist_m.shape[0] - 1
-    nlev = problem.levels_ms.size
+    power_kind = problem.power_kind
+    power_params = problem.power_params
+    dist_m = problem.dist_m
+    payload_kg = problem.payload_kg
+    deadline_s = problem.deadline_s
+    service_s = problem.service_s
+    levels_ms = problem.levels_ms
+    max_takeoff_kg = problem.max_takeoff_kg
+    takeoff_kg = problem.takeoff_kg
+    budget_wh = problem.budget_wh
+    n = dist_m.shape[0] - 1
+    nlev = levels_ms.size
     row = np.empty(nlev)
     best_order = np.zeros(n, dtype=np.int64)
     best_lvl = np.zeros(n + 1, dtype=np.int64)
@@ -67,7 +77,7 @@ def greedy_kernel(
         if cut:
             break
         visited[:] = False
-        nm = mass_begin(acc, problem.takeoff_kg)
+        nm = mass_begin(acc, takeoff_kg)
         mass = mass_value(acc, nm)
         t = 0.0
         e = 0.0
@@ -79,7 +89,7 @@ def greedy_kernel(
             for j in range(1, n + 1):
                 if not visited[j]:
                     cand[nc] = j
-                    cd[nc] = problem.dist_m[cur, j]
+                    cd[nc] = dist_m[cur, j]
                     nc += 1
             if nc == 0:
                 break
@@ -92,17 +102,17 @@ def greedy_kernel(
             idx = np.argsort(cd[:nc], kind="mergesort")
             chosen = -1
             top = top_level(
-                problem.power_kind,
-                problem.power_params,
+                power_kind,
+                power_params,
                 mass,
-                problem.levels_ms,
-                problem.max_takeoff_kg,
+                levels_ms,
+                max_takeoff_kg,
             )
             if top >= 0:
                 k = min(base, top)
-                v = problem.levels_ms[k]
-                pw = power_at(problem.power_kind, problem.power_params, mass, v)
-                ph = power_at(problem.power_kind, problem.power_params, mass, 0.0)
+                v = levels_ms[k]
+                pw = power_at(power_kind, power_params, mass, v)
+                ph = power_at(power_kind, power_params, mass, 0.0)
                 for a in range(nc):
                     work += nlev
                     if work >= next_check:
@@ -111,32 +121,32 @@ def greedy_kernel(
                             cut = True
                             break
                     j = cand[idx[a]]
-                    length = problem.dist_m[cur, j]
+                    length = dist_m[cur, j]
                     e2 = e + pw * length / v / 3600.0
-                    if problem.service_s[j] > 0:
-                        e2 = e2 + ph * problem.service_s[j] / 3600.0
-                    m2 = mass_after(acc, nm, -problem.payload_kg[j], scratch)
+                    if service_s[j] > 0:
+                        e2 = e2 + ph * service_s[j] / 3600.0
+                    m2 = mass_after(acc, nm, -payload_kg[j], scratch)
                     home_level = power_row(
-                        problem.power_kind,
-                        problem.power_params,
+                        power_kind,
+                        power_params,
                         m2,
-                        problem.levels_ms,
-                        problem.max_takeoff_kg,
+                        levels_ms,
+                        max_takeoff_kg,
                         row,
                         False,
                     )
                     if home_level < 0:
                         continue
-                    back = problem.dist_m[j, 0]
-                    e_home = row[home_level] * back / problem.levels_ms[home_level] / 3600.0
-                    if e2 + e_home <= problem.budget_wh + ENERGY_TOL_WH:
+                    back = dist_m[j, 0]
+                    e_home = row[home_level] * back / levels_ms[home_level] / 3600.0
+                    if e2 + e_home <= budget_wh + ENERGY_TOL_WH:
                         chosen = j
                         t = t + length / v
-                        if t > problem.deadline_s[j]:
+                        if t > deadline_s[j]:
                             miss += 1
-                        t = t + problem.service_s[j]
+                        t = t + service_s[j]
                         e = e2
-                        nm = mass_add(acc, nm, -problem.payload_kg[j])
+                        nm = mass_add(acc, nm, -payload_kg[j])
                         mass = m2
                         order[nv] = j - 1
                         lvl[nv] = k
@@ -147,23 +157,21 @@ def greedy_kernel(
             if chosen < 0 or cut:
                 break
         home_level = power_row(
-            problem.power_kind,
-            problem.power_params,
+            power_kind,
+            power_params,
             mass,
-            problem.levels_ms,
-            problem.max_takeoff_kg,
+            levels_ms,
+            max_takeoff_kg,
             row,
             False,
         )
         if home_level < 0:
             continue
-        e = e + row[home_level] * problem.dist_m[cur, 0] / problem.levels_ms[home_level] / 3600.0
+        e = e + row[home_level] * dist_m[cur, 0] / levels_ms[home_level] / 3600.0
         lvl[nv] = home_level
         skipped = n - nv
         total_m = miss + skipped
-        if e <= problem.budget_wh + ENERGY_TOL_WH and better(
-            total_m, skipped, e, best_m, best_s, best_e
-        ):
+        if e <= budget_wh + ENERGY_TOL_WH and better(total_m, skipped, e, best_m, best_s, best_e):
             best_m = total_m
             best_s = skipped
             best_e = e

@@ -91,43 +91,53 @@ def ils_kernel(
     Returns (best perm, visited count, levels per leg, misses, skipped, energy Wh,
     evaluations made, kicks, new bests, stopped by the time limit).
     """
-    n = problem.dist_m.shape[0] - 1
-    nlev = problem.levels_ms.size
+    power_kind = problem.power_kind
+    power_params = problem.power_params
+    dist_m = problem.dist_m
+    payload_kg = problem.payload_kg
+    deadline_s = problem.deadline_s
+    service_s = problem.service_s
+    levels_ms = problem.levels_ms
+    max_takeoff_kg = problem.max_takeoff_kg
+    takeoff_kg = problem.takeoff_kg
+    budget_wh = problem.budget_wh
+    n = dist_m.shape[0] - 1
+    nlev = levels_ms.size
     state = np.zeros(1, dtype=np.int64)
     state[0] = (seed % 2147483646) + 1
     # the lightest and heaviest carried mass any flight can have
-    m_lo = problem.takeoff_kg
-    m_hi = problem.takeoff_kg
+    m_lo = takeoff_kg
+    m_hi = takeoff_kg
     for j in range(1, n + 1):
-        if problem.payload_kg[j] > 0:
-            m_lo -= problem.payload_kg[j]
+        if payload_kg[j] > 0:
+            m_lo -= payload_kg[j]
         else:
-            m_hi -= problem.payload_kg[j]
+            m_hi -= payload_kg[j]
     m_hi = max(m_hi, m_lo + 1e-6)
     epm, hov, topc, retc, nd = mass_tables(
-        problem.power_kind,
-        problem.power_params,
-        problem.levels_ms,
-        problem.max_takeoff_kg,
+        power_kind,
+        power_params,
+        levels_ms,
+        max_takeoff_kg,
         m_lo,
         m_hi,
     )
     inv_step = (GRID - 1) / (m_hi - m_lo)
     tb = (
-        problem.dist_m,
-        problem.payload_kg,
-        problem.deadline_s,
-        problem.service_s,
-        1.0 / problem.levels_ms,
+        dist_m,
+        payload_kg,
+        deadline_s,
+        service_s,
+        1.0 / levels_ms,
         epm,
         hov,
         topc,
         retc,
-        problem.budget_wh,
+        budget_wh,
         m_lo,
         inv_step,
     )
-    near = nearest(problem.dist_m, min(NEAR, n - 1) if n > 1 else 0)
+    near = nearest(dist_m, min(NEAR, n - 1) if n > 1 else 0)
     pre = (
         np.zeros(n + 1),
         np.zeros(n + 1),
@@ -144,7 +154,7 @@ def ils_kernel(
     nlv = np.full(n + 1, nlev - 1, dtype=np.int64)
     for pos in range(nv0):
         nlv[perm0[pos] + 1] = lvl0[pos]
-    cur_m, cur_e = full_score(tb, perm, nv, nlv, problem.takeoff_kg)
+    cur_m, cur_e = full_score(tb, perm, nv, nlv, takeoff_kg)
     # the best, judged exactly
     best_perm = perm.copy()
     best_nlv = nlv.copy()
@@ -152,7 +162,7 @@ def ils_kernel(
     best_lvl = np.zeros(n + 1, dtype=np.int64)
     best_m, best_s, best_e = n + 1, n + 1, INF
     m_ex, e_ex, ok_ex = exact_eval(problem, perm, nv, nlv, best_lvl)
-    if ok_ex and e_ex <= problem.budget_wh + ENERGY_TOL_WH:
+    if ok_ex and e_ex <= budget_wh + ENERGY_TOL_WH:
         best_m, best_s, best_e = m_ex + n - nv, n - nv, e_ex
     # the walk
     walk_perm = perm.copy()
@@ -170,7 +180,7 @@ def ils_kernel(
         improved = True
         while improved and not stopped:
             improved = False
-            table_prefix(tb, perm, nv, nlv, problem.takeoff_kg, pre)
+            table_prefix(tb, perm, nv, nlv, takeoff_kg, pre)
             for q in range(n):
                 posof[perm[q]] = q
             for step in range(7):
@@ -266,7 +276,7 @@ def ils_kernel(
             m_ex, e_ex, ok_ex = exact_eval(problem, perm, nv, nlv, used)
             if (
                 ok_ex
-                and e_ex <= problem.budget_wh + ENERGY_TOL_WH
+                and e_ex <= budget_wh + ENERGY_TOL_WH
                 and better(m_ex + n - nv, n - nv, e_ex, best_m, best_s, best_e)
             ):
                 best_m, best_s, best_e = m_ex + n - nv, n - nv, e_ex
@@ -276,7 +286,7 @@ def ils_kernel(
                 best_lvl[:] = used
                 bests += 1
                 stale = 0
-            cur_m, cur_e = full_score(tb, perm, nv, nlv, problem.takeoff_kg)
+            cur_m, cur_e = full_score(tb, perm, nv, nlv, takeoff_kg)
         if stopped or evals >= evaluations:
             break
         if time_limit > 0 and now() - clock > time_limit:
@@ -294,7 +304,7 @@ def ils_kernel(
             walk_perm[:] = best_perm
             walk_nlv[:] = best_nlv
             walk_nv = best_nv
-            walk_m, _ = full_score(tb, walk_perm, walk_nv, walk_nlv, problem.takeoff_kg)
+            walk_m, _ = full_score(tb, walk_perm, walk_nv, walk_nlv, takeoff_kg)
         # ---- kick: skip a few visited waypoints, reverse a random segment
         kicks += 1
         perm[:] = walk_perm
@@ -315,7 +325,7 @@ def ils_kernel(
             if b > a:
                 mv_reverse(perm, a, b, cand)
                 perm[:] = cand
-        cur_m, cur_e = full_score(tb, perm, nv, nlv, problem.takeoff_kg)
+        cur_m, cur_e = full_score(tb, perm, nv, nlv, takeoff_kg)
         evals += 1
     return (
         best_perm,

@@ -318,9 +318,18 @@ def exact_eval(
     allows) and home at the level of least energy, with the exact power formulas in the
     evaluator's order of operations; the levels flown go to ``used``. Returns (misses
     among visited, energy Wh, every leg flyable)."""
-    row = np.empty(problem.levels_ms.size)
+    power_kind = problem.power_kind
+    power_params = problem.power_params
+    dist_m = problem.dist_m
+    payload_kg = problem.payload_kg
+    deadline_s = problem.deadline_s
+    service_s = problem.service_s
+    levels_ms = problem.levels_ms
+    max_takeoff_kg = problem.max_takeoff_kg
+    takeoff_kg = problem.takeoff_kg
+    row = np.empty(levels_ms.size)
     acc = np.zeros(TERMS)
-    n_terms = mass_begin(acc, problem.takeoff_kg)
+    n_terms = mass_begin(acc, takeoff_kg)
     mass = mass_value(acc, n_terms)
     t = 0.0
     e = 0.0
@@ -331,11 +340,11 @@ def exact_eval(
         node = perm[pos] + 1 if pos < nv else 0
         if node != 0:
             top = top_level(
-                problem.power_kind,
-                problem.power_params,
+                power_kind,
+                power_params,
                 mass,
-                problem.levels_ms,
-                problem.max_takeoff_kg,
+                levels_ms,
+                max_takeoff_kg,
             )
             if top < 0:
                 ok = False
@@ -343,11 +352,11 @@ def exact_eval(
             k = min(nlv[node], top)
         else:
             k = power_row(
-                problem.power_kind,
-                problem.power_params,
+                power_kind,
+                power_params,
                 mass,
-                problem.levels_ms,
-                problem.max_takeoff_kg,
+                levels_ms,
+                max_takeoff_kg,
                 row,
                 False,
             )
@@ -355,23 +364,18 @@ def exact_eval(
                 ok = False
                 k = 0
         used[pos] = k
-        v = problem.levels_ms[k]
-        length = problem.dist_m[prev, node]
-        pw = power_at(problem.power_kind, problem.power_params, mass, v)
+        v = levels_ms[k]
+        length = dist_m[prev, node]
+        pw = power_at(power_kind, power_params, mass, v)
         t = t + length / v
         e = e + pw * length / v / 3600.0
         if node != 0:
-            if t > problem.deadline_s[node]:
+            if t > deadline_s[node]:
                 miss += 1
-            if problem.service_s[node] > 0:
-                e = (
-                    e
-                    + power_at(problem.power_kind, problem.power_params, mass, 0.0)
-                    * problem.service_s[node]
-                    / 3600.0
-                )
-            t = t + problem.service_s[node]
-            n_terms = mass_add(acc, n_terms, -problem.payload_kg[node])
+            if service_s[node] > 0:
+                e = e + power_at(power_kind, power_params, mass, 0.0) * service_s[node] / 3600.0
+            t = t + service_s[node]
+            n_terms = mass_add(acc, n_terms, -payload_kg[node])
             mass = mass_value(acc, n_terms)
         prev = node
     return miss, e, ok

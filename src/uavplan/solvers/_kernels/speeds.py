@@ -53,8 +53,18 @@ def speeds_kernel(
     energy Wh, levels per leg, labels created, cut by ``time_limit``); a cut run has found
     nothing.
     """
-    n = problem.dist_m.shape[0] - 1
-    nlev = problem.levels_ms.size
+    power_kind = problem.power_kind
+    power_params = problem.power_params
+    dist_m = problem.dist_m
+    payload_kg = problem.payload_kg
+    deadline_s = problem.deadline_s
+    service_s = problem.service_s
+    levels_ms = problem.levels_ms
+    max_takeoff_kg = problem.max_takeoff_kg
+    takeoff_kg = problem.takeoff_kg
+    budget_wh = problem.budget_wh
+    n = dist_m.shape[0] - 1
+    nlev = levels_ms.size
     row = np.empty(nlev)
     scratch = np.empty(nlev)
     pool = new_pool(64)
@@ -65,7 +75,7 @@ def speeds_kernel(
     created = 1
     acc = np.zeros(TERMS)
     scratch = np.zeros(TERMS)
-    nm = mass_begin(acc, problem.takeoff_kg)
+    nm = mass_begin(acc, takeoff_kg)
     mass = mass_value(acc, nm)
     prev = 0
     out = np.zeros(nv + 1, dtype=np.int64)
@@ -80,40 +90,40 @@ def speeds_kernel(
                 return False, 0, INF, out, created, True
         node = order[s] + 1
         power_row(
-            problem.power_kind,
-            problem.power_params,
+            power_kind,
+            power_params,
             mass,
-            problem.levels_ms,
-            problem.max_takeoff_kg,
+            levels_ms,
+            max_takeoff_kg,
             row,
             True,
         )
-        ph = power_at(problem.power_kind, problem.power_params, mass, 0.0)
-        nm = mass_add(acc, nm, -problem.payload_kg[node])
+        ph = power_at(power_kind, power_params, mass, 0.0)
+        nm = mass_add(acc, nm, -payload_kg[node])
         m_next = mass_value(acc, nm)
         # the rest of the flight may drop more parcels: the lightest mass ahead
         nl = mass_copy(acc, nm, scratch)
         for q in range(s + 1, nv):
-            if problem.payload_kg[order[q] + 1] > 0:
-                nl = mass_add(scratch, nl, -problem.payload_kg[order[q] + 1])
+            if payload_kg[order[q] + 1] > 0:
+                nl = mass_add(scratch, nl, -payload_kg[order[q] + 1])
         m_lb = mass_value(scratch, nl)
         lb_home, bound_level = home_bound_wh(
-            problem.power_kind,
-            problem.power_params,
+            power_kind,
+            power_params,
             m_lb,
-            problem.levels_ms,
-            problem.max_takeoff_kg,
-            problem.dist_m[node, 0],
+            levels_ms,
+            max_takeoff_kg,
+            dist_m[node, 0],
             scratch,
         )
         if bound_level < 0:
             lb_home, bound_level = home_bound_wh(
-                problem.power_kind,
-                problem.power_params,
+                power_kind,
+                power_params,
                 m_next,
-                problem.levels_ms,
-                problem.max_takeoff_kg,
-                problem.dist_m[node, 0],
+                levels_ms,
+                max_takeoff_kg,
+                dist_m[node, 0],
                 scratch,
             )
         cand = grow(cand, 0, (off[s + 1] - off[s]) * nlev)
@@ -122,13 +132,13 @@ def speeds_kernel(
             off[s],
             off[s + 1],
             row,
-            problem.levels_ms,
-            problem.dist_m[prev, node],
-            problem.deadline_s[node],
-            problem.service_s[node],
+            levels_ms,
+            dist_m[prev, node],
+            deadline_s[node],
+            service_s[node],
             ph,
             lb_home,
-            problem.budget_wh,
+            budget_wh,
             cand,
             0,
         )
@@ -141,12 +151,12 @@ def speeds_kernel(
         mass = m_next
         prev = node
     e_home, home_level = home_bound_wh(
-        problem.power_kind,
-        problem.power_params,
+        power_kind,
+        power_params,
         mass,
-        problem.levels_ms,
-        problem.max_takeoff_kg,
-        problem.dist_m[prev, 0],
+        levels_ms,
+        max_takeoff_kg,
+        dist_m[prev, 0],
         row,
     )
     best = -1
@@ -155,7 +165,7 @@ def speeds_kernel(
     for a in range(off[nv], off[nv + 1]):
         e_tot = pool[a, E] + e_home
         m = int(pool[a, M])
-        if e_tot <= problem.budget_wh + ENERGY_TOL_WH and (m < bm or (m == bm and e_tot < be)):
+        if e_tot <= budget_wh + ENERGY_TOL_WH and (m < bm or (m == bm and e_tot < be)):
             best = a
             bm = m
             be = e_tot

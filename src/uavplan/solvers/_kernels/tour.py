@@ -32,7 +32,16 @@ def tour_eval(
     mass allows, written to ``used``); ``acc`` is scratch for the carried mass. Returns
     (misses among visited, lateness: the sum of min(1, delay / mean_deadline_s) over late stops,
     energy Wh, every leg flyable)."""
-    nm = mass_begin(acc, problem.takeoff_kg)
+    power_kind = problem.power_kind
+    power_params = problem.power_params
+    dist_m = problem.dist_m
+    payload_kg = problem.payload_kg
+    deadline_s = problem.deadline_s
+    service_s = problem.service_s
+    levels_ms = problem.levels_ms
+    max_takeoff_kg = problem.max_takeoff_kg
+    takeoff_kg = problem.takeoff_kg
+    nm = mass_begin(acc, takeoff_kg)
     mass = mass_value(acc, nm)
     t = 0.0
     e = 0.0
@@ -43,35 +52,30 @@ def tour_eval(
     for pos in range(nv + 1):
         node = perm[pos] + 1 if pos < nv else 0
         top = top_level(
-            problem.power_kind,
-            problem.power_params,
+            power_kind,
+            power_params,
             mass,
-            problem.levels_ms,
-            problem.max_takeoff_kg,
+            levels_ms,
+            max_takeoff_kg,
         )
         if top < 0:
             ok = False
             top = 0
         k = min(lvl[pos], top)
         used[pos] = k
-        v = problem.levels_ms[k]
-        length = problem.dist_m[prev, node]
-        pw = power_at(problem.power_kind, problem.power_params, mass, v)
+        v = levels_ms[k]
+        length = dist_m[prev, node]
+        pw = power_at(power_kind, power_params, mass, v)
         t = t + length / v
         e = e + pw * length / v / 3600.0
         if node != 0:
-            if t > problem.deadline_s[node]:
+            if t > deadline_s[node]:
                 miss += 1
-                late += min(1.0, (t - problem.deadline_s[node]) / mean_deadline_s)
-            if problem.service_s[node] > 0:
-                e = (
-                    e
-                    + power_at(problem.power_kind, problem.power_params, mass, 0.0)
-                    * problem.service_s[node]
-                    / 3600.0
-                )
-            t = t + problem.service_s[node]
-            nm = mass_add(acc, nm, -problem.payload_kg[node])
+                late += min(1.0, (t - deadline_s[node]) / mean_deadline_s)
+            if service_s[node] > 0:
+                e = e + power_at(power_kind, power_params, mass, 0.0) * service_s[node] / 3600.0
+            t = t + service_s[node]
+            nm = mass_add(acc, nm, -payload_kg[node])
             mass = mass_value(acc, nm)
         prev = node
     return miss, late, e, ok
