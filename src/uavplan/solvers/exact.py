@@ -46,7 +46,7 @@ stored and 17 per label of the two live layers; ``max_labels`` (default 8.4 mill
 the labels stored, so at most about 60 + 8.4e6 x 23 B = 250 MB above the interpreter's own
 (measured figures in docs/performance.md). ``supports`` keeps n <= 20.
 
-The ``bounded`` kernel (:mod:`uavplan.solvers._exact_kernels`) runs the same recurrence in
+The ``bounded`` kernel (:mod:`uavplan.solvers._kernels.exact_bounded`) runs the same recurrence in
 the same order (visited sets by size, then by bitmask; within a set, last waypoints in
 increasing order; a plan replaces the best only when strictly better) but keeps only the
 visited sets that hold a label, as a sorted list of states, and drops every candidate label
@@ -104,15 +104,32 @@ start mass and budget are the start's. Each pruning argument still holds:
 from __future__ import annotations
 
 import time
+from typing import TypedDict
 
 from uavplan.problem import Problem
 from uavplan.schedule import Plan
 from uavplan.solvers import anneal, greedy
-from uavplan.solvers._exact_kernels import exact_bounded_kernel
-from uavplan.solvers._kernels import exact_kernel
-from uavplan.solvers.base import LABEL_LIMIT, OPTIMAL, TIME_LIMIT, arrays, plan_from_levels
+from uavplan.solvers._kernels.exact import (
+    IMPROVED,
+    INCUMBENT_OPTIMAL,
+    STOPPED_BY_LABELS,
+    STOPPED_BY_TIME,
+    exact_kernel,
+)
+from uavplan.solvers._kernels.exact_bounded import exact_bounded_kernel
+from uavplan.solvers.base import (
+    LABEL_LIMIT,
+    OPTIMAL,
+    TIME_LIMIT,
+    Guarantee,
+    arrays,
+    labelled,
+    plan_from_levels,
+)
 
 name = "exact"
+guarantee: Guarantee = "optimal"
+reference = False
 MAX_N = 20
 MAX_N_BOUNDED = 40
 """Largest n the ``bounded`` kernel takes when called directly (its sets are 64-bit
@@ -123,19 +140,38 @@ annealing's (``anneal_iterations``): at n <= 15 the DP proves the optimum faster
 annealing improves its bound, at n = 20 annealing's bound pays for itself."""
 MAX_LABELS = 1 << 23
 """Default cap on the labels stored (8.4 million), which bounds the memory (see above)."""
-STATUS = {0: OPTIMAL, 1: OPTIMAL, 2: TIME_LIMIT, 3: LABEL_LIMIT}
+STATUS = {
+    IMPROVED: OPTIMAL,
+    INCUMBENT_OPTIMAL: OPTIMAL,
+    STOPPED_BY_TIME: TIME_LIMIT,
+    STOPPED_BY_LABELS: LABEL_LIMIT,
+}
 """Kernel status -> ``stats["status"]``."""
 DETAIL = {
-    0: "proven optimal",
-    1: "proven optimal (the incumbent)",
-    2: "stopped by the time limit",
-    3: "stopped by the label limit",
+    IMPROVED: "proven optimal",
+    INCUMBENT_OPTIMAL: "proven optimal (the incumbent)",
+    STOPPED_BY_TIME: "stopped by the time limit",
+    STOPPED_BY_LABELS: "stopped by the label limit",
 }
 """Kernel status -> ``stats["detail"]``."""
-KERNELS = {"layered": exact_kernel, "bounded": exact_bounded_kernel}
+KERNELS = ("layered", "bounded")
 """The DP's kernels, which return the same plan bit for bit: ``layered`` tabulates every
 visited set of a layer; ``bounded`` keeps only the sets holding a label and bounds each
 candidate's completion (see the module docstring)."""
+
+
+class ExactStats(TypedDict):
+    """``plan.stats`` of exact: status and its detail, labels stored and created, the
+    incumbent's method and misses, wall time (ms)."""
+
+    status: str
+    detail: str
+    labels_stored: int
+    labels_created: int
+    incumbent: str
+    incumbent_missed: int
+    kernel: str
+    wall_ms: float
 
 
 def supports(problem: Problem) -> bool:
@@ -177,11 +213,13 @@ def solve(
         )
     a = arrays(problem)
     remaining = max(time_limit_s - (time.perf_counter() - t0), 1e-3)
-    status, order, nv, lvl, m, s, e, stored, created = KERNELS[kernel](
-        *a.args(), a.budget, inc.missed, len(inc.skipped), inc.energy_wh, remaining, max_labels
-    )
+    bound = (inc.missed, len(inc.skipped), inc.energy_wh, remaining, max_labels)
+    if kernel == "layered":
+        status, order, nv, lvl, m, s, e, stored, created = exact_kernel(a, *bound)
+    else:
+        status, order, nv, lvl, m, s, e, stored, created = exact_bounded_kernel(*a, *bound)
     status = int(status)
-    stats = {
+    stats: ExactStats = {
         "status": STATUS[status],
         "detail": DETAIL[status],
         "labels_stored": int(stored),
@@ -189,17 +227,21 @@ def solve(
         "incumbent": inc.method,
         "incumbent_missed": inc.missed,
         "kernel": kernel,
+        "wall_ms": 0.0,
     }
-    proven = status in (0, 1)
-    if status == 1 and incumbent is None and problem.n <= GREEDY_INCUMBENT_MAX_N:
+    proven = status in (IMPROVED, INCUMBENT_OPTIMAL)
+    if status == INCUMBENT_OPTIMAL and incumbent is None and problem.n <= GREEDY_INCUMBENT_MAX_N:
         # greedy's plan is optimal; return annealing's, as with annealing's incumbent (the
         # two differ at most by an energy within the tie slack)
         inc = anneal.solve(
             problem, seed=seed, iterations=anneal_iterations, time_limit_s=time_limit_s / 4
         )
         stats["incumbent"] = inc.method
-    if status == 1 or (
-        status in (2, 3) and m == inc.missed and s == len(inc.skipped) and e >= inc.energy_wh
+    if status == INCUMBENT_OPTIMAL or (
+        status in (STOPPED_BY_TIME, STOPPED_BY_LABELS)
+        and m == inc.missed
+        and s == len(inc.skipped)
+        and e >= inc.energy_wh
     ):
         plan = inc
     else:
@@ -215,4 +257,4 @@ def solve(
             claimed=(int(m), int(s), float(e)),
         )
     stats["wall_ms"] = (time.perf_counter() - t0) * 1e3
-    return plan.with_meta(name, proven, stats)
+    return labelled(plan, name, optimal=proven, stats=stats)

@@ -1,7 +1,7 @@
 """Compiled kernel of the exact solver: the bounded, sparse label-setting DP.
 
 Same recurrence, same order of work and same tie rule as the layered DP
-(:func:`uavplan.solvers._kernels.exact_kernel`), so it returns the same plan bit for bit;
+(:func:`uavplan.solvers._kernels.exact.exact_kernel`), so it returns the same plan bit for bit;
 what differs is what it keeps (see :mod:`uavplan.solvers.exact` for why each rule is safe):
 
 - only the visited sets that hold a label are kept, layer by layer (by size), as a sorted
@@ -26,23 +26,25 @@ from numpy.typing import NDArray
 from uavplan._jit import HAVE_NUMBA, jit
 from uavplan.carried_mass import TERMS, set_mass
 from uavplan.power.kernel import power_at
-from uavplan.solvers._kernels import (
+from uavplan.solvers._kernels.common import (
     CHECK_EVERY,
     INF,
+    better,
+    now,
+    out_of_time,
+    power_row,
+)
+from uavplan.solvers._kernels.exact_sets import trail_back
+from uavplan.solvers._kernels.labels import (
     LVL,
     NCOL,
     PAR,
     E,
     M,
     T,
-    better,
     extend_cols,
     grow,
-    now,
-    out_of_time,
     pareto_keep,
-    power_row,
-    trail_back,
 )
 from uavplan.tolerances import ENERGY_TIE_WH, ENERGY_TOL_WH
 
@@ -53,7 +55,7 @@ if HAVE_NUMBA:  # pragma: no cover - depends on the environment
     @jit
     def int_dict() -> dict[int, int]:
         """An empty integer -> integer dictionary usable in compiled code."""
-        return Dict.empty(key_type=types.int64, value_type=types.int64)  # type: ignore[no-any-return]
+        return Dict.empty(key_type=types.int64, value_type=types.int64)
 
 else:  # pragma: no cover - depends on the environment
 
@@ -750,7 +752,7 @@ def exact_bounded_kernel(
     max_labels: int,
 ) -> tuple[int, NDArray[np.int64], int, NDArray[np.int64], int, int, float, int, int]:
     """Proven optimum over the speed levels, with the arguments and results of
-    :func:`uavplan.solvers._kernels.exact_kernel` (the same plan, bit for bit); see
+    :func:`uavplan.solvers._kernels.exact.exact_kernel` (the same plan, bit for bit); see
     :mod:`uavplan.solvers.exact` for the recurrence and the pruning rules."""
     t0 = now()
     n = dist.shape[0] - 1
