@@ -89,7 +89,11 @@ def solve(
     if budget < 0:
         raise ValueError("evaluations: must be >= 0")
     t0 = time.perf_counter()
-    start = seed_plan if seed_plan is not None else greedy.solve(problem)
+    start = (
+        seed_plan
+        if seed_plan is not None
+        else greedy.solve(problem, time_limit_s=time_limit_s / 2)
+    )
     a = arrays(problem)
     ids = {w.id: i for i, w in enumerate(problem.waypoints)}
     visited = [ids[o] for o in start.order]

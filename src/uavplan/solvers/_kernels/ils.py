@@ -55,13 +55,29 @@ def nearest(dist_m: NDArray[np.float64], k: int) -> NDArray[np.int64]:
     """The ``k`` nearest waypoints (indices) of every node, the depot's (row 0) too."""
     n = dist_m.shape[0] - 1
     near = np.zeros((n + 1, max(k, 1)), dtype=np.int64)
+    best_d = np.empty(max(k, 1))
+    best_i = np.empty(max(k, 1), dtype=np.int64)
     for i in range(n + 1):
-        d = dist_m[i, 1:].copy()
-        if i > 0:
-            d[i - 1] = INF
-        idx = np.argsort(d, kind="mergesort")
+        # the first k of a stable sort by distance (ties: the lower index first), kept by
+        # insertion in O(n k) rather than sorting the whole row
         for q in range(k):
-            near[i, q] = idx[q]
+            best_d[q] = INF
+            best_i[q] = n + 1
+        for j in range(n):
+            d = INF if j == i - 1 else dist_m[i, j + 1]
+            if k == 0 or not (d < best_d[k - 1] or (d == best_d[k - 1] and j < best_i[k - 1])):
+                continue
+            pos = k - 1
+            while pos > 0 and (
+                d < best_d[pos - 1] or (d == best_d[pos - 1] and j < best_i[pos - 1])
+            ):
+                best_d[pos] = best_d[pos - 1]
+                best_i[pos] = best_i[pos - 1]
+                pos -= 1
+            best_d[pos] = d
+            best_i[pos] = j
+        for q in range(k):
+            near[i, q] = best_i[q]
     return near
 
 
