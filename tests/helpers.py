@@ -5,9 +5,11 @@ from __future__ import annotations
 import io
 import json
 import os
+import shutil
 import struct
 import subprocess
 import sys
+from collections.abc import Iterator
 from contextlib import redirect_stderr, redirect_stdout
 from dataclasses import dataclass
 from pathlib import Path
@@ -149,3 +151,47 @@ def rounded(x: Any, digits: int = 6, drop: tuple[str, ...] = ()) -> Any:
     if isinstance(x, dict):
         return {k: rounded(v, digits, drop) for k, v in x.items() if k not in drop}
     return x
+
+
+def _chromium() -> str | None:
+    """Debian's chromium (or ``UAVPLAN_CHROMIUM``), None when there is none."""
+    env = os.environ.get("UAVPLAN_CHROMIUM")
+    if env:
+        return env
+    for name in ("chromium", "chromium-browser", "google-chrome", "google-chrome-stable"):
+        path = shutil.which(name)
+        if path:
+            return path
+    return None
+
+
+CHROMIUM = _chromium()
+FLAGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+]
+
+
+def chromium_context(profile: Path, width: int) -> Iterator[Any]:
+    """A headless Chromium context (playwright, persistent ``profile`` folder), ``width`` x
+    800 pixels; skips the test when there is no chromium or no playwright."""
+    if CHROMIUM is None:
+        pytest.skip("no chromium found (apt-get install chromium, or set UAVPLAN_CHROMIUM)")
+    sync_api = pytest.importorskip("playwright.sync_api", reason="playwright is not installed")
+    with sync_api.sync_playwright() as pw:
+        # playwright passes --headless and --user-data-dir itself
+        context = pw.chromium.launch_persistent_context(
+            str(profile),
+            executable_path=CHROMIUM,
+            headless=True,
+            args=[f for f in FLAGS if f != "--headless"],
+            viewport={"width": width, "height": 800},
+        )
+        yield context
+        context.close()

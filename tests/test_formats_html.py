@@ -14,33 +14,9 @@ from typing import Any
 import pytest
 
 import uavplan
-from tests.helpers import EXAMPLES, run_cli
+from tests.helpers import EXAMPLES, chromium_context, run_cli
 from uavplan.formats.html import PLOT_DIV_ID, to_html
 from uavplan.problem import Problem
-
-
-def _chromium() -> str | None:
-    env = os.environ.get("UAVPLAN_CHROMIUM")
-    if env:
-        return env
-    for name in ("chromium", "chromium-browser", "google-chrome", "google-chrome-stable"):
-        path = shutil.which(name)
-        if path:
-            return path
-    return None
-
-
-CHROMIUM = _chromium()
-FLAGS = [
-    "--headless",
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-quic",
-    "--no-first-run",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-]
 
 COUNT_JS = """(kind) => {
   const groups = Array.from(document.querySelectorAll('#PLOT_DIV g.trace.scatter'));
@@ -57,21 +33,7 @@ COUNT_JS = """(kind) => {
 
 @pytest.fixture(scope="module")
 def browser(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Any]:
-    if CHROMIUM is None:
-        pytest.skip("no chromium found (apt-get install chromium, or set UAVPLAN_CHROMIUM)")
-    sync_api = pytest.importorskip("playwright.sync_api", reason="playwright is not installed")
-    profile = tmp_path_factory.mktemp("chromium-profile")
-    with sync_api.sync_playwright() as pw:
-        # playwright passes --headless and --user-data-dir itself
-        context = pw.chromium.launch_persistent_context(
-            str(profile),
-            executable_path=CHROMIUM,
-            headless=True,
-            args=[f for f in FLAGS if f != "--headless"],
-            viewport={"width": 1450, "height": 800},
-        )
-        yield context
-        context.close()
+    yield from chromium_context(tmp_path_factory.mktemp("chromium-profile"), 1450)
 
 
 def _load(browser: Any, page_file: Path, shot: Path) -> tuple[Any, list[str], list[str]]:

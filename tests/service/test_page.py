@@ -13,8 +13,8 @@ from typing import Any
 import httpx
 import pytest
 
+from tests.helpers import chromium_context
 from tests.service.conftest import TOKENS, Server, auth, start_server, write_config
-from tests.test_formats_html import CHROMIUM, FLAGS
 from uavplan.service.page import PAGE_HTML
 
 
@@ -49,20 +49,7 @@ def planned(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
 
 @pytest.fixture(scope="module")
 def browser(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Any]:
-    if CHROMIUM is None:
-        pytest.skip("no chromium found (apt-get install chromium, or set UAVPLAN_CHROMIUM)")
-    sync_api = pytest.importorskip("playwright.sync_api", reason="playwright is not installed")
-    profile = tmp_path_factory.mktemp("chromium-profile")
-    with sync_api.sync_playwright() as pw:
-        context = pw.chromium.launch_persistent_context(
-            str(profile),
-            executable_path=CHROMIUM,
-            headless=True,
-            args=[f for f in FLAGS if f != "--headless"],
-            viewport={"width": 1400, "height": 800},
-        )
-        yield context
-        context.close()
+    yield from chromium_context(tmp_path_factory.mktemp("chromium-profile"), 1400)
 
 
 def _open(browser: Any, server: Server, who: str) -> tuple[Any, list[str], list[str]]:
