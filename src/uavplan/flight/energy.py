@@ -64,6 +64,45 @@ def ramp_energy_j(
 
 
 @jit
+def leg_energy_from_parts_j(
+    fp: NDArray[np.float64],
+    hover_w: float,
+    ramp_j: float,
+    peak_power_w: float,
+    peak_ms: float,
+    distance_m: float,
+    speed_ms: float,
+) -> float:
+    """Energy (J) of a leg (:func:`leg_energy_j`) from its parts at the leg's mass: the
+    hover power ``hover_w`` (W), the energy ``ramp_j`` (J) of one ramp between rest and the
+    peak speed ``peak_ms`` (m/s, :func:`uavplan.flight.profile.peak_speed_ms`) and the
+    power ``peak_power_w`` (W) at that speed. Solver kernels that cache the parts per mass
+    and speed level call it as :func:`leg_energy_j` does, so both give the same bits."""
+    a, j = fp[ACCEL], fp[JERK]
+    e = hover_w * (
+        fp[START_DELAY]
+        + max(leg_s(fp, distance_m, speed_ms) - move_s(fp, distance_m, speed_ms), 0.0)
+    )
+    if distance_m <= 0.0 or peak_ms <= 0.0:
+        # no move, or a leg too short for its peak speed to be a positive double
+        return e
+    e += 2.0 * ramp_j
+    cruise = max(distance_m - 2.0 * ramp_distance_m(peak_ms, a, j), 0.0)
+    if cruise > 0.0:
+        e += peak_power_w * cruise / peak_ms
+    return e
+
+
+@jit
+def leg_peak_ms(fp: NDArray[np.float64], distance_m: float, speed_ms: float) -> float:
+    """The highest speed (m/s) a leg of ``distance_m`` (m) commanded at ``speed_ms`` reaches
+    (0 for a leg of no length): the flown speed, or less on a short leg."""
+    if distance_m <= 0.0:
+        return 0.0
+    return peak_speed_ms(distance_m, flown_speed_ms(fp, speed_ms), fp[ACCEL], fp[JERK])
+
+
+@jit
 def leg_energy_j(
     fp: NDArray[np.float64],
     kind: int,
@@ -75,23 +114,14 @@ def leg_energy_j(
     """Energy (J) of a leg carrying total mass ``mass_kg`` (kg), from the end of the
     previous hold until the next hold starts counting (:func:`uavplan.flight.phases.leg_s`):
     the start delay in hover, two ramps and the cruise, then hover until the hold starts."""
-    v = flown_speed_ms(fp, speed_ms)
-    a, j = fp[ACCEL], fp[JERK]
     hover = power_at(kind, pp, mass_kg, 0.0)
-    e = hover * (
-        fp[START_DELAY]
-        + max(leg_s(fp, distance_m, speed_ms) - move_s(fp, distance_m, speed_ms), 0.0)
-    )
-    if distance_m <= 0.0:
-        return e
-    vp = peak_speed_ms(distance_m, v, a, j)
-    if vp <= 0.0:  # a leg too short for its peak speed to be a positive double
-        return e
-    e += 2.0 * ramp_energy_j(kind, pp, mass_kg, vp, a, j)
-    cruise = max(distance_m - 2.0 * ramp_distance_m(vp, a, j), 0.0)
-    if cruise > 0.0:
-        e += power_at(kind, pp, mass_kg, vp) * cruise / vp
-    return e
+    vp = leg_peak_ms(fp, distance_m, speed_ms)
+    ramp = 0.0
+    peak_power = 0.0
+    if vp > 0.0:
+        ramp = ramp_energy_j(kind, pp, mass_kg, vp, fp[ACCEL], fp[JERK])
+        peak_power = power_at(kind, pp, mass_kg, vp)
+    return leg_energy_from_parts_j(fp, hover, ramp, peak_power, vp, distance_m, speed_ms)
 
 
 @jit

@@ -4,12 +4,15 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import replace
-from typing import Literal, Protocol
+from typing import Any, Literal, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
 from uavplan.errors import SolverError  # also importable from here, its former home
+from uavplan.flight import energy as flight_energy
+from uavplan.flight import phases
+from uavplan.flight.params import NAMES as FLIGHT_NAMES
 from uavplan.problem import Problem
 from uavplan.schedule import Plan, evaluate
 from uavplan.solvers._kernels.common import KernelProblem
@@ -47,7 +50,44 @@ def arrays(problem: Problem) -> KernelProblem:
         max_takeoff_kg=float(d.max_takeoff_mass_kg),
         takeoff_kg=float(problem.takeoff_mass_kg),
         budget_wh=float(problem.energy_budget_wh),
+        **_timing_fields(problem),
     )
+
+
+def _timing_fields(problem: Problem) -> dict[str, Any]:
+    """The :class:`KernelProblem` fields of the problem's timing (as the evaluator uses it)."""
+    wps = problem.waypoints
+    spec = problem.flight if problem.timing == "flight" else None
+    if spec is None:
+        return {
+            "flight": False,
+            "flight_params": np.zeros(len(FLIGHT_NAMES)),
+            "hold_s": np.concatenate([[0.0], [w.service_s for w in wps]]).astype(np.float64),
+            "start_s": 0.0,
+            "start_wh": 0.0,
+            "altitude_m": 0.0,
+        }
+    fp = np.array(spec.params.packed(), dtype=np.float64)  # writable: one numba type
+    d = problem.drone
+    start_s = start_wh = 0.0
+    if problem.start is None:  # with a start state the drone is in the air: no take-off
+        start_s = float(phases.takeoff_s(fp, spec.altitude_m))
+        start_wh = float(
+            flight_energy.takeoff_energy_j(
+                fp, d.power.kind, d.power.params, problem.takeoff_mass_kg, spec.altitude_m
+            )
+            / 3600
+        )
+    return {
+        "flight": True,
+        "flight_params": fp,
+        "hold_s": np.concatenate([[0.0], [spec.hover_s(w.service_s) for w in wps]]).astype(
+            np.float64
+        ),
+        "start_s": start_s,
+        "start_wh": start_wh,
+        "altitude_m": float(spec.altitude_m),
+    }
 
 
 def plan_from_levels(

@@ -217,7 +217,7 @@ def solve(
     if kernel == "layered":
         status, order, nv, lvl, m, s, e, stored, created = exact_kernel(a, *bound)
     else:
-        status, order, nv, lvl, m, s, e, stored, created = exact_bounded_kernel(*a, *bound)
+        status, order, nv, lvl, m, s, e, stored, created = exact_bounded_kernel(*a[:10], *bound)
     status = int(status)
     stats: ExactStats = {
         "status": STATUS[status],

@@ -46,6 +46,21 @@ class KernelProblem(NamedTuple):
     """Mass (kg) at the start: the drone and every parcel on board."""
     budget_wh: float
     """Energy (Wh) the flight may use."""
+    flight: bool
+    """Whether legs and stops are timed and costed by the flight model (``flight`` timing;
+    :mod:`uavplan.solvers._kernels.legs`), not by ``l / V`` (``cruise``)."""
+    flight_params: NDArray[np.float64]
+    """The flight model's packed parameters (:mod:`uavplan.flight.params`; zeros under cruise
+    timing)."""
+    hold_s: NDArray[np.float64]
+    """Hold (s) per node between a stop's ``ready`` and the next departure: ``service_s``
+    under cruise timing, the flight model's hover (at least the least hold) under flight."""
+    start_s: float
+    """Time (s) of the first departure: the take-off climb under flight timing, else 0."""
+    start_wh: float
+    """Energy (Wh) used before the first departure: the take-off climb under flight timing."""
+    altitude_m: float
+    """Cruise altitude (m) the landing descends from (flight timing)."""
 
 
 F = TypeVar("F", bound=Callable[..., Any])
