@@ -21,9 +21,11 @@ from uavplan.flight.traces import SAME_PLACE_M
 from uavplan.formats import FormatError
 from uavplan.formats.mavlink_items import to_json
 from uavplan.formats.mission import MissionOptions
+from uavplan.formats.planfile import plan_from_dict
 from uavplan.formats.wpl import to_wpl_text
 from uavplan.problem import Problem, ProblemError, problem_from_dict
 from uavplan.schedule import Plan
+from uavplan.solvers.base import labelled
 
 GOLDEN = json.loads((DATA / "golden" / "campus_deliveries.plan.json").read_text())
 
@@ -172,7 +174,10 @@ def test_no_plan_is_labelled_optimal_under_flight_timing() -> None:
     p = problem_from_dict(campus_doc(timing="flight", flight={"firmware": "ardupilot"}))
     plan = uavplan.evaluate(p, GOLDEN["order"], GOLDEN["speeds_ms"], optimal=True)
     assert not plan.optimal
-    assert not plan.with_meta("exact", True, {}).optimal
+    assert not labelled(plan, "exact", optimal=True, stats={}).optimal
+    # a plan JSON that says optimal is not read back as optimal under flight timing
+    doc = {**plan.to_dict(), "method": "exact", "optimal": True}
+    assert not plan_from_dict(doc, p).optimal
 
 
 def test_plan_command_on_a_flight_timed_problem(tmp_path: Path) -> None:

@@ -173,30 +173,6 @@ class Plan:
         """Lexicographic key, smaller is better: (missed, skipped, energy_wh)."""
         return (self.missed, len(self.skipped), self.energy_wh)
 
-    def with_meta(self, method: str, optimal: bool, stats: dict[str, Any]) -> Plan:
-        """The same plan labelled with the method that found it (never ``optimal`` under
-        flight timing, which no solver optimises yet)."""
-        if self.problem.timing != "cruise":
-            optimal = False
-        return Plan(
-            problem=self.problem,
-            order=self.order,
-            speeds_ms=self.speeds_ms,
-            legs=self.legs,
-            stops=self.stops,
-            skipped=self.skipped,
-            met=self.met,
-            missed=self.missed,
-            energy_wh=self.energy_wh,
-            duration_s=self.duration_s,
-            feasible=self.feasible,
-            violations=self.violations,
-            apps=self.apps,
-            method=method,
-            optimal=optimal,
-            stats=stats,
-        )
-
     def to_dict(self) -> dict[str, Any]:
         """The plan as the JSON document ``uavplan plan --json`` prints (schema in
         docs/problem-and-plan.md): ``timing`` names the mode that judged it, and under flight

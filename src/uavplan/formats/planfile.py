@@ -11,6 +11,7 @@ was judged (``uavplan plan --timing/--firmware/--min-hold`` may override the pro
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -65,10 +66,12 @@ def plan_from_dict(doc: Any, problem: Problem, where: str = "plan") -> Plan:
         )
     method = doc.get("method")
     stats = doc.get("stats")
-    return plan.with_meta(
-        str(method) if isinstance(method, str) else "evaluate",
-        bool(doc.get("optimal", False)),
-        dict(stats) if isinstance(stats, dict) else {},
+    return replace(
+        plan,
+        method=str(method) if isinstance(method, str) else "evaluate",
+        # never optimal under flight timing, which no solver optimises yet
+        optimal=bool(doc.get("optimal", False)) and plan.problem.timing == "cruise",
+        stats=dict(stats) if isinstance(stats, dict) else {},
     )
 
 

@@ -11,6 +11,7 @@ import numpy as np
 from uavplan.problem import Problem
 from uavplan.schedule import Plan, evaluate
 from uavplan.solvers import best_speeds
+from uavplan.solvers.base import labelled
 
 
 @dataclass(frozen=True)
@@ -81,4 +82,4 @@ def plan_for_order(
         seq.pop()
         dropped += 1
     all_stats = {**stats, "truncated": dropped}
-    return plan.with_meta(method, False, all_stats)
+    return labelled(plan, method, optimal=False, stats=all_stats)
