@@ -230,7 +230,7 @@ def test_a_planner_error_is_recorded_answered_and_survived(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     from uavplan.formats import FormatError
-    from uavplan.service import planner
+    from uavplan.service import dispatch
 
     vehicle = ScriptedVehicle()
     svc = _service(tmp_path, vehicle)
@@ -241,7 +241,7 @@ def test_a_planner_error_is_recorded_answered_and_survived(
     async def scenario() -> None:
         loop = asyncio.create_task(svc.run())
         await _until(lambda: all(r["status"] == "planned" for r in svc.journal.requests()))
-        monkeypatch.setattr(planner, "upload_items", broken)
+        monkeypatch.setattr(dispatch, "upload_items", broken)
         with pytest.raises(DispatchError) as err:
             await svc.dispatch(timeout_s=10)
         assert err.value.status == 500

@@ -1,6 +1,6 @@
 """The autopilot link over MAVLink (pymavlink): telemetry in, mission upload and start out.
 
-One reader thread receives everything and keeps :class:`~uavplan.service.planner.VehicleState`
+One reader thread receives everything and keeps :class:`~uavplan.service.vehicle.VehicleState`
 current; the mission protocol and commands wait on queues the reader fills, so no call ever
 blocks inside a receive callback.
 
@@ -9,7 +9,7 @@ vehicle asks for with ``MISSION_REQUEST_INT`` (or the older ``MISSION_REQUEST``)
 order and as often as it asks, until ``MISSION_ACK``. A silent vehicle gets the last message
 again after ``timeout_s``, at most ``retries`` times in a row. The upload succeeds only on
 ``MAV_MISSION_ACCEPTED`` after every item was sent; anything else is a
-:class:`~uavplan.service.planner.LinkError` and the mission is not started.
+:class:`~uavplan.service.vehicle.LinkError` and the mission is not started.
 
 Start, by firmware: ArduPilot GUIDED -> arm -> ``MAV_CMD_MISSION_START``; PX4 (and a generic
 autopilot such as the simulated vehicle) ``DO_SET_MODE`` AUTO.MISSION -> arm. Each command
@@ -32,7 +32,7 @@ os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil
 
 from uavplan.formats.mavlink_items import MissionItem
-from uavplan.service.planner import LinkError, VehicleState
+from uavplan.service.vehicle import LinkError, VehicleState
 
 MAV_TYPE_GCS = 6
 MAV_AUTOPILOT_ARDUPILOTMEGA = 3
@@ -420,7 +420,7 @@ class MavlinkLink:
     def set_current(self, seq: int) -> None:
         """Make item ``seq`` current (``MISSION_SET_CURRENT``) and wait until the vehicle
         says so in ``MISSION_CURRENT``; repeated after ``timeout_s``, at most ``retries``
-        times, then :class:`~uavplan.service.planner.LinkError`."""
+        times, then :class:`~uavplan.service.vehicle.LinkError`."""
         with self._lock:
             target = self._target
         if target is None:
@@ -443,7 +443,7 @@ class MavlinkLink:
     ) -> float:
         """Replace the mission in flight with the safe sequence: pause (LOITER) -> upload
         ``items`` whole -> make ``resume_seq`` current -> resume. A failed upload leaves the
-        vehicle holding position (:class:`~uavplan.service.planner.LinkError`). Returns the
+        vehicle holding position (:class:`~uavplan.service.vehicle.LinkError`). Returns the
         whole sequence's time (ms)."""
         check_items(items)
         t0 = time.perf_counter()
