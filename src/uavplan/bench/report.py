@@ -12,54 +12,27 @@ Headline numbers: deadlines met per n by each method and by the optimum (exact),
 of instances where annealing reaches the optimum, the exact solver's time per n, the
 baselines against ours, and for larger n the largest n that exact proves within 10 s and
 60 s and annealing's gap to the best plan known.
+
+The numbers are computed in :mod:`uavplan.bench.headline`, the figures drawn in
+:mod:`uavplan.bench.figures`; this module writes the tables.
 """
 
 from __future__ import annotations
 
-import math
 import statistics
-from collections import defaultdict
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from uavplan.bench import require
+from uavplan.bench.figures import write_figures
 from uavplan.bench.flight_misses import tabulate
+from uavplan.bench.headline import LABELS, Rows, headline, rows_by
 from uavplan.bench.results import read_results
-from uavplan.bench.run import METHODS
+
+__all__ = ["PAPER_MET_PCT", "headline", "write_report"]
 
 PAPER_MET_PCT = {5: 100, 6: 100, 7: 98, 8: 94, 9: 89, 10: 82}
 """Deadlines met (%) by the paper's method (greedy + annealing), per n, as it reports."""
-COLORS = {
-    "greedy": "#9ecae1",
-    "anneal": "#3182bd",
-    "ils": "#756bb1",
-    "exact": "#31a354",
-    "ortools": "#e6550d",
-    "pyvrp": "#fdae6b",
-}
-LABELS = {
-    "greedy": "greedy",
-    "anneal": "anneal (greedy + SA)",
-    "ils": "ils (iterated local search)",
-    "exact": "exact (optimum)",
-    "ortools": "OR-Tools TSP",
-    "pyvrp": "PyVRP prize-collecting",
-}
-
-Rows = list[dict[str, Any]]
-
-
-def _by(rows: Rows, *keys: str) -> dict[Any, Rows]:
-    out: dict[Any, Rows] = defaultdict(list)
-    for r in rows:
-        out[tuple(r[k] for k in keys) if len(keys) > 1 else r[keys[0]]].append(r)
-    return out
-
-
-def _methods(rows: Rows) -> list[str]:
-    present = {r["method"] for r in rows}
-    return [m for m in METHODS if m in present]
 
 
 def _pct(met: int, total: int) -> str:
@@ -78,79 +51,6 @@ def _ms(x: float) -> str:
     return f"{x:.1f} ms" if x >= 1 else f"{x:.2f} ms"
 
 
-def headline(rows: Rows) -> dict[str, Any]:
-    """The headline numbers of a run, as plain data (used by the report and the tests).
-
-    Keys: ``met_pct[method][n]`` (deadlines met, %), ``missed[method][n]``,
-    ``anneal_optimal_share`` (instances where anneal's misses and skips equal the
-    optimum's), ``exact_ms[n]`` (median, max wall ms), ``exact_proven[n]`` (proven count,
-    instances), ``largest_n_proven_within_s`` ({10: n, 60: n}), ``anneal_gap[n]`` (mean and
-    max extra misses over the best known plan).
-    """
-    methods = _methods(rows)
-    by_n = _by(rows, "n")
-    ns = sorted(by_n)
-    met_pct: dict[str, dict[int, float]] = {}
-    missed: dict[str, dict[int, int]] = {}
-    for m in methods:
-        met_pct[m], missed[m] = {}, {}
-        for n in ns:
-            sel = [r for r in by_n[n] if r["method"] == m]
-            if sel:
-                met_pct[m][n] = 100.0 * sum(r["met"] for r in sel) / sum(r["n"] for r in sel)
-                missed[m][n] = sum(r["missed"] for r in sel)
-    inst = _by(rows, "instance")
-    best: dict[str, tuple[int, int]] = {
-        name: min((r["missed"], r["skipped"]) for r in rs) for name, rs in inst.items()
-    }
-    opt: dict[str, dict[str, Any]] = {
-        r["instance"]: r for r in rows if r["method"] == "exact" and r["optimal"]
-    }
-    same = [
-        (r["missed"], r["skipped"]) == (opt[r["instance"]]["missed"], opt[r["instance"]]["skipped"])
-        for r in rows
-        if r["method"] == "anneal" and r["instance"] in opt
-    ]
-    exact_ms: dict[int, tuple[float, float]] = {}
-    exact_proven: dict[int, tuple[int, int]] = {}
-    for n in ns:
-        ex = [r for r in by_n[n] if r["method"] == "exact"]
-        if ex:
-            walls = [r["wall_ms"] for r in ex]
-            exact_ms[n] = (statistics.median(walls), max(walls))
-            exact_proven[n] = (sum(bool(r["optimal"]) for r in ex), len(ex))
-    largest: dict[int, int | None] = {}
-    for limit_s in (10, 60):
-        ok = [
-            n
-            for n in ns
-            if any(r["method"] == "exact" for r in by_n[n])
-            and all(
-                r["optimal"] and r["wall_ms"] <= limit_s * 1e3
-                for r in by_n[n]
-                if r["method"] == "exact"
-            )
-        ]
-        largest[limit_s] = max(ok) if ok else None
-    gap: dict[int, tuple[float, int, int]] = {}
-    for n in ns:
-        an = [r for r in by_n[n] if r["method"] == "anneal"]
-        if an:
-            g = [r["missed"] - best[r["instance"]][0] for r in an]
-            gap[n] = (statistics.mean(g), max(g), sum(x == 0 for x in g))
-    return {
-        "ns": ns,
-        "methods": methods,
-        "met_pct": met_pct,
-        "missed": missed,
-        "anneal_optimal": (sum(same), len(same)),
-        "exact_ms": exact_ms,
-        "exact_proven": exact_proven,
-        "largest_n_proven_within_s": largest,
-        "anneal_gap": gap,
-    }
-
-
 def write_report(results: Path, out: Path) -> Path:
     """Write ``report.md`` and the figures into ``out`` from ``results/results.json``."""
     doc = read_results(results)
@@ -158,7 +58,7 @@ def write_report(results: Path, out: Path) -> Path:
     meta: dict[str, Any] = doc.get("meta", {})
     out.mkdir(parents=True, exist_ok=True)
     h = headline(rows)
-    figures = _figures(rows, h, out)
+    figures = write_figures(rows, h, out)
     lines = _markdown(rows, meta, h, figures)
     path = out / "report.md"
     path.write_text("\n".join(lines), encoding="utf-8")
@@ -168,7 +68,7 @@ def write_report(results: Path, out: Path) -> Path:
 def _markdown(rows: Rows, meta: dict[str, Any], h: dict[str, Any], figures: list[str]) -> list[str]:
     methods: list[str] = h["methods"]
     ns: list[int] = h["ns"]
-    by_n = _by(rows, "n")
+    by_n = rows_by(rows, "n")
     cfg = meta.get("config", {})
     machine = meta.get("machine", {})
     lines = [
@@ -415,107 +315,3 @@ def _baselines(rows: Rows, methods: list[str]) -> list[str]:
             "",
         ]
     return lines
-
-
-def _figures(rows: Rows, h: dict[str, Any], out: Path) -> list[str]:
-    require("matplotlib", "bench")
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    import matplotlib.ticker
-
-    names = []
-    methods: list[str] = h["methods"]
-    ns: list[int] = h["ns"]
-    by_n = _by(rows, "n")
-    paper_ns = [n for n in ns if n <= 10]
-    if paper_ns:
-        cols = 2
-        nrows = math.ceil(len(paper_ns) / cols)
-        fig, axes = plt.subplots(nrows, cols, figsize=(14, 3.2 * nrows), squeeze=False)
-        for ax, n in zip(axes.flat, paper_ns, strict=False):
-            insts = list(dict.fromkeys(r["instance"] for r in by_n[n]))
-            width = 0.8 / max(1, len(methods))
-            for k, m in enumerate(methods):
-                vals = {r["instance"]: r["met"] for r in by_n[n] if r["method"] == m}
-                xs = [i + (k - (len(methods) - 1) / 2) * width for i in range(len(insts))]
-                ax.bar(xs, [vals.get(s, 0) for s in insts], width, color=COLORS[m], label=LABELS[m])
-            ax.axhline(n, color="grey", lw=0.8, ls="--")
-            ax.set_xticks(range(len(insts)))
-            ax.set_xticklabels([s.split("/")[-1] for s in insts], rotation=60, fontsize=7)
-            ax.set_ylim(0, n + 0.8)
-            ax.set_ylabel("met deadlines")
-            ax.set_title(f"{n} waypoints", fontsize=10)
-        for ax in list(axes.flat)[len(paper_ns) :]:
-            ax.set_visible(False)
-        handles, labels = axes.flat[0].get_legend_handles_labels()
-        fig.legend(handles, labels, loc="upper center", ncol=len(methods), fontsize=9)
-        fig.tight_layout(rect=(0, 0, 1, 0.95))
-        fig.savefig(out / "met_deadlines.png", dpi=110)
-        plt.close(fig)
-        names.append("met_deadlines.png")
-
-        fig, ax = plt.subplots(figsize=(7, 4))
-        x = list(range(len(paper_ns)))
-
-        def mean_ms(m: str, n: int) -> float:
-            w = [r["wall_ms"] for r in by_n[n] if r["method"] == m]
-            return statistics.mean(w) if w else float("nan")
-
-        if "greedy" in methods:
-            g = [mean_ms("greedy", n) for n in paper_ns]
-            ax.bar([i - 0.2 for i in x], g, 0.4, color=COLORS["greedy"], label="greedy")
-            if "anneal" in methods:
-                a = [mean_ms("anneal", n) for n in paper_ns]
-                ax.bar(
-                    [i - 0.2 for i in x],
-                    a,
-                    0.4,
-                    bottom=g,
-                    color=COLORS["anneal"],
-                    label="annealing (stacked on greedy)",
-                )
-        if "exact" in methods:
-            e = [mean_ms("exact", n) for n in paper_ns]
-            ax.bar([i + 0.2 for i in x], e, 0.4, color=COLORS["exact"], label="exact")
-        ax.set_yscale("log")
-        lows = [mean_ms(m, n) for m in ("greedy", "exact") if m in methods for n in paper_ns]
-        finite = [v for v in lows if v > 0 and math.isfinite(v)]
-        if finite:
-            ax.set_ylim(bottom=min(finite) / 3)
-        ax.set_xticks(x)
-        ax.set_xticklabels([str(n) for n in paper_ns])
-        ax.set_xlabel("waypoints")
-        ax.set_ylabel("average latency (ms, log scale)")
-        ax.legend(fontsize=8)
-        ax.set_title("Average planning latency per n (this machine)", fontsize=10)
-        fig.tight_layout()
-        fig.savefig(out / "latency.png", dpi=110)
-        plt.close(fig)
-        names.append("latency.png")
-    if max(ns) > 10:
-        fig, ax = plt.subplots(figsize=(9, 4))
-        for m in methods:
-            pts = [
-                (n, statistics.median(r["wall_ms"] for r in by_n[n] if r["method"] == m))
-                for n in ns
-                if any(r["method"] == m for r in by_n[n])
-            ]
-            ax.plot(
-                [p[0] for p in pts], [p[1] for p in pts], "o-", color=COLORS[m], label=LABELS[m]
-            )
-        ax.set_xscale("log")
-        ax.set_yscale("log")
-        ax.set_xticks(ns)
-        ax.set_xticklabels([str(n) for n in ns])
-        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
-        ax.set_xlabel("waypoints")
-        ax.set_ylabel("median latency (ms)")
-        ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
-        ax.set_title("Planning latency against n", fontsize=10)
-        fig.tight_layout()
-        fig.savefig(out / "scaling_latency.png", dpi=110)
-        plt.close(fig)
-        names.append("scaling_latency.png")
-    return names
