@@ -36,6 +36,9 @@ class Tracking(ServiceState):
             self._replan_why = f"energy drift: {used:.2f} Wh used, {stop.energy_wh:.2f} Wh planned"
 
     def _track(self) -> None:
+        """Mark each stop the mission has passed delivered (with its arrival and whether its
+        deadline was met), or failed when the sortie ended before it; end the flight on
+        landing, or an hour (wall time) after take-off."""
         f = self.flight
         assert f is not None and self.vehicle is not None
         vs = self.vehicle.state()
