@@ -82,10 +82,10 @@ def test_sim_takes_a_mission_replaced_in_flight() -> None:
     from uavplan.service.runner import make_vehicle
     from uavplan.service.sim import SimVehicle
 
-    cfg = config_from_dict({"autopilot": {"sim_speedup": 200}})
+    cfg = config_from_dict({"autopilot": {"sim_speedup": 100}})
     problem = uavplan.load_problem(EXAMPLES / "campus_deliveries.json")
     plan = uavplan.solve(problem, "greedy")
-    link = make_vehicle(cfg, Clock(200))
+    link = make_vehicle(cfg, Clock(100))
     try:
         sim = link._sim  # type: ignore[attr-defined]
         assert isinstance(sim, SimVehicle)
