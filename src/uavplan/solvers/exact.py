@@ -40,11 +40,13 @@ every subset of S is finished before S, and only two layers are held at a time: 
 predecessors' label index and carried mass, and the current layer's index, mass, way home
 and bound, built when the layer starts and counted against the time limit. Only the two
 layers' labels are kept whole (17 bytes each); every label stored leaves a 6-byte trail
-entry to trace the best plan back. Memory is about ``2 C(n, n/2) (8 n + 32)`` bytes for the
-layers (about 60 MB at n = 20, whatever the number of speed levels), plus 6 bytes per label
-stored and 17 per label of the two live layers; ``max_labels`` (default 8.4 million) caps
-the labels stored, so at most about 60 + 8.4e6 x 23 B = 250 MB above the interpreter's own
-(measured figures in docs/performance.md). ``supports`` keeps n <= 20.
+entry to trace the best plan back. A layer of size k holds, per set, where its labels
+start and how many there are for each of its k members (the last waypoint; 8 bytes each)
+and 32 bytes of mass, way home and bound, so memory is about ``2 C(n, n/2) (4 n + 32)``
+bytes for the layers (about 40 MB at n = 20, whatever the number of speed levels), plus 6
+bytes per label stored and 17 per label of the two live layers; ``max_labels`` (default 8.4
+million) caps the labels stored, so at most about 40 + 8.4e6 x 23 B = 235 MB above the
+interpreter's own (measured figures in docs/performance.md). ``supports`` keeps n <= 20.
 
 The ``bounded`` kernel (:mod:`uavplan.solvers._kernels.exact_bounded`) runs the same recurrence in
 the same order (visited sets by size, then by bitmask; within a set, last waypoints in

@@ -101,6 +101,7 @@ def extend_predecessors(
     prev_start: NDArray[np.int32],
     prev_cnt: NDArray[np.int32],
     rp: int,
+    pred_set: int,
     k: int,
     node: int,
     row: NDArray[np.float64],
@@ -108,15 +109,25 @@ def extend_predecessors(
     lb_home_wh: float,
     cand: NDArray[np.float64],
 ) -> int:
-    """Extend the labels of predecessor set ``rp`` (by rank in the layer before, one run per
-    last waypoint) to ``node`` at every level of ``row``; returns the candidate count."""
+    """Extend the labels of predecessor set ``pred_set`` (bitmask; rank ``rp`` in the layer
+    before, of size ``k - 1``; one run per member, the last waypoint, in increasing order,
+    at ``rp * (k - 1) + its position among the members``) to ``node`` at every level of
+    ``row``; returns the candidate count."""
     n = dist_m.shape[0] - 1
     nc = 0
+    if k == 1:  # the empty set: one run, the start at the depot
+        sp, width, first_node = 1, 1, 0
+    else:
+        sp, width, first_node = pred_set, k - 1, 1
+    p = 0
     for i in range(n):
-        c = prev_cnt[rp * n + i]
+        if not (sp >> i) & 1:
+            continue
+        c = prev_cnt[rp * width + p]
+        a0 = prev_start[rp * width + p]
+        p += 1
         if c > 0:
-            a0 = prev_start[rp * n + i]
-            here = 0 if k == 1 else i + 1
+            here = first_node * (i + 1)
             nc = extend_cols(
                 prev_pool[:, 0],
                 prev_pool[:, 1],
@@ -345,9 +356,8 @@ def exact_kernel(
     prev_miss = np.zeros(1, dtype=np.int8)
     prev_base = 0  # trail entry of the layer pool's first row
     prev_mass = np.full(1, takeoff_kg)
-    prev_start = np.zeros(n, dtype=np.int32)
-    prev_cnt = np.zeros(n, dtype=np.int32)
-    prev_cnt[0] = 1
+    prev_start = np.zeros(1, dtype=np.int32)
+    prev_cnt = np.ones(1, dtype=np.int32)
     for k in range(1, n + 1):
         count = binom[n, k]
         mass = np.empty(count)
@@ -370,8 +380,9 @@ def exact_kernel(
         ):
             status = STOPPED_BY_TIME
             break
-        start = np.zeros(count * n, dtype=np.int32)
-        cnt = np.zeros(count * n, dtype=np.int32)
+        # label runs per (set, member), at rank * k + the member's position in the set
+        start = np.zeros(count * k, dtype=np.int32)
+        cnt = np.zeros(count * k, dtype=np.int32)
         pool = np.empty((cap - used, LIVE))  # pages taken up only as labels are written
         miss = np.empty(cap - used, dtype=np.int8)
         base = used
@@ -381,8 +392,9 @@ def exact_kernel(
             if rp > 0:
                 sp = next_subset(sp)
             npred = 0
-            for i in range(n):
-                npred += prev_cnt[rp * n + i]
+            width = max(k - 1, 1)
+            for i in range(width):
+                npred += prev_cnt[rp * width + i]
             work += 1
             if work >= next_check:
                 next_check = work + CHECK_EVERY
@@ -402,8 +414,10 @@ def exact_kernel(
                 True,
             )
             ph = power_at(power_kind, power_params, mp, 0.0)
+            below = 0  # members of sp below j: j's position in s
             for j in range(n):
                 if (sp >> j) & 1:
+                    below += 1
                     continue
                 s = sp | (1 << j)
                 rs = subset_rank(s, binom)
@@ -421,6 +435,7 @@ def exact_kernel(
                     prev_start,
                     prev_cnt,
                     rp,
+                    sp,
                     k,
                     node,
                     row,
@@ -453,8 +468,8 @@ def exact_kernel(
                     trail_node,
                     used,
                 )
-                start[rs * n + j] = first
-                cnt[rs * n + j] = keep.size
+                start[rs * k + below] = first
+                cnt[rs * k + below] = keep.size
                 e_home = ret_p[rs] * dist_m[node, 0] / ret_v[rs] / 3600.0
                 best_m, best_s, best_e, best_label = close_labels(
                     pool,
