@@ -9,7 +9,29 @@ from numpy.typing import NDArray
 
 from uavplan._jit import jit
 from uavplan.carried_mass import TERMS, set_mass
-from uavplan.solvers._kernels.common import INF, KernelProblem, out_of_time, power_row
+from uavplan.solvers._kernels.common import (
+    INF,
+    KernelProblem,
+    jit_inline,
+    out_of_time,
+    power_row,
+    top_level,
+)
+from uavplan.solvers._kernels.legs import flight_row
+
+LayerTables = tuple[
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+]
+"""Per visited set of a layer, by rank: carried mass (kg); under cruise timing the way
+home's power (W) and speed (m/s) and the energy bound's rate (J/m); under flight timing the
+hover power (W, in the second array) and, per speed level (two arrays of sets x levels), a
+ramp's energy (J; inf at a level the mass does not allow) and the power (W) at the flown
+speed (:func:`~.legs.flight_row`; one unused row under cruise timing)."""
 
 
 @jit
@@ -72,6 +94,80 @@ def subset_rank(s: int, binom: NDArray[np.int64]) -> int:
     return r
 
 
+@jit_inline
+def cruise_set_tables(
+    problem: KernelProblem,
+    r: int,
+    s: int,
+    drops: int,
+    have_pickups: bool,
+    lb_epm_all: float,
+    tables: LayerTables,
+    row: NDArray[np.float64],
+    acc: NDArray[np.float64],
+) -> None:
+    """Cruise timing: fill the way home (its power W and speed m/s, at the level of least
+    energy per metre) and the energy bound's rate (J/m) of set ``s`` of rank ``r``."""
+    mass, ret_p, ret_v, lb_epm, _, _ = tables
+    home_level = power_row(
+        problem.power_kind,
+        problem.power_params,
+        mass[r],
+        problem.levels_ms,
+        problem.max_takeoff_kg,
+        row,
+        True,
+    )
+    ret_p[r] = row[home_level] if home_level >= 0 else INF
+    ret_v[r] = problem.levels_ms[home_level] if home_level >= 0 else 1.0
+    if have_pickups:
+        bound_level = power_row(
+            problem.power_kind,
+            problem.power_params,
+            set_mass(problem.takeoff_kg, problem.payload_kg, s | drops, acc),
+            problem.levels_ms,
+            problem.max_takeoff_kg,
+            row,
+            False,
+        )
+        lb_epm[r] = row[bound_level] / problem.levels_ms[bound_level] if bound_level >= 0 else 0.0
+    else:
+        lb_epm[r] = lb_epm_all
+
+
+@jit_inline
+def flight_set_tables(problem: KernelProblem, r: int, tables: LayerTables) -> None:
+    """Flight timing: fill the hover power (W, in ``ret_p``) at the carried mass of the set
+    of rank ``r`` and the parts of its legs per level (:func:`~.legs.flight_row`), the
+    ramps' energy inf at the levels its mass does not allow."""
+    mass, ret_p, _, _, ramp, peak = tables
+    ret_p[r] = flight_row(problem, mass[r], ramp[r], peak[r])
+    top = top_level(
+        problem.power_kind,
+        problem.power_params,
+        mass[r],
+        problem.levels_ms,
+        problem.max_takeoff_kg,
+    )
+    for k in range(top + 1, problem.levels_ms.size):
+        ramp[r, k] = INF
+
+
+@jit
+def new_layer_tables(problem: KernelProblem, count: int) -> LayerTables:
+    """Room for the tables of ``count`` visited sets (:data:`LayerTables`)."""
+    rows = count if problem.flight else 1
+    nlev = problem.levels_ms.size
+    return (
+        np.empty(count),
+        np.empty(count),
+        np.empty(count),
+        np.empty(count),
+        np.empty((rows, nlev)),
+        np.empty((rows, nlev)),
+    )
+
+
 @jit
 def layer_tables(
     problem: KernelProblem,
@@ -80,54 +176,28 @@ def layer_tables(
     drops: int,
     have_pickups: bool,
     lb_epm_all: float,
-    mass: NDArray[np.float64],
-    ret_p: NDArray[np.float64],
-    ret_v: NDArray[np.float64],
-    lb_epm: NDArray[np.float64],
+    tables: LayerTables,
     t0: float,
     time_limit: float,
 ) -> bool:
-    """Fill, for each of the ``count`` visited sets of size ``k`` (by rank): the carried
-    mass (kg), the power (W) and speed (m/s) of the least-energy way home, and the least
-    energy per metre (J/m) at the lightest mass any completion can reach (every parcel of the
-    bitmask ``drops`` dropped, no further pickup). Returns False if the time ran out."""
-    power_kind = problem.power_kind
-    power_params = problem.power_params
-    payload_kg = problem.payload_kg
-    levels_ms = problem.levels_ms
-    max_takeoff_kg = problem.max_takeoff_kg
-    takeoff_kg = problem.takeoff_kg
-    row = np.empty(levels_ms.size)
+    """Fill :data:`LayerTables` for each of the ``count`` visited sets of size ``k`` (by
+    rank): the carried mass (kg), and under cruise timing the power (W) and speed (m/s) of
+    the least-energy way home and the least energy per metre (J/m) at the lightest mass any
+    completion can reach (every parcel of the bitmask ``drops`` dropped, no further pickup),
+    under flight timing the hover power and the legs' parts per level. Returns False if the
+    time ran out."""
+    row = np.empty(problem.levels_ms.size)
     acc = np.zeros(TERMS)
+    mass = tables[0]
     s = (1 << k) - 1
     for r in range(count):
         if (r & 127) == 127 and out_of_time(t0, time_limit):
             return False
-        mass[r] = set_mass(takeoff_kg, payload_kg, s, acc)
-        home_level = power_row(
-            power_kind,
-            power_params,
-            mass[r],
-            levels_ms,
-            max_takeoff_kg,
-            row,
-            True,
-        )
-        ret_p[r] = row[home_level] if home_level >= 0 else INF
-        ret_v[r] = levels_ms[home_level] if home_level >= 0 else 1.0
-        if have_pickups:
-            bound_level = power_row(
-                power_kind,
-                power_params,
-                set_mass(takeoff_kg, payload_kg, s | drops, acc),
-                levels_ms,
-                max_takeoff_kg,
-                row,
-                False,
-            )
-            lb_epm[r] = row[bound_level] / levels_ms[bound_level] if bound_level >= 0 else 0.0
+        mass[r] = set_mass(problem.takeoff_kg, problem.payload_kg, s, acc)
+        if problem.flight:
+            flight_set_tables(problem, r, tables)
         else:
-            lb_epm[r] = lb_epm_all
+            cruise_set_tables(problem, r, s, drops, have_pickups, lb_epm_all, tables, row, acc)
         if r + 1 < count:
             s = next_subset(s)
     return True

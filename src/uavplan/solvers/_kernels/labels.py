@@ -1,4 +1,6 @@
-"""The Pareto label pool shared by the label-setting kernels (speeds, brute, exact)."""
+"""The Pareto label pool shared by the label-setting kernels (speeds, brute, exact), and the
+legs a label is extended by, timed and costed under the problem's timing
+(:mod:`uavplan.solvers._kernels.legs`)."""
 
 from __future__ import annotations
 
@@ -10,8 +12,11 @@ from numpy.typing import NDArray
 from uavplan._jit import jit
 from uavplan.solvers._kernels.common import (
     INF,
+    KernelProblem,
+    jit_inline,
     power_row,
 )
+from uavplan.solvers._kernels.legs import flight_row, landing_wh, leg_times_s, leg_wh_cached
 from uavplan.tolerances import ENERGY_TOL_WH
 
 M, T, E, PAR, LVL, NODE = 0, 1, 2, 3, 4, 5
@@ -216,3 +221,145 @@ def home_bound_wh(
     if home_level < 0:
         return INF, -1
     return row[home_level] * length / levels_ms[home_level] / 3600.0, home_level
+
+
+# ---------------------------------------------------------------------------------------
+# Legs under the problem's timing, per speed level.
+
+
+@jit
+def leg_times(problem: KernelProblem) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Per leg ``(i, j)`` between nodes and speed level ``k``: the arrival and ready times
+    (s after the departure; :func:`~.legs.leg_times_s`), each (n + 1, n + 1, levels)."""
+    size = problem.dist_m.shape[0]
+    nlev = problem.levels_ms.size
+    arrive = np.empty((size, size, nlev))
+    ready = np.empty((size, size, nlev))
+    for i in range(size):
+        for j in range(size):
+            for k in range(nlev):
+                a, r = leg_times_s(problem, problem.dist_m[i, j], problem.levels_ms[k])
+                arrive[i, j, k] = a
+                ready[i, j, k] = r
+    return arrive, ready
+
+
+@jit_inline
+def leg_row(
+    problem: KernelProblem,
+    mass_kg: float,
+    length_m: float,
+    row: NDArray[np.float64],
+    hover_w: float,
+    ramp_j: NDArray[np.float64],
+    peak_power_w: NDArray[np.float64],
+    out: NDArray[np.float64],
+) -> None:
+    """Fill ``out[k]`` with the energy (Wh) of a leg of ``length_m`` at ``mass_kg`` at each
+    level ``k`` whose power ``row[k]`` (W) is finite (inf elsewhere), with the parts of
+    :func:`~.legs.flight_row` at that mass (unused under cruise timing)."""
+    for k in range(row.size):
+        if row[k] == INF:
+            out[k] = INF
+        else:
+            out[k] = leg_wh_cached(
+                problem, mass_kg, length_m, k, row[k], hover_w, ramp_j, peak_power_w
+            )
+
+
+@jit_inline
+def cheapest_leg(
+    problem: KernelProblem,
+    mass_kg: float,
+    length_m: float,
+    row: NDArray[np.float64],
+    hover_w: float,
+    ramp_j: NDArray[np.float64],
+    peak_power_w: NDArray[np.float64],
+) -> tuple[float, int]:
+    """Least energy (Wh) of a leg of ``length_m`` at ``mass_kg`` over the levels whose
+    ``row[k]`` is finite, and the lowest level that gives it (inf and -1 if none)."""
+    best = INF
+    level = -1
+    for k in range(row.size):
+        if row[k] == INF:
+            continue
+        e = leg_wh_cached(problem, mass_kg, length_m, k, row[k], hover_w, ramp_j, peak_power_w)
+        if e < best:
+            best = e
+            level = k
+    return best, level
+
+
+@jit_inline
+def extend_legs(
+    pool: NDArray[np.float64],
+    col_t: int,
+    col_e: int,
+    ms: NDArray[Any],
+    a0: int,
+    a1: int,
+    arrive_s: NDArray[np.float64],
+    ready_s: NDArray[np.float64],
+    leg: tuple[int, int],
+    leg_e: NDArray[np.float64],
+    stop: tuple[float, float, float],
+    lb_home_wh: float,
+    budget_wh: float,
+    cand: NDArray[np.float64],
+    nc: int,
+) -> int:
+    """Append to ``cand`` (from row ``nc``) every label ``a0 <= a < a1`` (times
+    ``pool[a, col_t]`` s, energies ``pool[a, col_e]`` Wh, misses ``ms[a]``) extended by the
+    leg ``leg`` = (from node, to node) at each level ``k`` of finite energy ``leg_e[k]``
+    (Wh), arriving ``arrive_s[from, to, k]`` s after the departure and ready
+    ``ready_s[from, to, k]`` s after it (:func:`leg_times`); ``stop`` = (deadline s, the
+    stop's energy Wh, its hold s): the evaluator's arithmetic in its order. Candidates whose
+    energy plus ``lb_home_wh`` exceeds the budget are dropped. ``cand`` must have room.
+    Returns the new candidate count."""
+    i, j = leg
+    deadline, stop_e, hold = stop
+    for a in range(a0, a1):
+        t = pool[a, col_t]
+        e = pool[a, col_e]
+        m = float(ms[a])
+        for k in range(leg_e.size):
+            ek = leg_e[k]
+            if ek == INF:
+                continue
+            e2 = (e + ek) + stop_e
+            if e2 + lb_home_wh > budget_wh + ENERGY_TOL_WH:
+                continue
+            cand[nc, M] = m + 1.0 if t + arrive_s[i, j, k] > deadline else m
+            cand[nc, T] = (t + ready_s[i, j, k]) + hold
+            cand[nc, E] = e2
+            cand[nc, PAR] = a
+            cand[nc, LVL] = k
+            nc += 1
+    return nc
+
+
+@jit
+def fly_nowhere(problem: KernelProblem, row: NDArray[np.float64]) -> tuple[float, int]:
+    """Energy (Wh) and level of the plan that visits nothing (the flight from the start
+    straight home): 0 Wh under cruise timing (as the kernels count it; the level of least
+    energy per metre), under flight timing the take-off, the cheapest leg home and the
+    landing, in the evaluator's order. ``row`` is scratch space."""
+    m0 = problem.takeoff_kg
+    level = power_row(
+        problem.power_kind,
+        problem.power_params,
+        m0,
+        problem.levels_ms,
+        problem.max_takeoff_kg,
+        row,
+        False,
+    )
+    if not problem.flight:
+        return 0.0, max(level, 0)
+    nlev = problem.levels_ms.size
+    ramp = np.empty(nlev)
+    peak = np.empty(nlev)
+    hover = flight_row(problem, m0, ramp, peak)
+    e, level = cheapest_leg(problem, m0, problem.dist_m[0, 0], row, hover, ramp, peak)
+    return (problem.start_wh + e) + landing_wh(problem, m0), max(level, 0)
