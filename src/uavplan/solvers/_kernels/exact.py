@@ -22,6 +22,8 @@ from uavplan.solvers._kernels.common import (
 from uavplan.solvers._kernels.exact_sets import (
     LayerTables,
     binomials,
+    fill_set_tables,
+    flight_set_tables,
     layer_tables,
     new_layer_tables,
     next_subset,
@@ -538,13 +540,15 @@ def run_layer(
     cand: NDArray[np.float64],
     best: NDArray[np.float64],
     ctr: NDArray[np.int64],
+    completion: tuple[int, bool, float],
     limits: tuple[float, float, int],
 ) -> NDArray[np.float64]:
     """Build layer ``k`` (``cur``, ``tables``) from layer ``k - 1`` (``prev``,
-    ``prev_tables``): each predecessor set in rank order that holds labels extends them
-    (:func:`extend_from_set`); ``limits`` = (start of the clock, time limit s, label cap):
-    the clock is read every :data:`CHECK_EVERY` units of work (sets and candidates).
-    Updates ``best`` and the counters ``ctr``; returns ``cand``."""
+    ``prev_tables``): each predecessor set in rank order that holds labels fills the tables
+    of the sets it reaches (:func:`~.exact_sets.fill_set_tables`, with ``completion``) and
+    extends its labels to them (:func:`extend_from_set`); ``limits`` = (start of the clock,
+    time limit s, label cap): the clock is read every :data:`CHECK_EVERY` units of work
+    (sets and candidates). Updates ``best`` and the counters ``ctr``; returns ``cand``."""
     n = problem.dist_m.shape[0] - 1
     nlev = problem.levels_ms.size
     flight = problem.flight
@@ -573,6 +577,7 @@ def run_layer(
                 break
         if npred == 0:
             continue
+        fill_set_tables(problem, binom, sp, completion, tables)
         mass_p = p_mass[rp]
         power_row(
             problem.power_kind, problem.power_params, mass_p, problem.levels_ms,
@@ -703,13 +708,14 @@ def exact_kernel(
     ctr[NEXT_CHECK] = CHECK_EVERY
     prev = layer_zero(problem)
     prev_tables = new_layer_tables(problem, 1)
-    layer_tables(problem, 0, 1, drops, have_pickups, lb_epm_all, prev_tables, t0, 0.0)
+    layer_tables(problem, 0, 1, prev_tables, t0, 0.0)
+    if problem.flight:  # the start's legs
+        flight_set_tables(problem, 0, prev_tables)
+    completion = (drops, have_pickups, lb_epm_all)
     for k in range(1, n + 1):
         count = binom[n, k]
         tables = new_layer_tables(problem, count)
-        if not layer_tables(
-            problem, k, count, drops, have_pickups, lb_epm_all, tables, t0, time_limit
-        ):
+        if not layer_tables(problem, k, count, tables, t0, time_limit):
             ctr[STATUS] = STOPPED_BY_TIME
             break
         room = cap - ctr[USED]  # pages taken up only as labels are written
@@ -717,7 +723,7 @@ def exact_kernel(
         cur = (np.empty((room, LIVE)), np.empty(room, dtype=np.int8), ctr[USED], runs)
         cand = run_layer(
             problem, k, binom, bounds, prev, prev_tables, cur, tables, trail, cand, best, ctr,
-            (t0, time_limit, max_labels),
+            completion, (t0, time_limit, max_labels),
         )  # fmt: skip
         if ctr[STATUS] != IMPROVED:
             break

@@ -12,7 +12,6 @@ from uavplan.carried_mass import TERMS, set_mass
 from uavplan.solvers._kernels.common import (
     INF,
     KernelProblem,
-    jit_inline,
     out_of_time,
     power_row,
     top_level,
@@ -94,7 +93,7 @@ def subset_rank(s: int, binom: NDArray[np.int64]) -> int:
     return r
 
 
-@jit_inline
+@jit
 def cruise_set_tables(
     problem: KernelProblem,
     r: int,
@@ -135,13 +134,14 @@ def cruise_set_tables(
         lb_epm[r] = lb_epm_all
 
 
-@jit_inline
+@jit
 def flight_set_tables(problem: KernelProblem, r: int, tables: LayerTables) -> None:
     """Flight timing: fill the hover power (W, in ``ret_p``) at the carried mass of the set
     of rank ``r`` and the parts of its legs per level (:func:`~.legs.flight_row`), the
     ramps' energy inf at the levels its mass does not allow."""
-    mass, ret_p, _, _, ramp, peak = tables
+    mass, ret_p, ret_v, _, ramp, peak = tables
     ret_p[r] = flight_row(problem, mass[r], ramp[r], peak[r])
+    ret_v[r] = 1.0  # filled
     top = top_level(
         problem.power_kind,
         problem.power_params,
@@ -173,31 +173,52 @@ def layer_tables(
     problem: KernelProblem,
     k: int,
     count: int,
-    drops: int,
-    have_pickups: bool,
-    lb_epm_all: float,
     tables: LayerTables,
     t0: float,
     time_limit: float,
 ) -> bool:
-    """Fill :data:`LayerTables` for each of the ``count`` visited sets of size ``k`` (by
-    rank): the carried mass (kg), and under cruise timing the power (W) and speed (m/s) of
-    the least-energy way home and the least energy per metre (J/m) at the lightest mass any
-    completion can reach (every parcel of the bitmask ``drops`` dropped, no further pickup),
-    under flight timing the hover power and the legs' parts per level. Returns False if the
-    time ran out."""
-    row = np.empty(problem.levels_ms.size)
+    """Fill the carried mass (kg) of each of the ``count`` visited sets of size ``k`` (by
+    rank) in :data:`LayerTables` and mark the rest of each set's row as not yet filled (a
+    way home speed of 0): :func:`fill_set_tables` fills it when a label reaches the set.
+    Returns False if the time ran out."""
     acc = np.zeros(TERMS)
-    mass = tables[0]
+    mass, _, ret_v, _, _, _ = tables
     s = (1 << k) - 1
     for r in range(count):
         if (r & 127) == 127 and out_of_time(t0, time_limit):
             return False
         mass[r] = set_mass(problem.takeoff_kg, problem.payload_kg, s, acc)
+        ret_v[r] = 0.0
+        if r + 1 < count:
+            s = next_subset(s)
+    return True
+
+
+@jit
+def fill_set_tables(
+    problem: KernelProblem,
+    binom: NDArray[np.int64],
+    sp: int,
+    completion: tuple[int, bool, float],
+    tables: LayerTables,
+) -> None:
+    """Fill the :data:`LayerTables` rows not yet filled of the sets one waypoint larger than
+    ``sp``: under cruise timing the way home's power (W) and speed (m/s) and the bound's
+    rate (J/m) at the lightest mass any completion reaches (``completion`` = (the bitmask
+    of the waypoints that drop a parcel, whether any picks one up, the rate when none
+    does)); under flight timing the hover power and the legs' parts per level."""
+    drops, have_pickups, lb_epm_all = completion
+    n = problem.dist_m.shape[0] - 1
+    row = np.empty(problem.levels_ms.size)
+    acc = np.zeros(TERMS)
+    for j in range(n):
+        if (sp >> j) & 1:
+            continue
+        s = sp | (1 << j)
+        r = subset_rank(s, binom)
+        if tables[2][r] != 0.0:
+            continue
         if problem.flight:
             flight_set_tables(problem, r, tables)
         else:
             cruise_set_tables(problem, r, s, drops, have_pickups, lb_epm_all, tables, row, acc)
-        if r + 1 < count:
-            s = next_subset(s)
-    return True
