@@ -42,7 +42,7 @@ from uavplan.solvers._kernels.labels import (
     fly_nowhere,
     grow,
     leg_times,
-    pareto_keep,
+    pareto_front,
 )
 from uavplan.solvers._kernels.legs import flight_row, landing_wh, leg_wh_cached, stop_wh
 from uavplan.tolerances import ENERGY_TIE_WH, ENERGY_TOL_WH
@@ -361,6 +361,7 @@ def miss_bound_filter(
 def store_labels(
     cand: NDArray[np.float64],
     keep: NDArray[np.int64],
+    nk: int,
     j: int,
     pool: NDArray[np.float64],
     miss: NDArray[np.int8],
@@ -368,12 +369,13 @@ def store_labels(
     trail: Trail,
     used: int,
 ) -> int:
-    """Append the kept candidates at waypoint ``j`` to the layer's pool and misses and to
-    the trail; ``bases`` = the trail entries of the first rows of this layer's pool and of
-    the layer before's. Returns the trail entries used."""
+    """Append the kept candidates ``keep[:nk]`` at waypoint ``j`` to the layer's pool and
+    misses and to the trail; ``bases`` = the trail entries of the first rows of this layer's
+    pool and of the layer before's. Returns the trail entries used."""
     base, prev_base = bases
     trail_par, trail_lvl, trail_node = trail
-    for x in keep:
+    for a in range(nk):
+        x = keep[a]
         pool[used - base, 0] = cand[x, T]
         pool[used - base, 1] = cand[x, E]
         miss[used - base] = int(cand[x, M])
@@ -426,22 +428,26 @@ def extend_to_node(
     flight: bool,
     row: NDArray[np.float64],
     leg_e: NDArray[np.float64],
-    cand: NDArray[np.float64],
+    work: tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.float64]],
     best: NDArray[np.float64],
     ctr: NDArray[np.int64],
-) -> NDArray[np.float64]:
+) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
     """The state ``at`` = (predecessor rank and set, set size k, waypoint j, j's position in
     the set, the set's rank, the predecessor's label count, the label cap), ``energy`` =
     (stop Wh, hold s, bound home Wh, way home Wh, landing Wh, budget Wh): extend the
     predecessor's labels to it (:func:`extend_runs`), filter them (:func:`miss_bound_filter`,
     :func:`~.labels.pareto_keep`), store the survivors (:func:`store_labels`, ``ctr`` holds
     the trail entry of each layer's row 0 at ``USED + 5`` and ``USED + 6``) and close them
-    (:func:`close_labels`). Returns ``cand`` (grown if needed)."""
+    (:func:`close_labels`). ``work`` = (the candidates, two rows of scratch indices, one
+    value per miss count); returns the first two (grown if needed)."""
     rp, sp, k, j, below, rs, npred, max_labels = at
+    cand, idx, least = work
     stop_e, hold, lbhome, e_home, land, budget_wh = energy
     n = dist_m.shape[0] - 1
     node = j + 1
     cand = grow(cand, 0, npred * levels_ms.size)
+    if idx.shape[1] < cand.shape[0]:
+        idx = np.empty((2, cand.shape[0]), dtype=np.int64)
     stop = (deadline_s[node], stop_e, hold)
     nc = extend_runs(
         flight, dist_m, levels_ms, legs, prev, (rp, sp, k, node), row, stop, lbhome, budget_wh,
@@ -451,22 +457,22 @@ def extend_to_node(
     ctr[WORK] += nc
     w = miss_bound_filter(soon, deadline_s, cand, nc, sp | (1 << j), node, lbhome, best)
     if w == 0:
-        return cand
-    keep = pareto_keep(cand, w, n)
+        return cand, idx
+    nk = pareto_front(cand, w, n, idx[0], least, idx[1])
     used = ctr[USED]
-    if used + keep.size > max_labels:
+    if used + nk > max_labels:
         ctr[STATUS] = STOPPED_BY_LABELS
-        return cand
+        return cand, idx
     pool, miss, runs = cur
     base = ctr[BASE]
     first = used - base
-    used = store_labels(cand, keep, j, pool, miss, (base, ctr[PREV_BASE]), trail, used)
+    used = store_labels(cand, idx[1], nk, j, pool, miss, (base, ctr[PREV_BASE]), trail, used)
     ctr[USED] = used
     x = 2 * (rs * k + below)
     runs[x] = first
-    runs[x + 1] = keep.size
+    runs[x + 1] = nk
     close_labels(pool, miss, (first, used - base, base), (e_home, land), n - k, budget_wh, best)
-    return cand
+    return cand, idx
 
 
 @jit_inline
@@ -484,23 +490,26 @@ def extend_from_set(
     trail: Trail,
     at: tuple[int, int, int, int, int, float, float, float],
     flight: bool,
-    scratch: tuple[NDArray[np.float64], NDArray[np.float64]],
-    cand: NDArray[np.float64],
+    scratch: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]],
+    cand: tuple[NDArray[np.float64], NDArray[np.int64]],
     best: NDArray[np.float64],
     ctr: NDArray[np.int64],
-) -> NDArray[np.float64]:
+) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
     """Extend the labels of a predecessor set (``at`` = its rank and bitmask, its size + 1
     = k, its label count, the label cap, its hover power W, the budget Wh) to every
     waypoint it has not visited (:func:`extend_to_node`), with per state the stop's energy
     and the ways home: ``nodes`` = (deadline s, hold s, service s) per node, ``tab`` = (way
     home power W, speed m/s, bound's rate J/m) per set of the layer (cruise timing);
     ``flight_state`` = (bound home per node, :func:`flight_home_bound_wh`; per waypoint the
-    stop's, way home's and landing's energy Wh, :func:`flight_set_legs`). Returns ``cand``."""
+    stop's, way home's and landing's energy Wh, :func:`flight_set_legs`); ``scratch`` = a
+    power row, a leg row, one value per miss count. Returns ``cand`` (the candidates and
+    scratch indices, grown if needed)."""
     rp, sp, k, npred, max_labels, hover, budget_wh, _ = at
     deadline_s, hold_s, service_s = nodes
     ret_p, ret_v, lb_epm = tab
     lb_flight, state = flight_state
-    row, leg_e = scratch
+    row, leg_e, least = scratch
+    rows, idx = cand
     below = 0  # members of sp below j: j's position in its set
     for j in range(dist_m.shape[0] - 1):
         if (sp >> j) & 1:
@@ -516,14 +525,14 @@ def extend_from_set(
             stop_e = hover * sv / 3600.0 if sv > 0 else 0.0
             lbhome = length * lb_epm[rs] / 3600.0
             energy = (stop_e, hold_s[node], lbhome, ret_p[rs] * length / ret_v[rs] / 3600.0, 0.0)
-        cand = extend_to_node(
+        rows, idx = extend_to_node(
             dist_m, levels_ms, soon, deadline_s, legs, prev, cur, trail,
             (rp, sp, k, j, below, rs, npred, max_labels), (*energy, budget_wh), flight, row,
-            leg_e, cand, best, ctr,
+            leg_e, (rows, idx, least), best, ctr,
         )  # fmt: skip
         if ctr[STATUS] != IMPROVED:
             break
-    return cand
+    return rows, idx
 
 
 @jit
@@ -537,25 +546,27 @@ def run_layer(
     cur: Layer,
     tables: LayerTables,
     trail: Trail,
-    cand: NDArray[np.float64],
+    cand: tuple[NDArray[np.float64], NDArray[np.int64]],
     best: NDArray[np.float64],
     ctr: NDArray[np.int64],
     completion: tuple[int, bool, float],
     limits: tuple[float, float, int],
-) -> NDArray[np.float64]:
+) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
     """Build layer ``k`` (``cur``, ``tables``) from layer ``k - 1`` (``prev``,
     ``prev_tables``): each predecessor set in rank order that holds labels fills the tables
     of the sets it reaches (:func:`~.exact_sets.fill_set_tables`, with ``completion``) and
     extends its labels to them (:func:`extend_from_set`); ``limits`` = (start of the clock,
     time limit s, label cap): the clock is read every :data:`CHECK_EVERY` units of work
-    (sets and candidates). Updates ``best`` and the counters ``ctr``; returns ``cand``."""
+    (sets and candidates). Updates ``best`` and the counters ``ctr``; returns ``cand`` (the
+    candidates and scratch indices, grown if needed)."""
     n = problem.dist_m.shape[0] - 1
     nlev = problem.levels_ms.size
     flight = problem.flight
     t0, time_limit, max_labels = limits
     p_mass, _, _, _, p_ramp, p_peak = prev_tables
     _, ret_p, ret_v, lb_epm, _, _ = tables
-    row, leg_e = np.empty(nlev), np.empty(nlev)
+    scratch = (np.empty(nlev), np.empty(nlev), np.empty(n + 2))
+    row = scratch[0]
     size = n + 1 if flight else 1
     flight_legs, state = np.empty((size, size, nlev)), np.empty((n + 1, 3))
     legs = (bounds[0], bounds[1], flight_legs)
@@ -592,7 +603,7 @@ def run_layer(
             (prev[0], prev[1], prev[3]), (cur[0], cur[1], cur[3]), (ret_p, ret_v, lb_epm),
             (bounds[3], state), trail,
             (rp, sp, k, npred, max_labels, hover, problem.budget_wh, 0.0), flight,
-            (row, leg_e), cand, best, ctr,
+            scratch, cand, best, ctr,
         )  # fmt: skip
         if ctr[STATUS] != IMPROVED:
             break
@@ -698,7 +709,7 @@ def exact_kernel(
         np.empty(cap, dtype=np.int8),
     )
     trail[0][0], trail[1][0], trail[2][0] = -1, 0, -1
-    cand = np.empty((4 * nlev, NCOL))
+    cand = (np.empty((4 * nlev, NCOL)), np.empty((2, 4 * nlev), dtype=np.int64))
     best = np.array([float(ub_m), float(ub_s), ub_e, -2.0])  # entry -2: the incumbent stands
     e0 = fly_nowhere(problem, np.empty(nlev))[0]
     if better(n, n, e0, ub_m, ub_s, ub_e):

@@ -130,41 +130,78 @@ def extend_cols(
     return nc
 
 
-@jit
-def pareto_keep(cand: NDArray[np.float64], nc: int, n_miss: int) -> NDArray[np.int64]:
-    """Rows of the non-dominated labels among ``cand[:nc]`` by (misses, time, energy)."""
-    order = np.argsort(cand[:nc, T], kind="mergesort")
-    # Within runs of equal time, order by (energy, misses) so that dominators come first.
-    i = 0
+SMALL_SORT = 48
+"""Up to this many candidates :func:`pareto_keep` sorts by insertion (no allocation of a
+merge sort's buffers), above it by a stable merge sort on time then insertion within ties:
+the same order either way."""
+
+
+@jit_inline
+def sort_labels(cand: NDArray[np.float64], nc: int, order: NDArray[np.int64]) -> None:
+    """Fill ``order[:nc]`` with the rows of ``cand[:nc]`` in a stable order by (time,
+    energy, misses)."""
+    if nc <= SMALL_SORT:
+        for a in range(nc):
+            order[a] = a
+        i = 0
+        j = nc
+    else:
+        order[:nc] = np.argsort(cand[:nc, T], kind="mergesort")
+        i = 0
+        j = 0
     while i < nc:
-        j = i + 1
-        while j < nc and cand[order[j], T] == cand[order[i], T]:
-            j += 1
+        if nc > SMALL_SORT:  # the run of equal times from i
+            j = i + 1
+            while j < nc and cand[order[j], T] == cand[order[i], T]:
+                j += 1
         for a in range(i + 1, j):
             x = order[a]
+            tx, ex, mx = cand[x, T], cand[x, E], cand[x, M]
             b = a - 1
-            while b >= i and (
-                cand[order[b], E] > cand[x, E]
-                or (cand[order[b], E] == cand[x, E] and cand[order[b], M] > cand[x, M])
-            ):
-                order[b + 1] = order[b]
+            while b >= i:
+                y = order[b]
+                ty, ey = cand[y, T], cand[y, E]
+                if ty < tx or (ty == tx and (ey < ex or (ey == ex and cand[y, M] <= mx))):
+                    break
+                order[b + 1] = y
                 b -= 1
             order[b + 1] = x
         i = j
-    best_e = np.full(n_miss + 2, INF)
-    keep = np.empty(nc, dtype=np.int64)
+
+
+@jit_inline
+def pareto_front(
+    cand: NDArray[np.float64],
+    nc: int,
+    n_miss: int,
+    order: NDArray[np.int64],
+    least: NDArray[np.float64],
+    keep: NDArray[np.int64],
+) -> int:
+    """:func:`pareto_keep` into scratch space: ``order`` and ``keep`` with room for ``nc``
+    rows, ``least`` for ``n_miss + 2``; fills ``keep[:count]`` and returns the count."""
+    sort_labels(cand, nc, order)
+    least[: n_miss + 2] = INF  # least energy kept with at most q misses, per q
     nk = 0
     for a in range(nc):
         x = order[a]
         m = int(cand[x, M])
-        lim = INF
-        for q in range(min(m, n_miss + 1) + 1):
-            lim = min(lim, best_e[q])
-        if lim <= cand[x, E]:
+        e = cand[x, E]
+        if least[min(m, n_miss + 1)] <= e:
             continue
         keep[nk] = x
         nk += 1
-        best_e[m] = min(best_e[m], cand[x, E])
+        for q in range(m, n_miss + 2):
+            least[q] = min(least[q], e)
+    return nk
+
+
+@jit
+def pareto_keep(cand: NDArray[np.float64], nc: int, n_miss: int) -> NDArray[np.int64]:
+    """Rows of the non-dominated labels among ``cand[:nc]`` by (misses, time, energy)."""
+    order = np.empty(nc, dtype=np.int64)
+    keep = np.empty(nc, dtype=np.int64)
+    nk = pareto_front(cand, nc, n_miss, order, np.empty(n_miss + 2), keep)
     return keep[:nk]
 
 
@@ -291,7 +328,7 @@ def cheapest_leg(
     return best, level
 
 
-@jit_inline
+@jit
 def extend_legs(
     pool: NDArray[np.float64],
     col_t: int,
