@@ -3,7 +3,10 @@
 Enumerates every permutation of every subset of waypoints depth-first, carrying the Pareto
 labels (misses, time, energy) of each prefix so that each sequence is judged with its best
 speed levels; only sequences that exceed the energy budget are cut. The reference the
-exact solver is tested against.
+exact solver is tested against, under either timing: under ``flight`` timing the legs,
+stops, take-off and landing are timed and costed by the flight model in the evaluator's
+order (:mod:`uavplan.solvers._kernels.legs`), each prefix closed at the way home of least
+energy.
 """
 
 from __future__ import annotations

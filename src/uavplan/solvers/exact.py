@@ -28,7 +28,28 @@ Pruning, all safe for optimality:
   missed in every completion; a label whose misses plus those exceeds the incumbent's misses
   is dropped (and with equal misses, no skips in the incumbent and no cheaper completion
   possible, too);
-- speed levels: a level is never tried where a faster one costs no more energy per metre.
+- speed levels: a level is never tried where a faster one costs no more energy per metre
+  (cruise timing only, see below).
+
+Under ``flight`` timing (:mod:`uavplan.solvers._kernels.legs`) the recurrence is the same with
+the flight model's figures, added in the evaluator's order: the start label is the end of
+the take-off (its time and energy); a leg of length l at level v arrives ``arrival_s(l, v)``
+after its departure (the deadline check) and the next departure is ``leg_s(l, v)`` plus the
+stop's hold later; its energy is ``leg_energy(m(S \ {j}), l, v)`` and the stop's the hold at
+the mass after the release; a closed label adds the way home (the level of least energy of
+that leg, which is no longer the level of least energy per metre) and then the landing. A
+leg's time still depends only on (l, v) and its energy only on (m, l, v), so dominance holds.
+The bounds change so that they assume nothing of the flight functions (which are not
+proportional to l, and not even monotone in l by a few mJ near 0 m):
+
+- energy: the bound home from waypoint j is the least, over the direct leg home and every
+  path home through other waypoints, of the legs' cheapest levels at the lightest mass any
+  flight reaches (power grows with mass), plus the landing at that mass, lowered by a
+  relative 1e-9 (a shortest path: a completion is such a path, at masses no lighter);
+- misses: the soonest arrival at a waypoint q from j is the least, over the direct leg and
+  every path through other waypoints, of the legs' least ready times and holds and the last
+  leg's least arrival, at any level (a completion reaching q is such a path);
+- speed levels: no level is left out by energy per metre (every allowed level is tried).
 
 The incumbent comes from greedy (n <= 15) or annealing. When the DP finds nothing strictly
 better, the incumbent is returned; greedy's plan, when optimal, is also the plan annealing

@@ -228,6 +228,7 @@ def flight_set_legs(
     binom: NDArray[np.int64],
     k: int,
     sp: int,
+    live: int,
     mass_p: float,
     row: NDArray[np.float64],
     parts: tuple[float, NDArray[np.float64], NDArray[np.float64]],
@@ -237,9 +238,10 @@ def flight_set_legs(
 ) -> None:
     """Flight timing, for predecessor set ``sp`` (size ``k - 1``, carried mass ``mass_p``
     kg, power row ``row`` W, ``parts`` = its hover power W, ramps J and peak powers W per
-    level): ``leg_e[i, j, level]`` the energy (Wh) of each leg from a member ``i`` (or the
-    depot) to an unvisited waypoint ``j``, and per unvisited ``j`` in ``state[j]``: the
-    stop's energy, the way home's cheapest leg and the landing (Wh) of the set ``sp + j``."""
+    level): ``leg_e[i, j, level]`` the energy (Wh) of each leg from a member ``i`` whose run
+    holds labels (bitmask ``live``; or the depot) to an unvisited waypoint ``j``, and per
+    unvisited ``j`` in ``state[j]``: the stop's energy, the way home's cheapest leg and the
+    landing (Wh) of the set ``sp + j``."""
     hover, ramp_j, peak_w = parts
     mass, ret_p, _, _, ramp, peak = tables
     size = problem.dist_m.shape[0]
@@ -247,7 +249,7 @@ def flight_set_legs(
         if (sp >> (j - 1)) & 1:
             continue
         for i in range(size):
-            if (i == 0 and k == 1) or (i > 0 and (sp >> (i - 1)) & 1):
+            if (i == 0 and k == 1) or (i > 0 and (live >> (i - 1)) & 1):
                 for lv in range(row.size):
                     leg_e[i, j, lv] = INF
                     if row[lv] != INF:
@@ -535,6 +537,25 @@ def extend_from_set(
     return rows, idx
 
 
+@jit_inline
+def predecessor_runs(runs: NDArray[np.int32], rp: int, sp: int, k: int, n: int) -> tuple[int, int]:
+    """The label count of predecessor set ``sp`` (rank ``rp``, size ``k - 1``) and the
+    bitmask of its members whose run holds labels."""
+    if k == 1:
+        return int(runs[1]), 0
+    npred = 0
+    live = 0
+    p = 0
+    for i in range(n):
+        if (sp >> i) & 1:
+            c = runs[2 * (rp * (k - 1) + p) + 1]
+            npred += c
+            if c > 0:
+                live |= 1 << i
+            p += 1
+    return npred, live
+
+
 @jit
 def run_layer(
     problem: KernelProblem,
@@ -572,14 +593,11 @@ def run_layer(
     legs = (bounds[0], bounds[1], flight_legs)
     nodes = (problem.deadline_s, problem.hold_s, problem.service_s)
     ctr[BASE], ctr[PREV_BASE] = cur[2], prev[2]
-    width = max(k - 1, 1)
     sp = (1 << (k - 1)) - 1
     for rp in range(binom[n, k - 1]):
         if rp > 0:
             sp = next_subset(sp)
-        npred = 0
-        for i in range(width):
-            npred += prev[3][2 * (rp * width + i) + 1]
+        npred, live = predecessor_runs(prev[3], rp, sp, k, n)
         ctr[WORK] += 1
         if ctr[WORK] >= ctr[NEXT_CHECK]:
             ctr[NEXT_CHECK] = ctr[WORK] + CHECK_EVERY
@@ -597,7 +615,9 @@ def run_layer(
         hover = power_at(problem.power_kind, problem.power_params, mass_p, 0.0)
         if flight:
             parts = (hover, p_ramp[rp], p_peak[rp])
-            flight_set_legs(problem, binom, k, sp, mass_p, row, parts, tables, flight_legs, state)
+            flight_set_legs(
+                problem, binom, k, sp, live, mass_p, row, parts, tables, flight_legs, state
+            )
         cand = extend_from_set(
             problem.dist_m, problem.levels_ms, nodes, bounds[2], binom, legs,
             (prev[0], prev[1], prev[3]), (cur[0], cur[1], cur[3]), (ret_p, ret_v, lb_epm),
