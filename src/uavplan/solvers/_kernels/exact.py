@@ -403,16 +403,16 @@ def close_labels(
     ``best`` the best closed plan within the budget."""
     a0, a1, base = span
     e_home, land = home
+    best_m, best_s, best_e = int(best[BEST_M]), int(best[BEST_S]), best[BEST_E]
+    found = -1
     for a in range(a0, a1):
         e_tot = (pool[a, 1] + e_home) + land
         m = int(miss[a]) + skipped
-        if e_tot <= budget_wh + ENERGY_TOL_WH and better(
-            m, skipped, e_tot, int(best[BEST_M]), int(best[BEST_S]), best[BEST_E]
-        ):
-            best[BEST_M] = m
-            best[BEST_S] = skipped
-            best[BEST_E] = e_tot
-            best[BEST_LABEL] = base + a
+        if e_tot <= budget_wh + ENERGY_TOL_WH and better(m, skipped, e_tot, best_m, best_s, best_e):
+            best_m, best_s, best_e = m, skipped, e_tot
+            found = base + a
+    if found >= 0:
+        best[BEST_M], best[BEST_S], best[BEST_E], best[BEST_LABEL] = best_m, best_s, best_e, found
 
 
 @jit_inline
