@@ -10,6 +10,7 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from tests.strategies import problems
+from tests.test_start_state import started
 from uavplan.flight.planning import solve_judged, with_timing
 from uavplan.problem import Problem, load_problem
 from uavplan.schedule import Plan, evaluate
@@ -139,3 +140,20 @@ def test_pure_python_matches_compiled_under_flight_timing() -> None:
             order, speeds, energy = pure[fw + name]
             assert (order, speeds) == (list(plan.order), list(plan.speeds_ms)), (fw, name)
             assert energy == pytest.approx(plan.energy_wh, rel=1e-12), (fw, name)
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.data(), st.sampled_from(FIRMWARES))
+def test_exact_equals_brute_under_flight_timing_from_a_start_state(
+    data: st.DataObject, firmware: str
+) -> None:
+    """In the air already (no take-off; the first leg from the start position; deadlines on
+    the start's clock), exact's optimum is still brute force's."""
+    try:
+        p = with_timing(data.draw(started(max_n=6)), "flight", firmware)
+    except ValueError:  # the start does not leave the way home under flight timing
+        assume(False)
+        raise
+    best = brute.solve(p, time_limit_s=120)
+    assume(best.feasible)
+    assert same_optimum(exact_flight(p), best)
