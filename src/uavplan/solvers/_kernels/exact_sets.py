@@ -9,7 +9,28 @@ from numpy.typing import NDArray
 
 from uavplan._jit import jit
 from uavplan.carried_mass import TERMS, set_mass
-from uavplan.solvers._kernels.common import INF, KernelProblem, out_of_time, power_row
+from uavplan.solvers._kernels.common import (
+    INF,
+    KernelProblem,
+    out_of_time,
+    power_row,
+    top_level,
+)
+from uavplan.solvers._kernels.legs import flight_row
+
+LayerTables = tuple[
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+]
+"""Per visited set of a layer, by rank: carried mass (kg); under cruise timing the way
+home's power (W) and speed (m/s) and the energy bound's rate (J/m); under flight timing the
+hover power (W, in the second array) and, per speed level (two arrays of sets x levels), a
+ramp's energy (J; inf at a level the mass does not allow) and the power (W) at the flown
+speed (:func:`~.legs.flight_row`; one unused row under cruise timing)."""
 
 
 @jit
@@ -73,61 +94,131 @@ def subset_rank(s: int, binom: NDArray[np.int64]) -> int:
 
 
 @jit
+def cruise_set_tables(
+    problem: KernelProblem,
+    r: int,
+    s: int,
+    drops: int,
+    have_pickups: bool,
+    lb_epm_all: float,
+    tables: LayerTables,
+    row: NDArray[np.float64],
+    acc: NDArray[np.float64],
+) -> None:
+    """Cruise timing: fill the way home (its power W and speed m/s, at the level of least
+    energy per metre) and the energy bound's rate (J/m) of set ``s`` of rank ``r``."""
+    mass, ret_p, ret_v, lb_epm, _, _ = tables
+    home_level = power_row(
+        problem.power_kind,
+        problem.power_params,
+        mass[r],
+        problem.levels_ms,
+        problem.max_takeoff_kg,
+        row,
+        True,
+    )
+    ret_p[r] = row[home_level] if home_level >= 0 else INF
+    ret_v[r] = problem.levels_ms[home_level] if home_level >= 0 else 1.0
+    if have_pickups:
+        bound_level = power_row(
+            problem.power_kind,
+            problem.power_params,
+            set_mass(problem.takeoff_kg, problem.payload_kg, s | drops, acc),
+            problem.levels_ms,
+            problem.max_takeoff_kg,
+            row,
+            False,
+        )
+        lb_epm[r] = row[bound_level] / problem.levels_ms[bound_level] if bound_level >= 0 else 0.0
+    else:
+        lb_epm[r] = lb_epm_all
+
+
+@jit
+def flight_set_tables(problem: KernelProblem, r: int, tables: LayerTables) -> None:
+    """Flight timing: fill the hover power (W, in ``ret_p``) at the carried mass of the set
+    of rank ``r`` and the parts of its legs per level (:func:`~.legs.flight_row`), the
+    ramps' energy inf at the levels its mass does not allow."""
+    mass, ret_p, ret_v, _, ramp, peak = tables
+    ret_p[r] = flight_row(problem, mass[r], ramp[r], peak[r])
+    ret_v[r] = 1.0  # filled
+    top = top_level(
+        problem.power_kind,
+        problem.power_params,
+        mass[r],
+        problem.levels_ms,
+        problem.max_takeoff_kg,
+    )
+    for k in range(top + 1, problem.levels_ms.size):
+        ramp[r, k] = INF
+
+
+@jit
+def new_layer_tables(problem: KernelProblem, count: int) -> LayerTables:
+    """Room for the tables of ``count`` visited sets (:data:`LayerTables`)."""
+    rows = count if problem.flight else 1
+    nlev = problem.levels_ms.size
+    return (
+        np.empty(count),
+        np.empty(count),
+        np.empty(count),
+        np.empty(count),
+        np.empty((rows, nlev)),
+        np.empty((rows, nlev)),
+    )
+
+
+@jit
 def layer_tables(
     problem: KernelProblem,
     k: int,
     count: int,
-    drops: int,
-    have_pickups: bool,
-    lb_epm_all: float,
-    mass: NDArray[np.float64],
-    ret_p: NDArray[np.float64],
-    ret_v: NDArray[np.float64],
-    lb_epm: NDArray[np.float64],
+    tables: LayerTables,
     t0: float,
     time_limit: float,
 ) -> bool:
-    """Fill, for each of the ``count`` visited sets of size ``k`` (by rank): the carried
-    mass (kg), the power (W) and speed (m/s) of the least-energy way home, and the least
-    energy per metre (J/m) at the lightest mass any completion can reach (every parcel of the
-    bitmask ``drops`` dropped, no further pickup). Returns False if the time ran out."""
-    power_kind = problem.power_kind
-    power_params = problem.power_params
-    payload_kg = problem.payload_kg
-    levels_ms = problem.levels_ms
-    max_takeoff_kg = problem.max_takeoff_kg
-    takeoff_kg = problem.takeoff_kg
-    row = np.empty(levels_ms.size)
+    """Fill the carried mass (kg) of each of the ``count`` visited sets of size ``k`` (by
+    rank) in :data:`LayerTables` and mark the rest of each set's row as not yet filled (a
+    way home speed of 0): :func:`fill_set_tables` fills it when a label reaches the set.
+    Returns False if the time ran out."""
     acc = np.zeros(TERMS)
+    mass, _, ret_v, _, _, _ = tables
     s = (1 << k) - 1
     for r in range(count):
         if (r & 127) == 127 and out_of_time(t0, time_limit):
             return False
-        mass[r] = set_mass(takeoff_kg, payload_kg, s, acc)
-        home_level = power_row(
-            power_kind,
-            power_params,
-            mass[r],
-            levels_ms,
-            max_takeoff_kg,
-            row,
-            True,
-        )
-        ret_p[r] = row[home_level] if home_level >= 0 else INF
-        ret_v[r] = levels_ms[home_level] if home_level >= 0 else 1.0
-        if have_pickups:
-            bound_level = power_row(
-                power_kind,
-                power_params,
-                set_mass(takeoff_kg, payload_kg, s | drops, acc),
-                levels_ms,
-                max_takeoff_kg,
-                row,
-                False,
-            )
-            lb_epm[r] = row[bound_level] / levels_ms[bound_level] if bound_level >= 0 else 0.0
-        else:
-            lb_epm[r] = lb_epm_all
+        mass[r] = set_mass(problem.takeoff_kg, problem.payload_kg, s, acc)
+        ret_v[r] = 0.0
         if r + 1 < count:
             s = next_subset(s)
     return True
+
+
+@jit
+def fill_set_tables(
+    problem: KernelProblem,
+    binom: NDArray[np.int64],
+    sp: int,
+    completion: tuple[int, bool, float],
+    tables: LayerTables,
+) -> None:
+    """Fill the :data:`LayerTables` rows not yet filled of the sets one waypoint larger than
+    ``sp``: under cruise timing the way home's power (W) and speed (m/s) and the bound's
+    rate (J/m) at the lightest mass any completion reaches (``completion`` = (the bitmask
+    of the waypoints that drop a parcel, whether any picks one up, the rate when none
+    does)); under flight timing the hover power and the legs' parts per level."""
+    drops, have_pickups, lb_epm_all = completion
+    n = problem.dist_m.shape[0] - 1
+    row = np.empty(problem.levels_ms.size)
+    acc = np.zeros(TERMS)
+    for j in range(n):
+        if (sp >> j) & 1:
+            continue
+        s = sp | (1 << j)
+        r = subset_rank(s, binom)
+        if tables[2][r] != 0.0:
+            continue
+        if problem.flight:
+            flight_set_tables(problem, r, tables)
+        else:
+            cruise_set_tables(problem, r, s, drops, have_pickups, lb_epm_all, tables, row, acc)
