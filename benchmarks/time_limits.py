@@ -11,7 +11,9 @@ the wall time of the call, the overrun (wall - T), the plan's status, and the pe
 before-the-call resident memory (MB).
 
 Run: ``python3 benchmarks/time_limits.py`` (all cases, a few minutes), or e.g.
-``python3 benchmarks/time_limits.py --sizes 20 --methods exact --limits 1 --levels 61``.
+``python3 benchmarks/time_limits.py --sizes 20 --methods exact --limits 1 --levels 61``;
+``--files benchmarks/scaling/n020/*.json --methods exact --limits 60`` runs problem files
+instead (each at its own speed levels).
 """
 
 from __future__ import annotations
@@ -90,12 +92,13 @@ def _reset_peak() -> bool:
     return True
 
 
-def child(n: int, method: str, limit_s: float, levels: int) -> dict[str, Any]:
-    """Run one case in this process and return its figures."""
+def child(n: int, method: str, limit_s: float, levels: int, path: str = "") -> dict[str, Any]:
+    """Run one case in this process and return its figures (on the problem file ``path``
+    when given, else on a random instance of ``n`` waypoints)."""
     import uavplan
 
-    problem = instance(n, 0, levels)
-    warm = instance(min(n, 8), 1, levels)
+    problem = uavplan.load_problem(path) if path else instance(n, 0, levels)
+    warm = instance(min(problem.n, 8), 1, levels)
     uavplan.solve(warm, method, time_limit_s=limit_s)
     before = _rss_mb("VmRSS")
     reset = _reset_peak()
@@ -108,6 +111,7 @@ def child(n: int, method: str, limit_s: float, levels: int) -> dict[str, Any]:
         "feasible": plan.feasible,
         "peak_mb": _rss_mb("VmHWM") if reset else _rss_mb("peak"),
         "before_mb": before,
+        "n": problem.n,
     }
 
 
@@ -137,11 +141,14 @@ def main() -> None:
     ap.add_argument("--limits", default="0.5,1")
     ap.add_argument("--levels", default="11,61", help="speed level counts (11, 61)")
     ap.add_argument("--no-pure", dest="pure", action="store_false", help="skip pure Python")
+    ap.add_argument(
+        "--files", nargs="*", default=[], help="problem files to run instead of random instances"
+    )
     ap.add_argument("--child", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.child:
-        n, method, limit, levels = args.child.split(",")
-        print(json.dumps(child(int(n), method, float(limit), int(levels))))
+        n, method, limit, levels, path = args.child.split(",", 4)
+        print(json.dumps(child(int(n), method, float(limit), int(levels), path)))
         return
     args.sizes = [int(s) for s in args.sizes.split(",")]
     args.methods = args.methods.split(",")
@@ -150,13 +157,17 @@ def main() -> None:
     from rich.progress import track
 
     rows = []
-    todo = cases(args)
-    for pure, n, method, limit, levels in track(todo, description="cases", transient=True):
+    todo = [(*c, "") for c in cases(args)] if not args.files else []
+    for path in args.files:  # each file with each method and limit, at its own levels
+        for method in args.methods:
+            for limit in args.limits:
+                todo.append((False, 0, method, limit, 11, path))
+    for pure, n, method, limit, levels, path in track(todo, description="cases", transient=True):
         env = dict(os.environ)
         if pure:
             env["UAVPLAN_PURE_PYTHON"] = "1"
         res = subprocess.run(
-            [sys.executable, __file__, "--child", f"{n},{method},{limit},{levels}"],
+            [sys.executable, __file__, "--child", f"{n},{method},{limit},{levels},{path}"],
             capture_output=True,
             text=True,
             env=env,
@@ -165,20 +176,21 @@ def main() -> None:
         if res.returncode != 0:
             print(f"case {n} {method} {limit}: failed\n{res.stderr}", file=sys.stderr)
             continue
-        rows.append((pure, n, levels, method, limit, json.loads(res.stdout.splitlines()[-1])))
+        r = json.loads(res.stdout.splitlines()[-1])
+        rows.append((pure, r["n"], levels, method, limit, r, Path(path).stem if path else ""))
     head = (
         f"{'mode':>6} {'n':>5} {'levels':>6} {'method':>7} {'T s':>5} {'wall s':>7}"
-        f" {'over s':>7} {'status':>11} {'peak MB':>8} {'before MB':>9}"
+        f" {'over s':>7} {'status':>11} {'peak MB':>8} {'before MB':>9} {'file'}"
     )
     print(head)
     worst = -np.inf
-    for pure, n, levels, method, limit, r in rows:
+    for pure, n, levels, method, limit, r, name in rows:
         over = r["wall_s"] - limit
         worst = max(worst, over)
         print(
             f"{'pure' if pure else 'numba':>6} {n:>5} {levels:>6} {method:>7} {limit:>5g}"
             f" {r['wall_s']:>7.3f} {over:>+7.3f} {r['status']:>11} {r['peak_mb']:>8.0f}"
-            f" {r['before_mb']:>9.0f}" + ("" if r["feasible"] else "  INFEASIBLE")
+            f" {r['before_mb']:>9.0f} {name}" + ("" if r["feasible"] else "  INFEASIBLE")
         )
     print(f"largest overrun: {worst:+.3f} s (target: at most +0.2 s)")
 
