@@ -106,6 +106,7 @@ from __future__ import annotations
 import time
 from typing import TypedDict
 
+from uavplan.errors import OptionError
 from uavplan.problem import Problem
 from uavplan.schedule import Plan
 from uavplan.solvers import anneal, greedy
@@ -197,6 +198,10 @@ def solve(
     """
     if kernel not in KERNELS:
         raise ValueError(f"kernel: unknown {kernel!r} (known: {', '.join(KERNELS)})")
+    if kernel == "bounded" and problem.timing != "cruise":
+        raise OptionError(
+            "kernel: 'bounded' bounds legs by l / V: use 'layered' under flight timing"
+        )
     top = MAX_N if kernel == "layered" else MAX_N_BOUNDED
     if problem.n > top:
         raise ValueError(f"exact: supports n <= {top} waypoints, got {problem.n}")

@@ -1,7 +1,8 @@
 """Iterated local search: an anytime heuristic for any size, reproducible from its seed.
 
-Start: the greedy plan. Local search: a descent that takes any move making (misses,
-skipped, energy) strictly better (the order moves first, then insertions), through
+Start: the greedy plan (:func:`start_plan`). Local search: a descent that takes any move
+making (misses, skipped, energy) strictly better (the order moves first, then insertions),
+through
 
 - inserting a skipped waypoint (at its best position) and removing a visited one,
 - relocating a segment of one to three waypoints (or-opt) next to one of its nearest
@@ -18,6 +19,13 @@ exact power formulas. Kick: a few visited waypoints skipped and a segment revers
 the descent again; the walk goes on from a local optimum that misses no more than the
 walk's, and restarts from the best after 40 kicks without a new best.
 
+Under ``flight`` timing the tables hold each level's flight-timed leg energy (an intercept
+and a slope in the leg's length for the legs that reach their flown speed, the flight model
+itself for shorter ones), its times, the stop's hold at the mass after the release and the
+landing; the speed move tries every level (energy per metre says nothing of a leg with
+ramps), and the exact judgement is the evaluator's flight arithmetic, so the plan's figures
+are those of the flight.
+
 Budget: ``evaluations`` candidate evaluations, by default :func:`default_evaluations` of n,
 so the same seed gives the same plan on any machine, with or without numba. ``time_limit_s``
 only guards against a slow machine: a search it stops says ``status: time_limit``. The plan
@@ -31,8 +39,9 @@ from typing import TypedDict
 
 import numpy as np
 
-from uavplan.problem import Problem
-from uavplan.schedule import Plan
+from uavplan.errors import SolverError
+from uavplan.problem import Problem, direct_return
+from uavplan.schedule import Plan, evaluate
 from uavplan.solvers import greedy
 from uavplan.solvers._kernels.ils import ils_kernel
 from uavplan.solvers.base import Guarantee, arrays, labelled, plan_from_levels
@@ -74,6 +83,25 @@ def supports(problem: Problem) -> bool:
     return True
 
 
+def start_plan(problem: Problem, time_limit_s: float) -> Plan:
+    """The search's start: the greedy plan; under flight timing, where greedy cannot plan
+    that timing, greedy's plan for the problem under cruise timing judged in flight (it may
+    break the budget: the search repairs it)."""
+    try:
+        return greedy.solve(problem, time_limit_s=time_limit_s)
+    except SolverError:
+        if problem.timing == "cruise":
+            raise
+        cruise = greedy.solve(problem.replace(timing="cruise"), time_limit_s=time_limit_s)
+        return evaluate(problem, list(cruise.order), list(cruise.speeds_ms), method=greedy.name)
+
+
+def nothing_plan(problem: Problem) -> Plan:
+    """The plan that visits nothing: straight home at the level of least energy per metre."""
+    speed, _ = direct_return(problem)
+    return evaluate(problem, [], [speed], method=name)
+
+
 def solve(
     problem: Problem,
     *,
@@ -89,11 +117,7 @@ def solve(
     if budget < 0:
         raise ValueError("evaluations: must be >= 0")
     t0 = time.perf_counter()
-    start = (
-        seed_plan
-        if seed_plan is not None
-        else greedy.solve(problem, time_limit_s=time_limit_s / 2)
-    )
+    start = seed_plan if seed_plan is not None else start_plan(problem, time_limit_s / 2)
     a = arrays(problem)
     ids = {w.id: i for i, w in enumerate(problem.waypoints)}
     visited = [ids[o] for o in start.order]
@@ -115,7 +139,7 @@ def solve(
         "seed": seed,
         "wall_ms": 0.0,
     }
-    plan = start
+    plan = start if start.feasible else nothing_plan(problem)
     if np.isfinite(e):
         found = plan_from_levels(
             problem,
@@ -128,7 +152,7 @@ def solve(
             stats=stats,
             claimed=(int(m), int(s), float(e)),
         )
-        if found.objective <= start.objective:
+        if found.objective <= plan.objective:
             plan = found
     stats["wall_ms"] = (time.perf_counter() - t0) * 1e3
     return labelled(plan, name, optimal=False, stats=stats)

@@ -1,13 +1,38 @@
-"""Iterated local search, part 1: the random stream, the power tables over the carried mass
-and the candidate judgement (see :mod:`uavplan.solvers._kernels.ils`)."""
+"""Iterated local search, part 1: the random stream and the screening tables over the carried
+mass (see :mod:`uavplan.solvers._kernels.ils`).
+
+Under ``cruise`` timing a leg of ``l`` m at level ``k`` takes ``l / v_k`` s and
+``P(m, v_k) l / v_k`` J, so a table of the energy per metre per mass and level screens it.
+Under ``flight`` timing (:mod:`uavplan.flight`) a leg long enough to reach its flown speed
+``v_f = speed_ratio v_k`` (at least two full ramps, :attr:`Screen.lmin_m`) still costs an
+affine function of its length: the start delay and the settling in hover, two ramps, the
+power at ``v_f`` over what the ramps leave of the leg, so the tables hold that function's
+intercept (:attr:`Screen.e0_wh`) beside its slope, and its times are ``l / v_f`` plus a
+constant per level; a shorter leg is judged with the flight model itself
+(:func:`uavplan.solvers._kernels.legs.leg_wh`). A stop hovers its hold at the mass after the
+release, and the landing follows the return leg. The tables only steer the search: every
+plan that may become the best is judged exactly.
+"""
 
 from __future__ import annotations
+
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
 from uavplan._jit import jit
-from uavplan.carried_mass import TERMS, mass_add, mass_begin, mass_value
+from uavplan.flight.energy import ramp_energy_j
+from uavplan.flight.params import ACCEL, JERK, START_DELAY
+from uavplan.flight.phases import (
+    arrival_s,
+    descent_s,
+    effective_hold_s,
+    flown_speed_ms,
+    leg_s,
+    move_s,
+)
+from uavplan.flight.profile import ramp_distance_m
 from uavplan.power.kernel import power_at
 from uavplan.solvers._kernels.common import INF, KernelProblem, jit_inline, power_row, top_level
 
@@ -18,25 +43,66 @@ NEAR = 16
 RESTART_AFTER = 40
 """Kicks without a new best after which the walk restarts from the best."""
 BIG = 1 << 30
+"""Misses of a candidate that is out of the running (over its cap, the budget, or unflyable)."""
+LONG_LEG_M = 1000.0
+"""Length (m) beyond the two ramps at which a level's flight time offsets are measured (any
+length that reaches the flown speed gives the same offsets)."""
 
-Tables = tuple[
-    NDArray[np.float64],
-    NDArray[np.float64],
-    NDArray[np.float64],
-    NDArray[np.float64],
-    NDArray[np.float64],
-    NDArray[np.float64],
-    NDArray[np.float64],
-    NDArray[np.int64],
-    NDArray[np.int64],
-    float,
-    float,
-    float,
-]
-"""What :func:`table_eval` judges with: distances (m), payloads (kg), deadlines (s), service
-times (s), 1 / levels (s/m); energy per metre (Wh/m, grid x level), hover energy per second
-(Wh/s), fastest and least-energy level per cell; budget (Wh), lightest mass (kg), grid points
-per kg."""
+
+class Screen(NamedTuple):
+    """What the candidate screening (:mod:`uavplan.solvers._kernels.ils_judge`) judges with."""
+
+    dist_m: NDArray[np.float64]
+    """Leg lengths (m), (n + 1) x (n + 1)."""
+    payload_kg: NDArray[np.float64]
+    """Parcel mass (kg) dropped per node."""
+    deadline_s: NDArray[np.float64]
+    """Deadline (s after the start) per node."""
+    hold_s: NDArray[np.float64]
+    """Seconds per node from a stop's ``ready`` to the next departure."""
+    stop_s: NDArray[np.float64]
+    """Seconds of hover a stop's energy counts per node (``service_s`` under cruise timing,
+    the hold the firmware flies under flight timing)."""
+    inv_v: NDArray[np.float64]
+    """Seconds per metre per level: ``1 / v`` (cruise) or ``1 / v_f`` (flight)."""
+    epm_wh: NDArray[np.float64]
+    """Energy per metre (Wh/m) per grid mass and level (inf where not allowed)."""
+    e0_wh: NDArray[np.float64]
+    """Energy (Wh) of a long flight-timed leg of no cruise length per grid mass and level."""
+    hov_wh: NDArray[np.float64]
+    """Hover energy per second (Wh/s) per grid mass."""
+    topc: NDArray[np.int64]
+    """Per cell between grid points ``g`` and ``g + 1``: the fastest level allowed at both
+    ends (-1 if none)."""
+    retc: NDArray[np.int64]
+    """Per cell: the level of least energy per metre allowed at both ends (cruise return)."""
+    nd: NDArray[np.bool_]
+    """Per cell and level: whether the speed move tries the level (under cruise timing, not
+    dominated at the cell's lower end: no faster level costs no more per metre)."""
+    budget_wh: float
+    """Energy (Wh) the flight may use."""
+    m_lo: float
+    """Lightest mass (kg) of the grid."""
+    inv_step: float
+    """Grid points per kg."""
+    flight: bool
+    """Whether the problem is flight-timed."""
+    arr_off_s: NDArray[np.float64]
+    """Per level: a long leg's arrival minus ``l / v_f`` (s; flight timing)."""
+    rdy_off_s: NDArray[np.float64]
+    """Per level: a long leg's ready time minus ``l / v_f`` (s; flight timing)."""
+    lmin_m: NDArray[np.float64]
+    """Per level: the shortest leg (m) that reaches the flown speed (flight timing)."""
+    land_s: float
+    """Seconds of hover the landing costs after the return leg (flight timing; else 0)."""
+    start_s: float
+    """Time (s) of the first departure."""
+    start_wh: float
+    """Energy (Wh) used before the first departure."""
+    problem: KernelProblem
+    """The problem, for the legs too short for the tables."""
+
+
 Prefix = tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64], NDArray[np.float64]]
 """Time (s), energy (Wh), misses and mass (kg) before each leg of the current solution."""
 
@@ -66,42 +132,76 @@ def randint(state: NDArray[np.int64], n: int) -> int:
 
 
 @jit
-def mass_tables(
-    power_kind: int,
-    power_params: NDArray[np.float64],
-    levels_ms: NDArray[np.float64],
-    max_takeoff_kg: float,
-    m_lo: float,
-    m_hi: float,
-) -> tuple[
-    NDArray[np.float64],
-    NDArray[np.float64],
-    NDArray[np.int64],
-    NDArray[np.int64],
-    NDArray[np.bool_],
-]:
-    """Tables on ``GRID`` masses from ``m_lo`` to ``m_hi`` (kg): energy per metre per level
-    (Wh/m, inf where not allowed), hover energy per second (Wh/s); per cell between grid
-    points ``g`` and ``g + 1``: the fastest level allowed at both ends (-1 if none), the
-    level of least energy per metre allowed at both ends, and which levels are not dominated
-    (no faster level costs no more per metre) at the cell's lower end."""
-    nlev = levels_ms.size
+def mass_grid(
+    problem: KernelProblem, m_lo: float, m_hi: float
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]]:
+    """On ``GRID`` masses from ``m_lo`` to ``m_hi`` (kg): energy per metre per level (Wh/m,
+    inf where not allowed), the long-leg intercept under flight timing (Wh; zeros under
+    cruise), hover energy per second (Wh/s) and the fastest level allowed."""
+    kind, pp, levels = problem.power_kind, problem.power_params, problem.levels_ms
+    fp = problem.flight_params
+    nlev = levels.size
     epm = np.empty((GRID, nlev))
+    e0 = np.zeros((GRID, nlev))
     hov = np.empty(GRID)
     top = np.empty(GRID, dtype=np.int64)
-    row = np.empty(nlev)
+    extra = flight_extra_s(problem)
     step = (m_hi - m_lo) / (GRID - 1)
     for g in range(GRID):
         m = m_lo + g * step
-        top[g] = top_level(power_kind, power_params, m, levels_ms, max_takeoff_kg)
+        top[g] = top_level(kind, pp, m, levels, problem.max_takeoff_kg)
+        hover = power_at(kind, pp, m, 0.0)
         for k in range(nlev):
-            if k <= top[g]:
-                epm[g, k] = (
-                    power_at(power_kind, power_params, m, levels_ms[k]) / levels_ms[k] / 3600.0
-                )
-            else:
+            if k > top[g]:
                 epm[g, k] = INF
-        hov[g] = power_at(power_kind, power_params, m, 0.0) / 3600.0
+                e0[g, k] = INF
+            elif problem.flight:
+                v = flown_speed_ms(fp, levels[k])
+                pw = power_at(kind, pp, m, v)
+                ramp = ramp_energy_j(kind, pp, m, v, fp[ACCEL], fp[JERK])
+                epm[g, k] = pw / v / 3600.0
+                e0[g, k] = (hover * extra[k] + 2.0 * ramp - pw * lmin_of(fp, v) / v) / 3600.0
+            else:
+                epm[g, k] = power_at(kind, pp, m, levels[k]) / levels[k] / 3600.0
+        hov[g] = hover / 3600.0
+    return epm, e0, hov, top
+
+
+@jit_inline
+def lmin_of(fp: NDArray[np.float64], flown_ms: float) -> float:
+    """Shortest leg (m) that reaches the flown speed ``flown_ms`` (m/s): two full ramps."""
+    return 2.0 * ramp_distance_m(flown_ms, fp[ACCEL], fp[JERK])
+
+
+@jit
+def flight_extra_s(problem: KernelProblem) -> NDArray[np.float64]:
+    """Per level: the seconds a long flight-timed leg hovers (the start delay and the
+    settling, :func:`uavplan.flight.energy.leg_energy_from_parts_j`); zeros under cruise."""
+    levels = problem.levels_ms
+    fp = problem.flight_params
+    out = np.zeros(levels.size)
+    if problem.flight:
+        for k in range(levels.size):
+            length = lmin_of(fp, flown_speed_ms(fp, levels[k])) + LONG_LEG_M
+            settle = leg_s(fp, length, levels[k]) - move_s(fp, length, levels[k])
+            out[k] = fp[START_DELAY] + max(settle, 0.0)
+    return out
+
+
+@jit
+def cell_levels(
+    problem: KernelProblem,
+    epm: NDArray[np.float64],
+    top: NDArray[np.int64],
+    m_lo: float,
+    m_hi: float,
+) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.bool_]]:
+    """Per cell between grid points ``g`` and ``g + 1``: the fastest level allowed at both
+    ends (-1 if none), the level of least energy per metre allowed at both ends, and the
+    levels the speed move tries (:attr:`Screen.nd`)."""
+    nlev = problem.levels_ms.size
+    row = np.empty(nlev)
+    step = (m_hi - m_lo) / (GRID - 1)
     topc = np.empty(GRID - 1, dtype=np.int64)
     retc = np.empty(GRID - 1, dtype=np.int64)
     nd = np.zeros((GRID - 1, nlev), dtype=np.bool_)
@@ -116,18 +216,84 @@ def mass_tables(
                 best_e = e
                 best = k
         retc[c] = best
+        m = m_lo + c * step
         power_row(
-            power_kind,
-            power_params,
-            m_lo + c * step,
-            levels_ms,
-            max_takeoff_kg,
+            problem.power_kind,
+            problem.power_params,
+            m,
+            problem.levels_ms,
+            problem.max_takeoff_kg,
             row,
             True,
         )
         for k in range(tk + 1):
-            nd[c, k] = row[k] != INF
-    return epm, hov, topc, retc, nd
+            # energy per metre says nothing of a flight-timed leg's energy: try every level
+            nd[c, k] = problem.flight or row[k] != INF
+    return topc, retc, nd
+
+
+@jit
+def flight_times(
+    problem: KernelProblem,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Per level: seconds per metre, a long leg's arrival and ready offsets (s) and the
+    shortest long leg (m); ``1 / v``, zeros and zeros under cruise timing."""
+    levels = problem.levels_ms
+    fp = problem.flight_params
+    nlev = levels.size
+    inv_v = 1.0 / levels
+    arr_off = np.zeros(nlev)
+    rdy_off = np.zeros(nlev)
+    lmin = np.zeros(nlev)
+    if problem.flight:
+        for k in range(nlev):
+            v = flown_speed_ms(fp, levels[k])
+            lmin[k] = lmin_of(fp, v)
+            length = lmin[k] + LONG_LEG_M
+            inv_v[k] = 1.0 / v
+            arr_off[k] = arrival_s(fp, length, levels[k]) - length / v
+            rdy_off[k] = leg_s(fp, length, levels[k]) - length / v
+    return inv_v, arr_off, rdy_off, lmin
+
+
+@jit
+def screen_tables(problem: KernelProblem, m_lo: float, m_hi: float) -> Screen:
+    """The screening tables of ``problem`` over carried masses ``m_lo`` to ``m_hi`` (kg)."""
+    epm, e0, hov, top = mass_grid(problem, m_lo, m_hi)
+    topc, retc, nd = cell_levels(problem, epm, top, m_lo, m_hi)
+    inv_v, arr_off, rdy_off, lmin = flight_times(problem)
+    stop_s = problem.service_s.copy()
+    land_s = 0.0
+    if problem.flight:
+        fp = problem.flight_params
+        for node in range(stop_s.size):
+            stop_s[node] = effective_hold_s(fp, problem.hold_s[node])
+        land_s = descent_s(fp, problem.altitude_m)
+    return Screen(
+        problem.dist_m,
+        problem.payload_kg,
+        problem.deadline_s,
+        problem.hold_s,
+        stop_s,
+        inv_v,
+        epm,
+        e0,
+        hov,
+        topc,
+        retc,
+        nd,
+        problem.budget_wh,
+        m_lo,
+        (GRID - 1) / (m_hi - m_lo),
+        problem.flight,
+        arr_off,
+        rdy_off,
+        lmin,
+        land_s,
+        problem.start_s,
+        problem.start_wh,
+        problem,
+    )
 
 
 @jit_inline
@@ -140,247 +306,3 @@ def cell_of(mass: float, m_lo: float, inv_step: float) -> tuple[int, float]:
     if c >= GRID - 1:
         return GRID - 2, 1.0
     return c, u - c
-
-
-# ---------------------------------------------------------------------------------------
-# Judging tours.
-
-
-@jit_inline
-def table_eval(
-    tb: Tables,
-    perm: NDArray[np.int64],
-    nv: int,
-    nlv: NDArray[np.int64],
-    lo: int,
-    t: float,
-    e: float,
-    miss: int,
-    mass: float,
-    miss_cap: int,
-) -> tuple[int, float]:
-    """Fly ``perm[lo:nv]`` and home from the state before leg ``lo`` (time s, energy Wh,
-    misses, mass kg) with the tables ``tb``. Returns (misses among visited, energy Wh), or
-    (BIG, inf) as soon as the misses pass ``miss_cap``, the energy the budget, or a leg is
-    not flyable."""
-    (
-        dist_m,
-        payload_kg,
-        deadline_s,
-        service_s,
-        inv_v,
-        epm,
-        hov,
-        topc,
-        retc,
-        budget_wh,
-        m_lo,
-        inv_step,
-    ) = tb
-    prev = 0 if lo == 0 else perm[lo - 1] + 1
-    for pos in range(lo, nv):
-        node = perm[pos] + 1
-        c, f = cell_of(mass, m_lo, inv_step)
-        tk = topc[c]
-        if tk < 0:
-            return BIG, INF
-        k = min(nlv[node], tk)
-        length = dist_m[prev, node]
-        t = t + length * inv_v[k]
-        e = e + (epm[c, k] + f * (epm[c + 1, k] - epm[c, k])) * length
-        if t > deadline_s[node]:
-            miss += 1
-            if miss > miss_cap:
-                return BIG, INF
-        s = service_s[node]
-        if s > 0:
-            e = e + (hov[c] + f * (hov[c + 1] - hov[c])) * s
-            t = t + s
-        if e > budget_wh:
-            return BIG, INF
-        mass = mass - payload_kg[node]
-        prev = node
-    c, f = cell_of(mass, m_lo, inv_step)
-    k = retc[c]
-    if k < 0:
-        return BIG, INF
-    e = e + (epm[c, k] + f * (epm[c + 1, k] - epm[c, k])) * dist_m[prev, 0]
-    if e > budget_wh:
-        return BIG, INF
-    return miss, e
-
-
-@jit
-def table_prefix(
-    tb: Tables,
-    perm: NDArray[np.int64],
-    nv: int,
-    nlv: NDArray[np.int64],
-    takeoff_kg: float,
-    pre: Prefix,
-) -> None:
-    """Record into ``pre`` (time s, energy Wh, misses, mass kg) the state before each leg
-    of ``perm[:nv]`` and after the last stop, as :func:`table_eval` computes it."""
-    (
-        dist_m,
-        payload_kg,
-        deadline_s,
-        service_s,
-        inv_v,
-        epm,
-        hov,
-        topc,
-        _,
-        _,
-        m_lo,
-        inv_step,
-    ) = tb
-    pt, pe, pm, pmass = pre
-    t = 0.0
-    e = 0.0
-    miss = 0
-    mass = takeoff_kg
-    prev = 0
-    for pos in range(nv):
-        pt[pos] = t
-        pe[pos] = e
-        pm[pos] = miss
-        pmass[pos] = mass
-        node = perm[pos] + 1
-        c, f = cell_of(mass, m_lo, inv_step)
-        k = min(nlv[node], max(topc[c], 0))
-        length = dist_m[prev, node]
-        t = t + length * inv_v[k]
-        e = e + (epm[c, k] + f * (epm[c + 1, k] - epm[c, k])) * length
-        if t > deadline_s[node]:
-            miss += 1
-        s = service_s[node]
-        if s > 0:
-            e = e + (hov[c] + f * (hov[c + 1] - hov[c])) * s
-            t = t + s
-        mass = mass - payload_kg[node]
-        prev = node
-    pt[nv] = t
-    pe[nv] = e
-    pm[nv] = miss
-    pmass[nv] = mass
-
-
-@jit_inline
-def score(
-    tb: Tables,
-    pre: Prefix,
-    cand: NDArray[np.int64],
-    cand_visited: int,
-    nlv: NDArray[np.int64],
-    lo: int,
-    cap: int,
-) -> tuple[int, float]:
-    """Total misses (skipped ones included) and energy (Wh) of the candidate
-    ``cand[:cand_visited]``, which flies the current solution's first ``lo`` legs; (BIG, inf)
-    when it misses more than ``cap`` or breaks the budget."""
-    n = cand.size
-    pt, pe, pm, pmass = pre
-    m, e = table_eval(
-        tb, cand, cand_visited, nlv, lo, pt[lo], pe[lo], pm[lo], pmass[lo], cap - (n - cand_visited)
-    )
-    if m >= BIG:
-        return BIG, INF
-    return m + n - cand_visited, e
-
-
-@jit
-def full_score(
-    tb: Tables,
-    perm: NDArray[np.int64],
-    nv: int,
-    nlv: NDArray[np.int64],
-    takeoff_kg: float,
-) -> tuple[int, float]:
-    """Total misses and energy (Wh) of ``perm[:nv]`` with the tables; (BIG, inf) when it
-    breaks the budget or a leg is not flyable."""
-    n = perm.size
-    m, e = table_eval(tb, perm, nv, nlv, 0, 0.0, 0.0, 0, takeoff_kg, BIG)
-    if m >= BIG:
-        return BIG, INF
-    return m + n - nv, e
-
-
-@jit
-def exact_eval(
-    problem: KernelProblem,
-    perm: NDArray[np.int64],
-    nv: int,
-    nlv: NDArray[np.int64],
-    used: NDArray[np.int64],
-) -> tuple[int, float, bool]:
-    """Fly ``perm[:nv]`` at the levels ``nlv`` (each clipped to the fastest the leg's mass
-    allows) and home at the level of least energy, with the exact power formulas in the
-    evaluator's order of operations; the levels flown go to ``used``. Returns (misses
-    among visited, energy Wh, every leg flyable)."""
-    power_kind = problem.power_kind
-    power_params = problem.power_params
-    dist_m = problem.dist_m
-    payload_kg = problem.payload_kg
-    deadline_s = problem.deadline_s
-    service_s = problem.service_s
-    levels_ms = problem.levels_ms
-    max_takeoff_kg = problem.max_takeoff_kg
-    takeoff_kg = problem.takeoff_kg
-    row = np.empty(levels_ms.size)
-    acc = np.zeros(TERMS)
-    n_terms = mass_begin(acc, takeoff_kg)
-    mass = mass_value(acc, n_terms)
-    t = 0.0
-    e = 0.0
-    miss = 0
-    prev = 0
-    ok = True
-    for pos in range(nv + 1):
-        node = perm[pos] + 1 if pos < nv else 0
-        if node != 0:
-            top = top_level(
-                power_kind,
-                power_params,
-                mass,
-                levels_ms,
-                max_takeoff_kg,
-            )
-            if top < 0:
-                ok = False
-                top = 0
-            k = min(nlv[node], top)
-        else:
-            k = power_row(
-                power_kind,
-                power_params,
-                mass,
-                levels_ms,
-                max_takeoff_kg,
-                row,
-                False,
-            )
-            if k < 0:
-                ok = False
-                k = 0
-        used[pos] = k
-        v = levels_ms[k]
-        length = dist_m[prev, node]
-        pw = power_at(power_kind, power_params, mass, v)
-        t = t + length / v
-        e = e + pw * length / v / 3600.0
-        if node != 0:
-            if t > deadline_s[node]:
-                miss += 1
-            if service_s[node] > 0:
-                e = e + power_at(power_kind, power_params, mass, 0.0) * service_s[node] / 3600.0
-            t = t + service_s[node]
-            n_terms = mass_add(acc, n_terms, -payload_kg[node])
-            mass = mass_value(acc, n_terms)
-        prev = node
-    return miss, e, ok
-
-
-# ---------------------------------------------------------------------------------------
-# Moves: each writes the candidate into ``out`` and returns (visited count, first leg that
-# changed).
