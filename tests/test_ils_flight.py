@@ -25,6 +25,8 @@ from uavplan.solvers.base import arrays
 PAPER = Path(__file__).parent.parent / "benchmarks" / "paper"
 FIRMWARES = ("ardupilot", "px4")
 EVALUATIONS = 20_000
+LIMIT_S = 600.0
+"""Time limit (s) far above the search's time, compilation included: the budget stops it."""
 
 
 def flight(problem: Problem, firmware: str) -> Problem:
@@ -53,7 +55,7 @@ def kernel_figures(problem: Problem, seed: int) -> tuple[list[int], list[float],
 @pytest.mark.parametrize("name", ["n08/H_C3", "n08/L_A2", "n10/H_C2", "n10/M_A1"])
 def test_paper_plans_are_feasible_and_consistent(name: str, firmware: str) -> None:
     p = flight(uavplan.load_problem(PAPER / f"{name}.json"), firmware)
-    plan = uavplan.solve(p, "ils", seed=0, evaluations=EVALUATIONS)
+    plan = uavplan.solve(p, "ils", seed=0, evaluations=EVALUATIONS, time_limit_s=LIMIT_S)
     assert plan.problem.timing == "flight"
     assert plan.method == "ils" and not plan.optimal
     assert_consistent(p, plan)
@@ -81,7 +83,7 @@ def test_kernel_claims_the_evaluators_figures(firmware: str) -> None:
 @given(problems(max_n=6), st.sampled_from(FIRMWARES), st.integers(0, 10))
 def test_random_plans_are_feasible_and_consistent(p: Problem, firmware: str, seed: int) -> None:
     q = flight(p, firmware)
-    plan = uavplan.solve(q, "ils", seed=seed, evaluations=3000)
+    plan = uavplan.solve(q, "ils", seed=seed, evaluations=3000, time_limit_s=LIMIT_S)
     assert_consistent(q, plan)
     assert plan.objective <= nothing(q)
 
@@ -89,8 +91,8 @@ def test_random_plans_are_feasible_and_consistent(p: Problem, firmware: str, see
 @pytest.mark.parametrize("firmware", FIRMWARES)
 def test_same_seed_same_plan(firmware: str) -> None:
     p = flight(uavplan.load_problem(PAPER / "n10" / "M_A1.json"), firmware)
-    a = uavplan.solve(p, "ils", seed=7, evaluations=EVALUATIONS)
-    b = uavplan.solve(p, "ils", seed=7, evaluations=EVALUATIONS)
+    a = uavplan.solve(p, "ils", seed=7, evaluations=EVALUATIONS, time_limit_s=LIMIT_S)
+    b = uavplan.solve(p, "ils", seed=7, evaluations=EVALUATIONS, time_limit_s=LIMIT_S)
     assert (a.order, a.speeds_ms, a.energy_wh) == (b.order, b.speeds_ms, b.energy_wh)
     assert a.stats["evaluations"] == b.stats["evaluations"]
     assert a.stats["kicks"] == b.stats["kicks"]
@@ -104,7 +106,7 @@ from uavplan.flight.planning import with_timing
 out = {"numba": HAVE_NUMBA}
 for fw in ("ardupilot", "px4"):
     p = with_timing(uavplan.load_problem(sys.argv[1]), "flight", fw)
-    plan = uavplan.solve(p, "ils", seed=2, evaluations=1500)
+    plan = uavplan.solve(p, "ils", seed=2, evaluations=1500, time_limit_s=600)
     out[fw] = [list(plan.order), list(plan.speeds_ms), plan.energy_wh, plan.stats["kicks"]]
 print(json.dumps(out))
 """
@@ -116,7 +118,7 @@ def test_pure_python_matches_compiled_under_flight_timing() -> None:
     assert pure["numba"] is False
     for fw in FIRMWARES:
         p = flight(uavplan.load_problem(f), fw)
-        plan = uavplan.solve(p, "ils", seed=2, evaluations=1500)
+        plan = uavplan.solve(p, "ils", seed=2, evaluations=1500, time_limit_s=LIMIT_S)
         order, speeds, energy, kicks = pure[fw]
         assert (order, speeds, kicks) == (
             list(plan.order),

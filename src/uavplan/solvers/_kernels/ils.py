@@ -34,10 +34,11 @@ from uavplan.solvers._kernels.ils_judge import exact_eval, full_score, table_pre
 from uavplan.solvers._kernels.ils_moves import (
     mv_remove,
     mv_reverse,
+    scan_exchange,
+    scan_insert,
     scan_join,
     scan_relocate,
     scan_remove,
-    scan_skipped,
     scan_speed,
 )
 from uavplan.solvers._kernels.ils_tables import (
@@ -121,8 +122,10 @@ def neighbourhood(
         return scan_relocate(
             sc, pre, perm, nv, nlv, cur_m, cur_e, seg_lo, seg_hi, near, posof, cand, out, state
         )
-    if step in (1, 5):
-        return scan_skipped(sc, pre, perm, nv, nlv, cur_m, cur_e, step == 1, cand, out, state)
+    if step == 1:
+        return scan_exchange(sc, pre, perm, nv, nlv, cur_m, cur_e, cand, out, state)
+    if step == 5:
+        return scan_insert(sc, pre, perm, nv, nlv, cur_m, cur_e, cand, out, state)
     if step in (2, 4):
         return scan_join(
             sc, pre, perm, nv, nlv, cur_m, cur_e, step == 2, near, posof, cand, out, state
@@ -148,10 +151,12 @@ def descend(
     cur: tuple[int, int, float],
     evals: int,
     budget: tuple[int, float, float],
+    takeoff_kg: float,
 ) -> tuple[int, int, float, int, bool]:
     """Take the first move of the neighbourhoods 0-6, in order, that improves the current
-    solution (``perm``, ``nlv`` and ``cur``: visited count, misses, energy Wh), until none
-    does or the budget (evaluations, start of the clock, time limit s) runs out; ``work``
+    solution (``perm``, ``nlv`` and ``cur``: visited count, misses, energy Wh; take-off
+    mass ``takeoff_kg``), until none does or the budget (evaluations, start of the clock,
+    time limit s) runs out; ``work``
     holds the waypoints' positions, two candidate buffers and the random state. Returns the
     new (visited count, misses, energy Wh), the evaluations made so far and whether the time
     limit stopped it."""
@@ -162,7 +167,7 @@ def descend(
     improved = True
     while improved and not stopped:
         improved = False
-        table_prefix(sc, perm, nv, nlv, sc.problem.takeoff_kg, pre)
+        table_prefix(sc, perm, nv, nlv, takeoff_kg, pre)
         for q in range(perm.size):
             posof[perm[q]] = q
         for step in range(7):
@@ -310,7 +315,7 @@ def ils_kernel(
     while True:
         nv, cur_m, cur_e, evals, stopped = descend(
             sc, near, pre, work, perm, nlv, (nv, cur_m, cur_e), evals,
-            (evaluations, clock, time_limit),
+            (evaluations, clock, time_limit), problem.takeoff_kg,
         )  # fmt: skip
         if better(cur_m, n - nv, cur_e, best[0], best[1], best[2] + 1e-9 * best[2]):
             time_left = max(time_limit - (now() - clock), 1e-6) if time_limit > 0 else 0.0
@@ -321,8 +326,7 @@ def ils_kernel(
                 and better(m_ex + n - nv, n - nv, e_ex, best[0], best[1], best[2])
             ):
                 best = (m_ex + n - nv, n - nv, e_ex)
-                best_perm[:], best_nlv[:], best_lvl[:] = perm, nlv, used
-                best_nv = nv
+                best_perm[:], best_nlv[:], best_lvl[:], best_nv = perm, nlv, used, nv
                 bests += 1
                 stale = 0
             cur_m, cur_e = full_score(sc, perm, nv, nlv, problem.takeoff_kg)

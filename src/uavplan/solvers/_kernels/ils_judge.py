@@ -12,7 +12,14 @@ from uavplan._jit import jit
 from uavplan.carried_mass import TERMS, mass_add, mass_begin, mass_value
 from uavplan.power.kernel import power_at
 from uavplan.solvers._kernels.common import INF, KernelProblem, jit_inline, power_row, top_level
-from uavplan.solvers._kernels.ils_tables import BIG, Prefix, Screen, cell_of
+from uavplan.solvers._kernels.ils_tables import (
+    BIG,
+    SHORT_LENGTHS,
+    SHORT_MASSES,
+    Prefix,
+    Screen,
+    cell_of,
+)
 from uavplan.solvers._kernels.legs import (
     hold_s,
     landing_wh,
@@ -26,74 +33,105 @@ from uavplan.solvers._kernels.legs import (
 
 
 @jit_inline
-def lerp(tab: NDArray[np.float64], c: int, f: float, k: int) -> float:
-    """``tab[., k]`` interpolated a fraction ``f`` of the way through grid cell ``c``."""
-    return tab[c, k] + f * (tab[c + 1, k] - tab[c, k])
-
-
-@jit
-def short_leg(
-    problem: KernelProblem, mass_kg: float, length_m: float, speed_ms: float
+def flight_leg(
+    levels: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]],
+    short: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]],
+    mass_grid: tuple[float, float],
+    cell: tuple[int, float],
+    e0: NDArray[np.float64],
+    k: int,
+    length: float,
+    mass: float,
 ) -> tuple[float, float, float]:
-    """(arrival s, ready s, energy Wh) of a flight-timed leg too short for the tables, with
-    the flight model itself."""
-    arrive, ready = leg_times_s(problem, length_m, speed_ms)
-    return arrive, ready, leg_wh(problem, mass_kg, length_m, speed_ms, 0.0)
+    """Under flight timing, (arrival s, ready s, energy Wh but the slope's part) of a leg
+    of ``length`` m at level ``k``: from the long-leg offsets ``levels`` (arrival, ready,
+    shortest long leg) and intercepts ``e0`` in grid ``cell``, or from the short-leg tables
+    ``short`` (times, energies, grid lengths per metre; ``mass_grid``: lightest mass and
+    grid masses per kg). A long leg's caller adds ``l / v_f`` and the slope's energy."""
+    arr_off, rdy_off, lmin = levels
+    if length >= lmin[k]:
+        c, f = cell
+        return arr_off[k], rdy_off[k], e0[c, k] + f * (e0[c + 1, k] - e0[c, k])
+    st, sw, per_m = short
+    u = max(length, 0.0) * per_m[k]  # no division: its zero check slows the loop down
+    i = min(int(u), SHORT_LENGTHS - 2)
+    g = u - i
+    w = min(max((mass - mass_grid[0]) * mass_grid[1], 0.0), SHORT_MASSES - 1.0)
+    j = min(int(w), SHORT_MASSES - 2)
+    h = w - j
+    lo = sw[k, j, i] + g * (sw[k, j, i + 1] - sw[k, j, i])
+    hi = sw[k, j + 1, i] + g * (sw[k, j + 1, i + 1] - sw[k, j + 1, i])
+    arrive = st[k, i, 0] + g * (st[k, i + 1, 0] - st[k, i, 0])
+    return arrive, st[k, i, 1] + g * (st[k, i + 1, 1] - st[k, i, 1]), lo + h * (hi - lo)
 
 
 @jit_inline
-def leg_step(
-    sc: Screen, c: int, f: float, k: int, length: float, mass: float
-) -> tuple[float, float, float]:
-    """(arrival s, ready s, energy Wh) of a leg of ``length`` m at level ``k`` and mass
-    ``mass`` (kg, in grid cell ``c`` at fraction ``f``), from the tables."""
-    if sc.flight:
-        if length >= sc.lmin_m[k]:
-            dt = length * sc.inv_v[k]
-            wh = lerp(sc.e0_wh, c, f, k) + lerp(sc.epm_wh, c, f, k) * length
-            return dt + sc.arr_off_s[k], dt + sc.rdy_off_s[k], wh
-        return short_leg(sc.problem, mass, length, sc.problem.levels_ms[k])
-    dt = length * sc.inv_v[k]
-    return dt, dt, lerp(sc.epm_wh, c, f, k) * length
-
-
-@jit_inline
-def fly_to(
-    sc: Screen, prev: int, node: int, k: int, t: float, e: float, mass: float
-) -> tuple[bool, float, float, float]:
-    """Fly from node ``prev`` to waypoint node ``node`` at level ``k``, leaving at time ``t``
-    (s) with ``e`` Wh used and ``mass`` kg on board, and stop there. Returns (late, the next
-    departure's time s, energy Wh, mass kg)."""
-    c, f = cell_of(mass, sc.m_lo, sc.inv_step)
-    arrive, ready, wh = leg_step(sc, c, f, k, sc.dist_m[prev, node], mass)
-    e = e + wh
-    late = t + arrive > sc.deadline_s[node]
-    after = mass - sc.payload_kg[node]
-    s = sc.stop_s[node]
-    if sc.flight:
-        c2, f2 = cell_of(after, sc.m_lo, sc.inv_step)
-        e = e + (sc.hov_wh[c2] + f2 * (sc.hov_wh[c2 + 1] - sc.hov_wh[c2])) * s
-    elif s > 0:
-        e = e + (sc.hov_wh[c] + f * (sc.hov_wh[c + 1] - sc.hov_wh[c])) * s
-    return late, (t + ready) + sc.hold_s[node], e, after
-
-
-@jit_inline
-def fly_home(sc: Screen, prev: int, e: float, mass: float) -> float:
-    """Energy (Wh) after the return from node ``prev`` with ``e`` Wh used and ``mass`` kg
-    on board, at the level of least energy, and the landing; inf when no level is allowed."""
-    c, f = cell_of(mass, sc.m_lo, sc.inv_step)
-    length = sc.dist_m[prev, 0]
-    if not sc.flight:
-        k = sc.retc[c]
-        if k < 0:
-            return INF
-        return e + lerp(sc.epm_wh, c, f, k) * length
+def flight_walk(
+    sc: Screen,
+    perm: NDArray[np.int64],
+    nv: int,
+    nlv: NDArray[np.int64],
+    lo: int,
+    state: tuple[float, float, int, float],
+    miss_cap: int,
+    pre: Prefix,
+    record: bool,
+) -> tuple[int, float]:
+    """:func:`table_eval` (or with ``record`` :func:`table_prefix`, which flies every leg
+    and not home) under flight timing: each leg's time and energy from the long-leg
+    offsets and intercepts or the short-leg tables, the hold at the mass after the release,
+    the way home at the level of least energy and the landing."""
+    t, e, miss, mass = state
+    dist_m, payload_kg, deadline_s, hold, stop_s = (
+        sc.dist_m, sc.payload_kg, sc.deadline_s, sc.hold_s, sc.stop_s
+    )  # fmt: skip
+    inv_v, epm, e0, hov, topc = sc.inv_v, sc.epm_wh, sc.e0_wh, sc.hov_wh, sc.topc
+    m_lo, inv_step, budget, land_s = sc.m_lo, sc.inv_step, sc.budget_wh, sc.land_s
+    levels = (sc.arr_off_s, sc.rdy_off_s, sc.lmin_m)
+    short = (sc.short_s, sc.short_wh, sc.short_per_m)
+    mass_grid = (m_lo, sc.short_inv_step)
+    prev = 0 if lo == 0 else perm[lo - 1] + 1
+    for pos in range(lo, nv):
+        if record:
+            pre[0][pos], pre[1][pos], pre[2][pos], pre[3][pos] = t, e, miss, mass
+        node = perm[pos] + 1
+        c, f = cell_of(mass, m_lo, inv_step)
+        if topc[c] < 0 and not record:
+            return BIG, INF
+        k = min(nlv[node], max(topc[c], 0))
+        length = dist_m[prev, node]
+        arrive, ready, wh = flight_leg(levels, short, mass_grid, (c, f), e0, k, length, mass)
+        if length >= levels[2][k]:
+            dt = length * inv_v[k]
+            arrive, ready = arrive + dt, ready + dt
+            wh = wh + (epm[c, k] + f * (epm[c + 1, k] - epm[c, k])) * length
+        e = e + wh
+        if t + arrive > deadline_s[node]:
+            miss += 1
+            if miss > miss_cap and not record:
+                return BIG, INF
+        c, f = cell_of(mass - payload_kg[node], m_lo, inv_step)
+        e = e + (hov[c] + f * (hov[c + 1] - hov[c])) * stop_s[node]
+        t = (t + ready) + hold[node]
+        if e > budget and not record:
+            return BIG, INF
+        mass = mass - payload_kg[node]
+        prev = node
+    if record:
+        pre[0][nv], pre[1][nv], pre[2][nv], pre[3][nv] = t, e, miss, mass
+        return miss, e
+    c, f = cell_of(mass, m_lo, inv_step)
+    length = dist_m[prev, 0]
     best = INF
-    for k in range(sc.topc[c] + 1):
-        best = min(best, leg_step(sc, c, f, k, length, mass)[2])
-    hover = sc.hov_wh[c] + f * (sc.hov_wh[c + 1] - sc.hov_wh[c])
-    return e + best + hover * sc.land_s
+    for q in range(topc[c] + 1):  # the least energy over the levels allowed
+        _, _, wh = flight_leg(levels, short, mass_grid, (c, f), e0, q, length, mass)
+        if length >= levels[2][q]:
+            wh = wh + (epm[c, q] + f * (epm[c + 1, q] - epm[c, q])) * length
+        best = min(best, wh)
+    e = e + best + (hov[c] + f * (hov[c + 1] - hov[c])) * land_s
+    if e > budget:
+        return BIG, INF
+    return miss, e
 
 
 @jit_inline
@@ -103,33 +141,51 @@ def table_eval(
     nv: int,
     nlv: NDArray[np.int64],
     lo: int,
-    t: float,
-    e: float,
-    miss: int,
-    mass: float,
+    state: tuple[float, float, int, float],
     miss_cap: int,
+    pre: Prefix,
 ) -> tuple[int, float]:
-    """Fly ``perm[lo:nv]`` and home from the state before leg ``lo`` (time s, energy Wh,
-    misses, mass kg) with the tables. Returns (misses among visited, energy Wh), or
+    """Fly ``perm[lo:nv]`` and home from ``state`` (time s, energy Wh, misses, mass kg)
+    before leg ``lo`` with the tables. Returns (misses among visited, energy Wh), or
     (BIG, inf) as soon as the misses pass ``miss_cap``, the energy the budget, or a leg is
-    not flyable."""
+    not flyable; ``pre`` is not written. Under cruise timing the loop is the search's
+    innermost and kept lean (the flight terms, even skipped, slow it): flight timing is
+    :func:`flight_walk`, and the prefix :func:`table_prefix` has a loop of its own."""
+    if sc.flight:
+        return flight_walk(sc, perm, nv, nlv, lo, state, miss_cap, pre, False)
+    t, e, miss, mass = state
+    dist_m, payload_kg, deadline_s, service_s = sc.dist_m, sc.payload_kg, sc.deadline_s, sc.stop_s
+    inv_v, epm, hov, topc, retc = sc.inv_v, sc.epm_wh, sc.hov_wh, sc.topc, sc.retc
+    m_lo, inv_step, budget = sc.m_lo, sc.inv_step, sc.budget_wh
     prev = 0 if lo == 0 else perm[lo - 1] + 1
     for pos in range(lo, nv):
         node = perm[pos] + 1
-        c, _ = cell_of(mass, sc.m_lo, sc.inv_step)
-        tk = sc.topc[c]
+        c, f = cell_of(mass, m_lo, inv_step)
+        tk = topc[c]
         if tk < 0:
             return BIG, INF
-        late, t, e, mass = fly_to(sc, prev, node, min(nlv[node], tk), t, e, mass)
-        if late:
+        k = min(nlv[node], tk)
+        length = dist_m[prev, node]
+        t = t + length * inv_v[k]
+        e = e + (epm[c, k] + f * (epm[c + 1, k] - epm[c, k])) * length
+        if t > deadline_s[node]:
             miss += 1
             if miss > miss_cap:
                 return BIG, INF
-        if e > sc.budget_wh:
+        s = service_s[node]
+        if s > 0:
+            e = e + (hov[c] + f * (hov[c + 1] - hov[c])) * s
+            t = t + s
+        if e > budget:
             return BIG, INF
+        mass = mass - payload_kg[node]
         prev = node
-    e = fly_home(sc, prev, e, mass)
-    if e > sc.budget_wh:
+    c, f = cell_of(mass, m_lo, inv_step)
+    k = retc[c]
+    if k < 0:
+        return BIG, INF
+    e = e + (epm[c, k] + f * (epm[c + 1, k] - epm[c, k])) * dist_m[prev, 0]
+    if e > budget:
         return BIG, INF
     return miss, e
 
@@ -145,27 +201,32 @@ def table_prefix(
 ) -> None:
     """Record into ``pre`` (time s, energy Wh, misses, mass kg) the state before each leg
     of ``perm[:nv]`` and after the last stop, as :func:`table_eval` computes it."""
+    if sc.flight:
+        state = (sc.start_s, sc.start_wh, 0, takeoff_kg)
+        flight_walk(sc, perm, nv, nlv, 0, state, BIG, pre, True)
+        return
     pt, pe, pm, pmass = pre
-    t = sc.start_s
-    e = sc.start_wh
+    t = e = 0.0
     miss = 0
     mass = takeoff_kg
     prev = 0
     for pos in range(nv):
-        pt[pos] = t
-        pe[pos] = e
-        pm[pos] = miss
-        pmass[pos] = mass
+        pt[pos], pe[pos], pm[pos], pmass[pos] = t, e, miss, mass
         node = perm[pos] + 1
-        c, _ = cell_of(mass, sc.m_lo, sc.inv_step)
-        late, t, e, mass = fly_to(sc, prev, node, min(nlv[node], max(sc.topc[c], 0)), t, e, mass)
-        if late:
+        c, f = cell_of(mass, sc.m_lo, sc.inv_step)
+        k = min(nlv[node], max(sc.topc[c], 0))
+        length = sc.dist_m[prev, node]
+        t = t + length * sc.inv_v[k]
+        e = e + (sc.epm_wh[c, k] + f * (sc.epm_wh[c + 1, k] - sc.epm_wh[c, k])) * length
+        if t > sc.deadline_s[node]:
             miss += 1
+        s = sc.stop_s[node]
+        if s > 0:
+            e = e + (sc.hov_wh[c] + f * (sc.hov_wh[c + 1] - sc.hov_wh[c])) * s
+            t = t + s
+        mass = mass - sc.payload_kg[node]
         prev = node
-    pt[nv] = t
-    pe[nv] = e
-    pm[nv] = miss
-    pmass[nv] = mass
+    pt[nv], pe[nv], pm[nv], pmass[nv] = t, e, miss, mass
 
 
 @jit_inline
@@ -183,9 +244,8 @@ def score(
     when it misses more than ``cap`` or breaks the budget."""
     n = cand.size
     pt, pe, pm, pmass = pre
-    m, e = table_eval(
-        sc, cand, cand_visited, nlv, lo, pt[lo], pe[lo], pm[lo], pmass[lo], cap - (n - cand_visited)
-    )
+    state = (pt[lo], pe[lo], pm[lo], pmass[lo])
+    m, e = table_eval(sc, cand, cand_visited, nlv, lo, state, cap - (n - cand_visited), pre)
     if m >= BIG:
         return BIG, INF
     return m + n - cand_visited, e
@@ -202,7 +262,9 @@ def full_score(
     """Total misses and energy (Wh) of ``perm[:nv]`` with the tables; (BIG, inf) when it
     breaks the budget or a leg is not flyable."""
     n = perm.size
-    m, e = table_eval(sc, perm, nv, nlv, 0, sc.start_s, sc.start_wh, 0, takeoff_kg, BIG)
+    pre = (np.empty(0), np.empty(0), np.empty(0, dtype=np.int64), np.empty(0))
+    state = (sc.start_s, sc.start_wh, 0, takeoff_kg)
+    m, e = table_eval(sc, perm, nv, nlv, 0, state, BIG, pre)
     if m >= BIG:
         return BIG, INF
     return m + n - nv, e

@@ -8,10 +8,11 @@ Under ``flight`` timing (:mod:`uavplan.flight`) a leg long enough to reach its f
 affine function of its length: the start delay and the settling in hover, two ramps, the
 power at ``v_f`` over what the ramps leave of the leg, so the tables hold that function's
 intercept (:attr:`Screen.e0_wh`) beside its slope, and its times are ``l / v_f`` plus a
-constant per level; a shorter leg is judged with the flight model itself
-(:func:`uavplan.solvers._kernels.legs.leg_wh`). A stop hovers its hold at the mass after the
-release, and the landing follows the return leg. The tables only steer the search: every
-plan that may become the best is judged exactly.
+constant per level; a shorter leg's times and energy are those of the flight model itself
+(:func:`uavplan.solvers._kernels.legs.leg_wh`) on a grid of lengths and masses per level,
+interpolated (no call to it in the search's innermost loop, which stays lean). A stop
+hovers its hold at the mass after the release, and the landing follows the return leg. The
+tables only steer the search: every plan that may become the best is judged exactly.
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ from uavplan.flight.phases import (
 from uavplan.flight.profile import ramp_distance_m
 from uavplan.power.kernel import power_at
 from uavplan.solvers._kernels.common import INF, KernelProblem, jit_inline, power_row, top_level
+from uavplan.solvers._kernels.legs import leg_wh
 
 GRID = 513
 """Masses (grid points) in the power tables."""
@@ -44,6 +46,10 @@ RESTART_AFTER = 40
 """Kicks without a new best after which the walk restarts from the best."""
 BIG = 1 << 30
 """Misses of a candidate that is out of the running (over its cap, the budget, or unflyable)."""
+SHORT_LENGTHS = 33
+"""Lengths (grid points, from 0 to the shortest long leg) in a level's short-leg tables."""
+SHORT_MASSES = 17
+"""Masses (grid points) in a level's short-leg energy table."""
 LONG_LEG_M = 1000.0
 """Length (m) beyond the two ramps at which a level's flight time offsets are measured (any
 length that reaches the flown speed gives the same offsets)."""
@@ -99,8 +105,16 @@ class Screen(NamedTuple):
     """Time (s) of the first departure."""
     start_wh: float
     """Energy (Wh) used before the first departure."""
-    problem: KernelProblem
-    """The problem, for the legs too short for the tables."""
+    short_s: NDArray[np.float64]
+    """Per level, on :data:`SHORT_LENGTHS` lengths from 0 to :attr:`lmin_m`: a short leg's
+    arrival and ready times (s), level x length x 2 (flight timing)."""
+    short_wh: NDArray[np.float64]
+    """Per level, on :data:`SHORT_MASSES` masses from :attr:`m_lo` to the heaviest and
+    :data:`SHORT_LENGTHS` lengths: a short leg's energy (Wh), level x mass x length."""
+    short_inv_step: float
+    """Short-leg grid masses per kg."""
+    short_per_m: NDArray[np.float64]
+    """Per level: short-leg grid lengths per metre."""
 
 
 Prefix = tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64], NDArray[np.float64]]
@@ -257,11 +271,36 @@ def flight_times(
 
 
 @jit
+def short_tables(
+    problem: KernelProblem, lmin: NDArray[np.float64], m_lo: float, m_hi: float
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """:attr:`Screen.short_s` and :attr:`Screen.short_wh` (empty under cruise timing), from
+    the flight model's own leg times and energy."""
+    if not problem.flight:
+        return np.zeros((1, 1, 2)), np.zeros((1, 1, 1))
+    levels = problem.levels_ms
+    fp = problem.flight_params
+    nlev = levels.size
+    times = np.empty((nlev, SHORT_LENGTHS, 2))
+    wh = np.empty((nlev, SHORT_MASSES, SHORT_LENGTHS))
+    for k in range(nlev):
+        for i in range(SHORT_LENGTHS):
+            length = lmin[k] * i / (SHORT_LENGTHS - 1)
+            times[k, i, 0] = arrival_s(fp, length, levels[k])
+            times[k, i, 1] = leg_s(fp, length, levels[k])
+            for g in range(SHORT_MASSES):
+                m = m_lo + (m_hi - m_lo) * g / (SHORT_MASSES - 1)
+                wh[k, g, i] = leg_wh(problem, m, length, levels[k], 0.0)
+    return times, wh
+
+
+@jit
 def screen_tables(problem: KernelProblem, m_lo: float, m_hi: float) -> Screen:
     """The screening tables of ``problem`` over carried masses ``m_lo`` to ``m_hi`` (kg)."""
     epm, e0, hov, top = mass_grid(problem, m_lo, m_hi)
     topc, retc, nd = cell_levels(problem, epm, top, m_lo, m_hi)
     inv_v, arr_off, rdy_off, lmin = flight_times(problem)
+    short_s, short_wh = short_tables(problem, lmin, m_lo, m_hi)
     stop_s = problem.service_s.copy()
     land_s = 0.0
     if problem.flight:
@@ -292,7 +331,10 @@ def screen_tables(problem: KernelProblem, m_lo: float, m_hi: float) -> Screen:
         land_s,
         problem.start_s,
         problem.start_wh,
-        problem,
+        short_s,
+        short_wh,
+        (SHORT_MASSES - 1) / (m_hi - m_lo),
+        (SHORT_LENGTHS - 1) / np.maximum(lmin, 1e-9),
     )
 
 
