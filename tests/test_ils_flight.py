@@ -20,6 +20,7 @@ from uavplan.problem import Problem
 from uavplan.schedule import evaluate
 from uavplan.solvers import exact, ils
 from uavplan.solvers._kernels.ils import ils_kernel
+from uavplan.solvers._kernels.ils_tables import timing_mode
 from uavplan.solvers.base import arrays
 
 PAPER = Path(__file__).parent.parent / "benchmarks" / "paper"
@@ -46,7 +47,7 @@ def kernel_figures(problem: Problem, seed: int) -> tuple[list[int], list[float],
     n = problem.n
     perm0 = np.arange(n, dtype=np.int64)
     lvl0 = np.zeros(n + 1, dtype=np.int64)
-    perm, nv, lvl, m, s, e, *_ = ils_kernel(a, perm0, 0, lvl0, 4000, seed, 0.0)
+    perm, nv, lvl, m, s, e, *_ = ils_kernel(a, perm0, 0, lvl0, 4000, seed, 0.0, timing_mode(a))
     speeds = [float(a.levels_ms[k]) for k in lvl[: nv + 1]]
     return [int(i) for i in perm[:nv]], speeds, (int(m), int(s), float(e))
 

@@ -44,6 +44,7 @@ from uavplan.problem import Problem, direct_return
 from uavplan.schedule import Plan, evaluate
 from uavplan.solvers import greedy
 from uavplan.solvers._kernels.ils import ils_kernel
+from uavplan.solvers._kernels.ils_tables import timing_mode
 from uavplan.solvers.base import Guarantee, arrays, labelled, plan_from_levels
 
 name = "ils"
@@ -128,7 +129,7 @@ def solve(
         lvl0[pos] = int(np.argmin(np.abs(a.levels_ms - v)))
     remaining = max(time_limit_s - (time.perf_counter() - t0), 1e-3)
     perm, nv, lvl, m, s, e, evals, kicks, bests, stopped = ils_kernel(
-        a, perm0, len(visited), lvl0, budget, seed, remaining
+        a, perm0, len(visited), lvl0, budget, seed, remaining, timing_mode(a)
     )
     stats: IlsStats = {
         "status": "time_limit" if stopped else "complete",

@@ -85,9 +85,9 @@ def nearest(dist_m: NDArray[np.float64], k: int) -> NDArray[np.int64]:
 
 
 @jit
-def screen_for(problem: KernelProblem) -> Screen:
+def screen_for(problem: KernelProblem, mode: NDArray[np.float64]) -> Screen:
     """The screening tables over the lightest to the heaviest carried mass any flight of
-    ``problem`` can have."""
+    ``problem`` can have (``mode``: :func:`~uavplan.solvers._kernels.ils_tables.timing_mode`)."""
     m_lo = problem.takeoff_kg
     m_hi = problem.takeoff_kg
     for j in range(1, problem.payload_kg.size):
@@ -95,7 +95,7 @@ def screen_for(problem: KernelProblem) -> Screen:
             m_lo -= problem.payload_kg[j]
         else:
             m_hi -= problem.payload_kg[j]
-    return screen_tables(problem, m_lo, max(m_hi, m_lo + 1e-6))
+    return screen_tables(problem, m_lo, max(m_hi, m_lo + 1e-6), mode)
 
 
 @jit
@@ -275,8 +275,10 @@ def ils_kernel(
     evaluations: int,
     seed: int,
     time_limit: float,
+    mode: NDArray[np.float64],
 ) -> tuple[NDArray[np.int64], int, NDArray[np.int64], int, int, float, int, int, int, bool]:
-    """Iterated local search from ``perm0[:nv0]`` flown at ``lvl0`` (per leg).
+    """Iterated local search from ``perm0[:nv0]`` flown at ``lvl0`` (per leg); ``mode`` is
+    the problem's timing marker (:func:`~uavplan.solvers._kernels.ils_tables.timing_mode`).
 
     Descent (:func:`descend`): the neighbourhoods in the order relocate one waypoint,
     exchange a visited and a skipped one, 2-opt, relocate two or three, swap, insert a
@@ -293,7 +295,7 @@ def ils_kernel(
     evaluations made, kicks, new bests, stopped by the time limit).
     """
     n = perm0.size
-    sc = screen_for(problem)
+    sc = screen_for(problem, mode)
     near = nearest(problem.dist_m, min(NEAR, n - 1) if n > 1 else 0)
     pre = (np.zeros(n + 1), np.zeros(n + 1), np.zeros(n + 1, dtype=np.int64), np.zeros(n + 1))
     state = np.full(1, (seed % 2147483646) + 1, dtype=np.int64)

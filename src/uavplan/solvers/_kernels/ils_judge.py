@@ -19,6 +19,7 @@ from uavplan.solvers._kernels.ils_tables import (
     Prefix,
     Screen,
     cell_of,
+    is_flight,
 )
 from uavplan.solvers._kernels.legs import (
     hold_s,
@@ -151,7 +152,7 @@ def table_eval(
     not flyable; ``pre`` is not written. Under cruise timing the loop is the search's
     innermost and kept lean (the flight terms, even skipped, slow it): flight timing is
     :func:`flight_walk`, and the prefix :func:`table_prefix` has a loop of its own."""
-    if sc.flight:
+    if is_flight(sc):
         return flight_walk(sc, perm, nv, nlv, lo, state, miss_cap, pre, False)
     t, e, miss, mass = state
     dist_m, payload_kg, deadline_s, service_s = sc.dist_m, sc.payload_kg, sc.deadline_s, sc.stop_s
@@ -201,7 +202,7 @@ def table_prefix(
 ) -> None:
     """Record into ``pre`` (time s, energy Wh, misses, mass kg) the state before each leg
     of ``perm[:nv]`` and after the last stop, as :func:`table_eval` computes it."""
-    if sc.flight:
+    if is_flight(sc):
         state = (sc.start_s, sc.start_wh, 0, takeoff_kg)
         flight_walk(sc, perm, nv, nlv, 0, state, BIG, pre, True)
         return

@@ -91,8 +91,11 @@ class Screen(NamedTuple):
     """Lightest mass (kg) of the grid."""
     inv_step: float
     """Grid points per kg."""
-    flight: bool
-    """Whether the problem is flight-timed."""
+    mode: NDArray[np.float64]
+    """Timing marker (:func:`timing_mode`): 1-D under cruise timing, 2-D under flight timing.
+    Its number of dimensions is part of the compiled type, so each timing gets a search of
+    its own, compiled with the other's branch removed (:func:`is_flight`): the cruise
+    search's innermost loop then holds no flight terms, which would slow it even skipped."""
     arr_off_s: NDArray[np.float64]
     """Per level: a long leg's arrival minus ``l / v_f`` (s; flight timing)."""
     rdy_off_s: NDArray[np.float64]
@@ -294,9 +297,23 @@ def short_tables(
     return times, wh
 
 
+def timing_mode(problem: KernelProblem) -> NDArray[np.float64]:
+    """The :attr:`Screen.mode` marker of ``problem``'s timing."""
+    return np.zeros((1, 1)) if problem.flight else np.zeros(1)
+
+
+@jit_inline
+def is_flight(sc: Screen) -> bool:
+    """Whether ``sc`` screens a flight-timed problem (a constant of the compiled type)."""
+    return sc.mode.ndim == 2
+
+
 @jit
-def screen_tables(problem: KernelProblem, m_lo: float, m_hi: float) -> Screen:
-    """The screening tables of ``problem`` over carried masses ``m_lo`` to ``m_hi`` (kg)."""
+def screen_tables(
+    problem: KernelProblem, m_lo: float, m_hi: float, mode: NDArray[np.float64]
+) -> Screen:
+    """The screening tables of ``problem`` over carried masses ``m_lo`` to ``m_hi`` (kg), with
+    its timing marker ``mode`` (:func:`timing_mode`)."""
     epm, e0, hov, top = mass_grid(problem, m_lo, m_hi)
     topc, retc, nd = cell_levels(problem, epm, top, m_lo, m_hi)
     inv_v, arr_off, rdy_off, lmin = flight_times(problem)
@@ -324,7 +341,7 @@ def screen_tables(problem: KernelProblem, m_lo: float, m_hi: float) -> Screen:
         problem.budget_wh,
         m_lo,
         (GRID - 1) / (m_hi - m_lo),
-        problem.flight,
+        mode,
         arr_off,
         rdy_off,
         lmin,
