@@ -34,11 +34,10 @@ from uavplan.solvers._kernels.ils_judge import exact_eval, full_score, table_pre
 from uavplan.solvers._kernels.ils_moves import (
     mv_remove,
     mv_reverse,
-    scan_exchange,
-    scan_insert,
     scan_join,
     scan_relocate,
     scan_remove,
+    scan_skipped,
     scan_speed,
 )
 from uavplan.solvers._kernels.ils_tables import (
@@ -122,10 +121,8 @@ def neighbourhood(
         return scan_relocate(
             sc, pre, perm, nv, nlv, cur_m, cur_e, seg_lo, seg_hi, near, posof, cand, out, state
         )
-    if step == 1:
-        return scan_exchange(sc, pre, perm, nv, nlv, cur_m, cur_e, cand, out, state)
-    if step == 5:
-        return scan_insert(sc, pre, perm, nv, nlv, cur_m, cur_e, cand, out, state)
+    if step in (1, 5):
+        return scan_skipped(sc, pre, perm, nv, nlv, cur_m, cur_e, step == 1, cand, out, state)
     if step in (2, 4):
         return scan_join(
             sc, pre, perm, nv, nlv, cur_m, cur_e, step == 2, near, posof, cand, out, state

@@ -88,9 +88,31 @@ def mv_swap(perm: NDArray[np.int64], a: int, b: int, out: NDArray[np.int64]) -> 
 # segment) that has one, writes it to ``out`` and returns (evaluations, its visited count or
 # -1 if none, misses, energy Wh).
 
+Key = tuple[int, int, float, int]
+"""The best candidate of a scan so far: (misses, skipped, energy Wh, visited count or -1)."""
+
+
+@jit_inline
+def take(
+    key: Key,
+    cm: int,
+    ce: float,
+    cand_visited: int,
+    cand: NDArray[np.int64],
+    out: NDArray[np.int64],
+) -> Key:
+    """``key`` replaced by the candidate ``cand`` (misses ``cm``, energy ``ce`` Wh,
+    ``cand_visited`` visited), copied to ``out``, when it is strictly better."""
+    bm, bs, be, _ = key
+    skipped = cand.size - cand_visited
+    if cm < BIG and better(cm, skipped, ce, bm, bs, be):
+        out[:] = cand
+        return cm, skipped, ce, cand_visited
+    return key
+
 
 @jit
-def scan_insert(
+def scan_skipped(
     sc: Screen,
     pre: Prefix,
     perm: NDArray[np.int64],
@@ -98,28 +120,33 @@ def scan_insert(
     nlv: NDArray[np.int64],
     bm: int,
     be: float,
+    exchange: bool,
     cand: NDArray[np.int64],
     out: NDArray[np.int64],
     state: NDArray[np.int64],
 ) -> tuple[int, int, int, float]:
-    """Insert a skipped waypoint at its best position."""
+    """Bring back a skipped waypoint: inserted at its best position, or (``exchange``) flown
+    in the place of a visited one, which is skipped instead."""
     n = perm.size
     evals = 0
-    bs = n - nv
-    got = -1
+    key = (bm, n - nv, be, -1)
+    if exchange and nv in (0, n):
+        return evals, -1, bm, be
     off = randint(state, n - nv)
     for r in range(n - nv):
         j = nv + (r + off) % (n - nv)
-        for b in range(nv + 1):
-            cand_visited = mv_insert(perm, nv, j, b, cand)
+        for b in range(nv if exchange else nv + 1):
+            if exchange:
+                mv_swap(perm, b, j, cand)
+                cand_visited = nv
+            else:
+                cand_visited = mv_insert(perm, nv, j, b, cand)
             evals += 1
-            cm, ce = score(sc, pre, cand, cand_visited, nlv, b, bm)
-            if cm < BIG and better(cm, n - cand_visited, ce, bm, bs, be):
-                bm, bs, be, got = cm, n - cand_visited, ce, cand_visited
-                out[:] = cand
-        if got >= 0:
+            cm, ce = score(sc, pre, cand, cand_visited, nlv, b, key[0])
+            key = take(key, cm, ce, cand_visited, cand, out)
+        if key[3] >= 0:
             break
-    return evals, got, bm, be
+    return evals, key[3], key[0], key[2]
 
 
 @jit
@@ -135,18 +162,12 @@ def scan_remove(
     out: NDArray[np.int64],
 ) -> tuple[int, int, int, float]:
     """Skip the visited waypoint whose removal helps most (only ever when it saves a miss)."""
-    n = perm.size
-    evals = 0
-    bs = n - nv
-    got = -1
+    key = (bm, perm.size - nv, be, -1)
     for a in range(nv):
         cand_visited = mv_remove(perm, nv, a, cand)
-        evals += 1
-        cm, ce = score(sc, pre, cand, cand_visited, nlv, a, bm)
-        if cm < BIG and better(cm, n - cand_visited, ce, bm, bs, be):
-            bm, bs, be, got = cm, n - cand_visited, ce, cand_visited
-            out[:] = cand
-    return evals, got, bm, be
+        cm, ce = score(sc, pre, cand, cand_visited, nlv, a, key[0])
+        key = take(key, cm, ce, cand_visited, cand, out)
+    return nv, key[3], key[0], key[2]
 
 
 @jit
@@ -171,8 +192,7 @@ def scan_relocate(
     n = perm.size
     kn = near.shape[1] if n > 1 else 0
     evals = 0
-    bs = n - nv
-    got = -1
+    key = (bm, n - nv, be, -1)
     off = randint(state, nv)
     for r in range(nv):
         a = (r + off) % nv
@@ -194,48 +214,11 @@ def scan_relocate(
                     continue
                 lo = mv_relocate(perm, nv, a, seg, b, cand)
                 evals += 1
-                cm, ce = score(sc, pre, cand, nv, nlv, lo, bm)
-                if cm < BIG and better(cm, bs, ce, bm, bs, be):
-                    bm, be, got = cm, ce, nv
-                    out[:] = cand
-        if got >= 0:
+                cm, ce = score(sc, pre, cand, nv, nlv, lo, key[0])
+                key = take(key, cm, ce, nv, cand, out)
+        if key[3] >= 0:
             break
-    return evals, got, bm, be
-
-
-@jit
-def scan_exchange(
-    sc: Screen,
-    pre: Prefix,
-    perm: NDArray[np.int64],
-    nv: int,
-    nlv: NDArray[np.int64],
-    bm: int,
-    be: float,
-    cand: NDArray[np.int64],
-    out: NDArray[np.int64],
-    state: NDArray[np.int64],
-) -> tuple[int, int, int, float]:
-    """Fly a skipped waypoint in the place of a visited one, which is skipped instead."""
-    n = perm.size
-    evals = 0
-    bs = n - nv
-    got = -1
-    if nv in (0, n):
-        return evals, got, bm, be
-    off = randint(state, n - nv)
-    for r in range(n - nv):
-        j = nv + (r + off) % (n - nv)
-        for a in range(nv):
-            mv_swap(perm, a, j, cand)
-            evals += 1
-            cm, ce = score(sc, pre, cand, nv, nlv, a, bm)
-            if cm < BIG and better(cm, bs, ce, bm, bs, be):
-                bm, be, got = cm, ce, nv
-                out[:] = cand
-        if got >= 0:
-            break
-    return evals, got, bm, be
+    return evals, key[3], key[0], key[2]
 
 
 @jit
@@ -259,8 +242,7 @@ def scan_join(
     n = perm.size
     kn = near.shape[1] if n > 1 else 0
     evals = 0
-    bs = n - nv
-    got = -1
+    key = (bm, n - nv, be, -1)
     off = randint(state, nv)
     for r in range(nv):
         a = (r + off) % nv
@@ -274,13 +256,11 @@ def scan_join(
             else:
                 mv_swap(perm, a, b, cand)
             evals += 1
-            cm, ce = score(sc, pre, cand, nv, nlv, a, bm)
-            if cm < BIG and better(cm, bs, ce, bm, bs, be):
-                bm, be, got = cm, ce, nv
-                out[:] = cand
-        if got >= 0:
+            cm, ce = score(sc, pre, cand, nv, nlv, a, key[0])
+            key = take(key, cm, ce, nv, cand, out)
+        if key[3] >= 0:
             break
-    return evals, got, bm, be
+    return evals, key[3], key[0], key[2]
 
 
 @jit
