@@ -280,13 +280,12 @@ def ils_kernel(
     Descent (:func:`descend`): the neighbourhoods in the order relocate one waypoint,
     exchange a visited and a skipped one, 2-opt, relocate two or three, swap, insert a
     skipped one, then remove one or change a leg's level; the first that improves (misses,
-    skipped, energy) is taken and the descent starts over, until none does. The order moves
-    come first so that after a kick the order is repaired before the skipped waypoints come
-    back. Kick (:func:`kick`); the walk goes on from the new local optimum when it misses no
-    more than the walk's, and restarts from the best after :data:`RESTART_AFTER` kicks
-    without a new best. Every local optimum that may beat the best gets its exact best
-    speeds and the exact judgement (:func:`judge_exactly`). Stops after ``evaluations``
-    candidate evaluations (or ``time_limit`` s, when > 0).
+    skipped, energy) is taken, until none does (order moves first: after a kick the order is
+    repaired before the skipped waypoints come back). Kick (:func:`kick`); the walk goes on
+    from a local optimum that misses no more than the walk's, and restarts from the best
+    after :data:`RESTART_AFTER` kicks without a new best. Every local optimum that may beat
+    the best is judged exactly with its best speeds (:func:`judge_exactly`). Stops after
+    ``evaluations`` candidate evaluations (or ``time_limit`` s, when > 0).
 
     Returns (best perm, visited count, levels per leg, misses, skipped, energy Wh,
     evaluations made, kicks, new bests, stopped by the time limit).
