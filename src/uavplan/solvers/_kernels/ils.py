@@ -288,8 +288,7 @@ def ils_kernel(
     ``evaluations`` candidate evaluations (or ``time_limit`` s, when > 0).
 
     Returns (best perm, visited count, levels per leg, misses, skipped, energy Wh,
-    evaluations made, kicks, new bests, stopped by the time limit).
-    """
+    evaluations made, kicks, new bests, stopped by the time limit)."""
     n = perm0.size
     sc = screen_for(problem, mode)
     near = nearest(problem.dist_m, min(NEAR, n - 1) if n > 1 else 0)
