@@ -6,7 +6,8 @@ change one leg's level. The cost guides the search (misses, a little per skip, l
 energy, a large penalty over budget); the best plan is kept by the true objective among
 feasible ones. Geometric cooling from ``t_start`` to ``t_end`` over ``iterations``; the
 random stream is a Park-Miller generator seeded by ``seed``, so the same seed gives the same
-plan. The best order then gets its exact best speeds (:mod:`.speeds`).
+plan. The best order then gets its exact best speeds (:mod:`.speeds`). Tours are judged
+under the problem's timing (``cruise`` or ``flight``) with the evaluator's arithmetic.
 
 Time: the greedy seed gets at most half of ``time_limit_s``, the annealing loop what is left
 less a margin for judging the result; a run the limit cut says ``status: time_limit``.

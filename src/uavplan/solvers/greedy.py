@@ -5,7 +5,9 @@ fastest level its current mass allows, if slower), skipping a waypoint when goin
 leave too little energy to get home, and flies home at the level of least energy. The best
 of these plans (fewest misses, then skips, then energy) is kept. O(K n^2 log n) for K levels.
 When the time limit runs out, the tour being built flies home from where it is and the best
-plan so far is returned with ``status: time_limit``.
+plan so far is returned with ``status: time_limit``. Legs and stops are timed and costed
+under the problem's timing (``cruise``: ``l / V``; ``flight``: the flight model, where the
+way home also counts the landing), with the evaluator's arithmetic.
 """
 
 from __future__ import annotations

@@ -1,10 +1,13 @@
 """Best per-leg speed levels for a fixed visiting order.
 
 A label-setting DP along the order: after each stop it keeps the Pareto-optimal labels
-(misses so far, time, energy); each leg tries every speed level that is not dominated (a
-faster level that costs no more energy per metre makes a slower one useless). The return leg
-flies at the level of least energy. The result minimizes (misses, energy) for that order
-within the energy budget, exactly over the levels.
+(misses so far, time, energy). Under ``cruise`` timing each leg tries every speed level that
+is not dominated (a faster level that costs no more energy per metre makes a slower one
+useless); under ``flight`` timing, where a leg's energy is not proportional to its length
+(ramps, start delay, settle), every level the mass allows, with the flight model's times and
+energies (:mod:`uavplan.solvers._kernels.legs`). The return leg flies at the level of least
+energy. The result minimizes (misses, energy) for that order within the energy budget,
+exactly over the levels, under either timing.
 """
 
 from __future__ import annotations

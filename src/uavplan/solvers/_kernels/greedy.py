@@ -21,9 +21,10 @@ from uavplan.solvers._kernels.common import (
     better,
     now,
     out_of_time,
-    power_row,
     top_level,
 )
+from uavplan.solvers._kernels.legs import hold_s, landing_wh, leg_times_s, leg_wh, stop_wh
+from uavplan.solvers._kernels.tour import return_leg_wh
 from uavplan.tolerances import ENERGY_TOL_WH
 
 
@@ -47,7 +48,6 @@ def greedy_kernel(
     dist_m = problem.dist_m
     payload_kg = problem.payload_kg
     deadline_s = problem.deadline_s
-    service_s = problem.service_s
     levels_ms = problem.levels_ms
     max_takeoff_kg = problem.max_takeoff_kg
     takeoff_kg = problem.takeoff_kg
@@ -79,8 +79,8 @@ def greedy_kernel(
         visited[:] = False
         nm = mass_begin(acc, takeoff_kg)
         mass = mass_value(acc, nm)
-        t = 0.0
-        e = 0.0
+        t = problem.start_s
+        e = problem.start_wh
         miss = 0
         nv = 0
         cur = 0
@@ -112,7 +112,6 @@ def greedy_kernel(
                 k = min(base, top)
                 v = levels_ms[k]
                 pw = power_at(power_kind, power_params, mass, v)
-                ph = power_at(power_kind, power_params, mass, 0.0)
                 for a in range(nc):
                     work += nlev
                     if work >= next_check:
@@ -122,29 +121,18 @@ def greedy_kernel(
                             break
                     j = cand[idx[a]]
                     length = dist_m[cur, j]
-                    e2 = e + pw * length / v / 3600.0
-                    if service_s[j] > 0:
-                        e2 = e2 + ph * service_s[j] / 3600.0
                     m2 = mass_after(acc, nm, -payload_kg[j], scratch)
-                    home_level = power_row(
-                        power_kind,
-                        power_params,
-                        m2,
-                        levels_ms,
-                        max_takeoff_kg,
-                        row,
-                        False,
-                    )
+                    e2 = e + leg_wh(problem, mass, length, v, pw)
+                    e2 = e2 + stop_wh(problem, j, mass, m2)
+                    e_home, home_level = return_leg_wh(problem, m2, dist_m[j, 0], row)
                     if home_level < 0:
                         continue
-                    back = dist_m[j, 0]
-                    e_home = row[home_level] * back / levels_ms[home_level] / 3600.0
-                    if e2 + e_home <= budget_wh + ENERGY_TOL_WH:
+                    if (e2 + e_home) + landing_wh(problem, m2) <= budget_wh + ENERGY_TOL_WH:
                         chosen = j
-                        t = t + length / v
-                        if t > deadline_s[j]:
+                        arrive_dt, ready_dt = leg_times_s(problem, length, v)
+                        if t + arrive_dt > deadline_s[j]:
                             miss += 1
-                        t = t + service_s[j]
+                        t = (t + ready_dt) + hold_s(problem, j)
                         e = e2
                         nm = mass_add(acc, nm, -payload_kg[j])
                         mass = m2
@@ -156,18 +144,10 @@ def greedy_kernel(
                         break
             if chosen < 0 or cut:
                 break
-        home_level = power_row(
-            power_kind,
-            power_params,
-            mass,
-            levels_ms,
-            max_takeoff_kg,
-            row,
-            False,
-        )
+        e_home, home_level = return_leg_wh(problem, mass, dist_m[cur, 0], row)
         if home_level < 0:
             continue
-        e = e + row[home_level] * dist_m[cur, 0] / levels_ms[home_level] / 3600.0
+        e = (e + e_home) + landing_wh(problem, mass)
         lvl[nv] = home_level
         skipped = n - nv
         total_m = miss + skipped

@@ -1,4 +1,5 @@
-"""Evaluation of one tour (used by the annealer), with the same arithmetic as the evaluator."""
+"""One tour's figures (used by the annealer) and the cheapest return leg (greedy and the speed
+DP), with the evaluator's arithmetic under either timing (:mod:`.legs`)."""
 
 from __future__ import annotations
 
@@ -13,9 +14,54 @@ from uavplan.carried_mass import (
 )
 from uavplan.power.kernel import power_at
 from uavplan.solvers._kernels.common import (
+    INF,
     KernelProblem,
+    power_row,
     top_level,
 )
+from uavplan.solvers._kernels.legs import (
+    hold_s,
+    landing_wh,
+    leg_times_s,
+    leg_wh,
+    stop_wh,
+)
+
+
+@jit
+def return_leg_wh(
+    problem: KernelProblem, mass_kg: float, length_m: float, row: NDArray[np.float64]
+) -> tuple[float, int]:
+    """Least energy (Wh) of a leg of ``length_m`` m at ``mass_kg`` kg over the levels the
+    mass allows, and that level (inf and -1 if none is allowed); the landing is not counted
+    (:func:`.legs.landing_wh`). Under cruise timing the level of least energy per metre
+    (``row`` is scratch for the powers), under flight timing the least of
+    :func:`.legs.leg_wh` over the levels (its energy is not proportional to the length)."""
+    levels_ms = problem.levels_ms
+    if not problem.flight:
+        level = power_row(
+            problem.power_kind,
+            problem.power_params,
+            mass_kg,
+            levels_ms,
+            problem.max_takeoff_kg,
+            row,
+            False,
+        )
+        if level < 0:
+            return INF, -1
+        return row[level] * length_m / levels_ms[level] / 3600.0, level
+    top = top_level(
+        problem.power_kind, problem.power_params, mass_kg, levels_ms, problem.max_takeoff_kg
+    )
+    best = -1
+    best_wh = INF
+    for k in range(top + 1):
+        e = leg_wh(problem, mass_kg, length_m, levels_ms[k], 0.0)
+        if e < best_wh:
+            best_wh = e
+            best = k
+    return best_wh, best
 
 
 @jit
@@ -30,21 +76,14 @@ def tour_eval(
 ) -> tuple[int, float, float, bool]:
     """Fly ``perm[:nv]`` (waypoint indices) at levels ``lvl`` (clipped to what each leg's
     mass allows, written to ``used``); ``acc`` is scratch for the carried mass. Returns
-    (misses among visited, lateness: the sum of min(1, delay / mean_deadline_s) over late stops,
-    energy Wh, every leg flyable)."""
-    power_kind = problem.power_kind
-    power_params = problem.power_params
-    dist_m = problem.dist_m
-    payload_kg = problem.payload_kg
-    deadline_s = problem.deadline_s
-    service_s = problem.service_s
+    (misses among visited, lateness: the sum of min(1, delay / mean_deadline_s) over late
+    stops, energy Wh, every leg flyable). Times and energies are those of
+    :func:`uavplan.schedule.evaluate` under the problem's timing, bit for bit."""
     levels_ms = problem.levels_ms
-    max_takeoff_kg = problem.max_takeoff_kg
-    takeoff_kg = problem.takeoff_kg
-    nm = mass_begin(acc, takeoff_kg)
+    nm = mass_begin(acc, problem.takeoff_kg)
     mass = mass_value(acc, nm)
-    t = 0.0
-    e = 0.0
+    t = problem.start_s
+    e = problem.start_wh
     late = 0.0
     miss = 0
     prev = 0
@@ -52,11 +91,7 @@ def tour_eval(
     for pos in range(nv + 1):
         node = perm[pos] + 1 if pos < nv else 0
         top = top_level(
-            power_kind,
-            power_params,
-            mass,
-            levels_ms,
-            max_takeoff_kg,
+            problem.power_kind, problem.power_params, mass, levels_ms, problem.max_takeoff_kg
         )
         if top < 0:
             ok = False
@@ -64,18 +99,22 @@ def tour_eval(
         k = min(lvl[pos], top)
         used[pos] = k
         v = levels_ms[k]
-        length = dist_m[prev, node]
-        pw = power_at(power_kind, power_params, mass, v)
-        t = t + length / v
-        e = e + pw * length / v / 3600.0
+        length = problem.dist_m[prev, node]
+        pw = 0.0 if problem.flight else power_at(problem.power_kind, problem.power_params, mass, v)
+        arrive_dt, ready_dt = leg_times_s(problem, length, v)
+        arrival = t + arrive_dt
+        e = e + leg_wh(problem, mass, length, v, pw)
         if node != 0:
-            if t > deadline_s[node]:
+            deadline = problem.deadline_s[node]
+            if arrival > deadline:
                 miss += 1
-                late += min(1.0, (t - deadline_s[node]) / mean_deadline_s)
-            if service_s[node] > 0:
-                e = e + power_at(power_kind, power_params, mass, 0.0) * service_s[node] / 3600.0
-            t = t + service_s[node]
-            nm = mass_add(acc, nm, -payload_kg[node])
+                late += min(1.0, (arrival - deadline) / mean_deadline_s)
+            arrived = mass
+            nm = mass_add(acc, nm, -problem.payload_kg[node])
             mass = mass_value(acc, nm)
+            e = e + stop_wh(problem, node, arrived, mass)
+            t = (t + ready_dt) + hold_s(problem, node)
+        else:
+            e = e + landing_wh(problem, mass)
         prev = node
     return miss, late, e, ok
