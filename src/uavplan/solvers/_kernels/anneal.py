@@ -242,6 +242,60 @@ def propose(
 # The annealing loop.
 
 
+@jit_inline
+def try_move(
+    problem: KernelProblem,
+    perm: NDArray[np.int64],
+    lvl: NDArray[np.int64],
+    nv: int,
+    cost: float,
+    temp: float,
+    state: NDArray[np.int64],
+    cand_perm: NDArray[np.int64],
+    cand_lvl: NDArray[np.int64],
+    trial_perm: NDArray[np.int64],
+    trial_lvl: NDArray[np.int64],
+    used: NDArray[np.int64],
+    mean_deadline_s: float,
+    acc: NDArray[np.float64],
+) -> tuple[bool, int, float, int, float, bool]:
+    """One annealing step from the candidate (``perm``, ``lvl``, ``nv``) of cost ``cost``:
+    propose a move (:func:`propose`), judge it (:func:`.tour.tour_eval`), accept it by the
+    Metropolis rule at temperature ``temp`` (then ``perm`` and ``lvl`` hold it).
+    ``cand_perm`` and ``cand_lvl`` receive the proposal; ``trial_perm``, ``trial_lvl``,
+    ``used`` and ``acc`` are scratch (:func:`unskip_move`). Returns (accepted, visited
+    count, cost, the proposal's misses among visited, its energy Wh, whether it is
+    feasible)."""
+    n = problem.dist_m.shape[0] - 1
+    budget_wh = problem.budget_wh
+    cand_perm[:] = perm
+    cand_lvl[:] = lvl
+    cand_visited = propose(
+        problem,
+        cand_perm,
+        cand_lvl,
+        nv,
+        state,
+        trial_perm,
+        trial_lvl,
+        used,
+        mean_deadline_s,
+        acc,
+    )
+    cm, cl, ce, cok = tour_eval(
+        problem, cand_perm, cand_visited, cand_lvl, used, mean_deadline_s, acc
+    )
+    cand_lvl[: cand_visited + 1] = used[: cand_visited + 1]
+    ccost = _cost(cm, cl, ce, cok, n, cand_visited, budget_wh)
+    feas = cok and ce <= budget_wh + ENERGY_TOL_WH
+    delta = ccost - cost
+    if delta <= 0 or _rand(state) < np.exp(-delta / temp):
+        perm[:] = cand_perm
+        lvl[:] = cand_lvl
+        return True, cand_visited, ccost, cm, ce, feas
+    return False, nv, cost, cm, ce, feas
+
+
 @jit
 def anneal_kernel(
     problem: KernelProblem,
@@ -257,21 +311,19 @@ def anneal_kernel(
     """Anneal from (perm0[:nv0], lvl0) by the cost of :func:`_cost`; lateness sums
     min(1, delay / mean deadline) over late stops, so a late visit costs less than a skip.
     Moves (:func:`propose`): swap, insert, 2-opt reversal, skip, unskip (at the best of up
-    to 6 places), exchange of a visited and a skipped waypoint, speed level change.
+    to 6 places), exchange of a visited and a skipped waypoint, speed level change; one step
+    is :func:`try_move`.
 
     Returns (best perm, best visited count, best levels, misses, skipped, energy Wh,
     iterations run, moves accepted). The best is kept by the true objective among feasible
     tours only.
     """
-    dist_m = problem.dist_m
+    n = problem.dist_m.shape[0] - 1
     budget_wh = problem.budget_wh
-    n = dist_m.shape[0] - 1
     state = np.zeros(1, dtype=np.int64)
     state[0] = (seed % 2147483646) + 1
     mean_deadline_s = mean_deadline(problem)
-    perm = perm0.copy()
-    lvl = lvl0.copy()
-    nv = nv0
+    perm, lvl, nv = perm0.copy(), lvl0.copy(), nv0
     used = np.zeros(n + 1, dtype=np.int64)
     cand_perm, cand_lvl = perm.copy(), lvl.copy()
     trial_perm, trial_lvl = perm.copy(), lvl.copy()
@@ -297,34 +349,25 @@ def anneal_kernel(
             next_check = work + CHECK_EVERY
             if out_of_time(start_clock, time_limit):
                 break
-        cand_perm[:] = perm
-        cand_lvl[:] = lvl
-        cand_visited = propose(
+        took, nv, cost, cm, ce, feas = try_move(
             problem,
+            perm,
+            lvl,
+            nv,
+            cost,
+            temp,
+            state,
             cand_perm,
             cand_lvl,
-            nv,
-            state,
             trial_perm,
             trial_lvl,
             used,
             mean_deadline_s,
             acc,
         )
-        cm, cl, ce, cok = tour_eval(
-            problem, cand_perm, cand_visited, cand_lvl, used, mean_deadline_s, acc
-        )
-        cand_lvl[: cand_visited + 1] = used[: cand_visited + 1]
-        ccost = _cost(cm, cl, ce, cok, n, cand_visited, budget_wh)
-        feas = cok and ce <= budget_wh + ENERGY_TOL_WH
-        delta = ccost - cost
-        if delta <= 0 or _rand(state) < np.exp(-delta / temp):
-            perm[:] = cand_perm
-            lvl[:] = cand_lvl
-            nv = cand_visited
-            cost = ccost
+        if took:
             accepted += 1
-            skipped = n - cand_visited
+            skipped = n - nv
             if feas and better(cm + skipped, skipped, ce, best_m, best_s, best_e):
                 best_m, best_s, best_e = cm + skipped, skipped, ce
                 best_perm[:] = perm

@@ -13,6 +13,7 @@ from uavplan.carried_mass import (
     mass_copy,
     mass_value,
 )
+from uavplan.power.kernel import power_at
 from uavplan.solvers._kernels.common import (
     CHECK_EVERY,
     INF,
@@ -35,8 +36,8 @@ from uavplan.solvers._kernels.labels import (
     store,
     trace_back,
 )
-from uavplan.solvers._kernels.legs import hold_s, landing_wh, leg_times_s, leg_wh, stop_wh
-from uavplan.solvers._kernels.tour import return_leg_wh
+from uavplan.solvers._kernels.legs import landing_wh, stop_wh
+from uavplan.solvers._kernels.tour import flight_leg, flight_stop, return_leg_wh
 from uavplan.tolerances import ENERGY_TOL_WH
 
 BOUND_SLACK = 1e-11
@@ -45,35 +46,58 @@ that summing it in another order than the plan's legs never rounds it above them
 
 
 @jit
-def leg_row(
+def step_costs(
     problem: KernelProblem,
-    mass_kg: float,
-    length_m: float,
+    order: NDArray[np.int64],
+    s: int,
+    nv: int,
+    mass: float,
+    acc: NDArray[np.float64],
+    nm: int,
+    rest: NDArray[np.float64],
+    scratch: NDArray[np.float64],
     row: NDArray[np.float64],
     leg_e: NDArray[np.float64],
     arrive_dt: NDArray[np.float64],
     ready_dt: NDArray[np.float64],
-) -> None:
-    """Per speed level ``k``, one leg of ``length_m`` m at ``mass_kg`` kg: its energy
+) -> tuple[float, float, float]:
+    """The costs of step ``s``: the leg into ``order[s]`` at ``mass`` kg and its stop (the
+    carried mass after it in ``acc[:nm]``). Fills per speed level ``k`` the leg's energy
     ``leg_e[k]`` (Wh; inf for a level the mass does not allow or, under cruise timing, one a
     faster level costs no more per metre than) and the offsets (s) of its arrival and of the
-    start of the hold (:func:`.legs.leg_times_s`). ``row`` is scratch for the powers."""
+    start of the hold (:func:`.legs.leg_times_s`); returns (the stop's energy Wh, its hold
+    s, a bound of the energy Wh after it: :func:`lightest_home_wh` or ``rest[s]``)."""
+    levels_ms = problem.levels_ms
+    node = order[s] + 1
+    length_m = problem.dist_m[order[s - 1] + 1 if s > 0 else 0, node]
+    m_next = mass_value(acc, nm)
+    flight = problem.flight
     power_row(
         problem.power_kind,
         problem.power_params,
-        mass_kg,
-        problem.levels_ms,
+        mass,
+        levels_ms,
         problem.max_takeoff_kg,
         row,
-        not problem.flight,
+        not flight,
     )
-    for k in range(problem.levels_ms.size):
+    for k in range(levels_ms.size):
+        v = levels_ms[k]
         if row[k] == INF:
             leg_e[k] = INF
-            continue
-        v = problem.levels_ms[k]
-        leg_e[k] = leg_wh(problem, mass_kg, length_m, v, row[k])
-        arrive_dt[k], ready_dt[k] = leg_times_s(problem, length_m, v)
+        elif flight:
+            arrive_dt[k], ready_dt[k], leg_e[k] = flight_leg(problem, mass, length_m, v)
+        else:
+            leg_e[k] = row[k] * length_m / v / 3600.0
+            arrive_dt[k] = ready_dt[k] = length_m / v
+    if flight:
+        stop_e, hold = flight_stop(problem, node, mass, m_next)
+        return stop_e, hold, rest[s]
+    hold = problem.service_s[node]
+    stop_e = 0.0
+    if hold > 0:
+        stop_e = power_at(problem.power_kind, problem.power_params, mass, 0.0) * hold / 3600.0
+    return stop_e, hold, lightest_home_wh(problem, order, s, nv, acc, nm, m_next, scratch, row)
 
 
 @jit
@@ -151,6 +175,63 @@ def rest_bounds_wh(
 
 
 @jit
+def lightest_home_wh(
+    problem: KernelProblem,
+    order: NDArray[np.int64],
+    s: int,
+    nv: int,
+    acc: NDArray[np.float64],
+    nm: int,
+    m_next: float,
+    scratch: NDArray[np.float64],
+    row: NDArray[np.float64],
+) -> float:
+    """Under cruise timing, a bound (Wh) of the energy after the stop at ``order[s]``: the
+    straight way home at the least energy per metre of the lightest mass still to come
+    (the carried mass after the stop is ``acc[:nm]``, ``m_next`` kg; ``scratch`` holds the
+    lighter one, ``row`` the powers), or of ``m_next`` when that mass allows no level."""
+    payload_kg = problem.payload_kg
+    nl = mass_copy(acc, nm, scratch)
+    for q in range(s + 1, nv):
+        if payload_kg[order[q] + 1] > 0:
+            nl = mass_add(scratch, nl, -payload_kg[order[q] + 1])
+    home_m = problem.dist_m[order[s] + 1, 0]
+    for mass in (mass_value(scratch, nl), m_next):
+        lb, level = home_bound_wh(
+            problem.power_kind,
+            problem.power_params,
+            mass,
+            problem.levels_ms,
+            problem.max_takeoff_kg,
+            home_m,
+            row,
+        )
+        if level >= 0:
+            return lb
+    return INF
+
+
+@jit
+def best_label(
+    pool: NDArray[np.float64], a0: int, a1: int, rest_wh: float, land_wh: float, budget_wh: float
+) -> tuple[int, int, float]:
+    """The label of ``pool[a0:a1]`` with the fewest misses, then the least energy, once the
+    return leg (``rest_wh``) and the landing (``land_wh``) are added, within ``budget_wh``.
+    Returns (its row or -1, its misses, its total energy Wh)."""
+    best = -1
+    bm = 0
+    be = INF
+    for a in range(a0, a1):
+        e_tot = (pool[a, E] + rest_wh) + land_wh
+        m = int(pool[a, M])
+        if e_tot <= budget_wh + ENERGY_TOL_WH and (best < 0 or m < bm or (m == bm and e_tot < be)):
+            best = a
+            bm = m
+            be = e_tot
+    return best, bm, be
+
+
+@jit
 def speeds_kernel(
     problem: KernelProblem,
     order: NDArray[np.int64],
@@ -162,37 +243,25 @@ def speeds_kernel(
     Labels (misses, time, energy) after each stop are kept Pareto-optimal. Under cruise
     timing speeds slower than a level that is faster and no more costly per metre are never
     tried, and a label is dropped when even flying straight home from it at the least energy
-    per metre of the lightest mass still to come breaks the budget; under flight timing every
-    level is tried and the bound is the least energy of the rest of this order
-    (:func:`rest_bounds_wh`). Returns (found, misses among visited, energy Wh, levels per
-    leg, labels created, cut by ``time_limit``); a cut run has found nothing.
+    per metre of the lightest mass still to come breaks the budget
+    (:func:`lightest_home_wh`); under flight timing every level is tried and the bound is the
+    least energy of the rest of this order (:func:`rest_bounds_wh`). Returns (found, misses
+    among visited, energy Wh, levels per leg, labels created, cut by ``time_limit``); a cut
+    run has found nothing.
     """
-    power_kind = problem.power_kind
-    power_params = problem.power_params
-    dist_m = problem.dist_m
-    payload_kg = problem.payload_kg
-    levels_ms = problem.levels_ms
-    max_takeoff_kg = problem.max_takeoff_kg
-    budget_wh = problem.budget_wh
-    n = dist_m.shape[0] - 1
-    nlev = levels_ms.size
+    n = problem.dist_m.shape[0] - 1
+    nlev = problem.levels_ms.size
     row = np.empty(nlev)
-    leg_e = np.empty(nlev)
-    arrive_dt = np.empty(nlev)
-    ready_dt = np.empty(nlev)
+    leg_e, arrive_dt, ready_dt = np.empty(nlev), np.empty(nlev), np.empty(nlev)
     pool = new_pool(64)
     pool[0, T] = problem.start_s  # the start label: after the take-off
     pool[0, E] = problem.start_wh
     cand = np.empty((4 * nlev, NCOL))
     off = np.zeros(nv + 2, dtype=np.int64)  # step s holds labels [off[s], off[s + 1])
-    off[1] = 1
-    used = 1
-    created = 1
-    acc = np.zeros(TERMS)
-    scratch = np.zeros(TERMS)
+    off[1] = used = created = 1
+    acc, scratch = np.zeros(TERMS), np.zeros(TERMS)
     nm = mass_begin(acc, problem.takeoff_kg)
     mass = mass_value(acc, nm)
-    prev = 0
     out = np.zeros(nv + 1, dtype=np.int64)
     rest = rest_bounds_wh(problem, order, nv, row) if problem.flight else np.empty(0)
     t0 = now()
@@ -205,31 +274,10 @@ def speeds_kernel(
             if out_of_time(t0, time_limit):
                 return False, 0, INF, out, created, True
         node = order[s] + 1
-        leg_row(problem, mass, dist_m[prev, node], row, leg_e, arrive_dt, ready_dt)
-        nm = mass_add(acc, nm, -payload_kg[node])
-        m_next = mass_value(acc, nm)
-        if problem.flight:
-            lb_rest = rest[s]
-        else:
-            # the rest of the flight may drop more parcels: the lightest mass ahead
-            nl = mass_copy(acc, nm, scratch)
-            for q in range(s + 1, nv):
-                if payload_kg[order[q] + 1] > 0:
-                    nl = mass_add(scratch, nl, -payload_kg[order[q] + 1])
-            m_lb = mass_value(scratch, nl)
-            lb_rest, bound_level = home_bound_wh(
-                power_kind, power_params, m_lb, levels_ms, max_takeoff_kg, dist_m[node, 0], row
-            )
-            if bound_level < 0:
-                lb_rest, bound_level = home_bound_wh(
-                    power_kind,
-                    power_params,
-                    m_next,
-                    levels_ms,
-                    max_takeoff_kg,
-                    dist_m[node, 0],
-                    row,
-                )
+        nm = mass_add(acc, nm, -problem.payload_kg[node])
+        stop_e, hold, lb_rest = step_costs(
+            problem, order, s, nv, mass, acc, nm, rest, scratch, row, leg_e, arrive_dt, ready_dt
+        )
         cand = grow(cand, 0, (off[s + 1] - off[s]) * nlev)
         nc = extend_labels(
             pool,
@@ -239,10 +287,10 @@ def speeds_kernel(
             arrive_dt,
             ready_dt,
             problem.deadline_s[node],
-            stop_wh(problem, node, mass, m_next),
-            hold_s(problem, node),
+            stop_e,
+            hold,
             lb_rest,
-            budget_wh,
+            problem.budget_wh,
             cand,
         )
         created += nc
@@ -251,20 +299,11 @@ def speeds_kernel(
             return False, 0, INF, out, created, False
         pool, used = store(pool, used, cand, keep, order[s])
         off[s + 2] = used
-        mass = m_next
-        prev = node
-    e_home, home_level = return_leg_wh(problem, mass, dist_m[prev, 0], row)
+        mass = mass_value(acc, nm)
+    last = order[nv - 1] + 1 if nv > 0 else 0
+    e_home, home_level = return_leg_wh(problem, mass, problem.dist_m[last, 0], row)
     land = landing_wh(problem, mass)
-    best = -1
-    bm = n + 1
-    be = INF
-    for a in range(off[nv], off[nv + 1]):
-        e_tot = (pool[a, E] + e_home) + land
-        m = int(pool[a, M])
-        if e_tot <= budget_wh + ENERGY_TOL_WH and (m < bm or (m == bm and e_tot < be)):
-            best = a
-            bm = m
-            be = e_tot
+    best, bm, be = best_label(pool, off[nv], off[nv + 1], e_home, land, problem.budget_wh)
     if best < 0:
         return False, 0, INF, out, created, False
     trace_back(pool, best, np.empty(nv, dtype=np.int64), out)

@@ -1,5 +1,12 @@
 """One tour's figures (used by the annealer) and the cheapest return leg (greedy and the speed
-DP), with the evaluator's arithmetic under either timing (:mod:`.legs`)."""
+DP), with the evaluator's arithmetic under either timing.
+
+Under ``flight`` timing legs and stops are timed and costed by :mod:`.legs`. Under ``cruise``
+timing the hot loops keep the arithmetic :mod:`.legs` reduces to (``l / v``, ``P l / v``,
+the service hover at the arrival mass) written out: an inlined call that takes the whole
+:class:`~.common.KernelProblem` counts a reference to each of its arrays, which costs the
+annealer's tour evaluation more than its arithmetic.
+"""
 
 from __future__ import annotations
 
@@ -16,9 +23,9 @@ from uavplan.power.kernel import power_at
 from uavplan.solvers._kernels.common import (
     INF,
     KernelProblem,
-    power_row,
     top_level,
 )
+from uavplan.solvers._kernels.labels import home_bound_wh
 from uavplan.solvers._kernels.legs import (
     hold_s,
     landing_wh,
@@ -39,18 +46,15 @@ def return_leg_wh(
     :func:`.legs.leg_wh` over the levels (its energy is not proportional to the length)."""
     levels_ms = problem.levels_ms
     if not problem.flight:
-        level = power_row(
+        return home_bound_wh(
             problem.power_kind,
             problem.power_params,
             mass_kg,
             levels_ms,
             problem.max_takeoff_kg,
+            length_m,
             row,
-            False,
         )
-        if level < 0:
-            return INF, -1
-        return row[level] * length_m / levels_ms[level] / 3600.0, level
     top = top_level(
         problem.power_kind, problem.power_params, mass_kg, levels_ms, problem.max_takeoff_kg
     )
@@ -62,6 +66,24 @@ def return_leg_wh(
             best_wh = e
             best = k
     return best_wh, best
+
+
+@jit
+def flight_leg(
+    problem: KernelProblem, mass_kg: float, length_m: float, speed_ms: float
+) -> tuple[float, float, float]:
+    """Under flight timing, a leg's arrival and ready offsets (s, :func:`.legs.leg_times_s`)
+    and its energy (Wh, :func:`.legs.leg_wh`) at ``mass_kg`` kg."""
+    arrive_dt, ready_dt = leg_times_s(problem, length_m, speed_ms)
+    return arrive_dt, ready_dt, leg_wh(problem, mass_kg, length_m, speed_ms, 0.0)
+
+
+@jit
+def flight_stop(
+    problem: KernelProblem, node: int, arrived_kg: float, after_kg: float
+) -> tuple[float, float]:
+    """Under flight timing, a stop's energy (Wh, :func:`.legs.stop_wh`) and hold (s)."""
+    return stop_wh(problem, node, arrived_kg, after_kg), hold_s(problem, node)
 
 
 @jit
@@ -79,7 +101,15 @@ def tour_eval(
     (misses among visited, lateness: the sum of min(1, delay / mean_deadline_s) over late
     stops, energy Wh, every leg flyable). Times and energies are those of
     :func:`uavplan.schedule.evaluate` under the problem's timing, bit for bit."""
+    power_kind = problem.power_kind
+    power_params = problem.power_params
     levels_ms = problem.levels_ms
+    service_s = problem.service_s
+    dist_m = problem.dist_m
+    deadline_s = problem.deadline_s
+    payload_kg = problem.payload_kg
+    max_takeoff_kg = problem.max_takeoff_kg
+    flight = problem.flight
     nm = mass_begin(acc, problem.takeoff_kg)
     mass = mass_value(acc, nm)
     t = problem.start_s
@@ -90,31 +120,42 @@ def tour_eval(
     ok = True
     for pos in range(nv + 1):
         node = perm[pos] + 1 if pos < nv else 0
-        top = top_level(
-            problem.power_kind, problem.power_params, mass, levels_ms, problem.max_takeoff_kg
-        )
+        top = top_level(power_kind, power_params, mass, levels_ms, max_takeoff_kg)
         if top < 0:
             ok = False
             top = 0
         k = min(lvl[pos], top)
         used[pos] = k
         v = levels_ms[k]
-        length = problem.dist_m[prev, node]
-        pw = 0.0 if problem.flight else power_at(problem.power_kind, problem.power_params, mass, v)
-        arrive_dt, ready_dt = leg_times_s(problem, length, v)
-        arrival = t + arrive_dt
-        e = e + leg_wh(problem, mass, length, v, pw)
-        if node != 0:
-            deadline = problem.deadline_s[node]
-            if arrival > deadline:
-                miss += 1
-                late += min(1.0, (arrival - deadline) / mean_deadline_s)
-            arrived = mass
-            nm = mass_add(acc, nm, -problem.payload_kg[node])
-            mass = mass_value(acc, nm)
-            e = e + stop_wh(problem, node, arrived, mass)
-            t = (t + ready_dt) + hold_s(problem, node)
+        length = dist_m[prev, node]
+        if flight:
+            arrive_dt, ready_dt, e_leg = flight_leg(problem, mass, length, v)
+            e = e + e_leg
         else:
+            arrive_dt = ready_dt = length / v
+            e = e + power_at(power_kind, power_params, mass, v) * length / v / 3600.0
+        if node != 0:
+            arrival = t + arrive_dt
+            if arrival > deadline_s[node]:
+                miss += 1
+                late += min(1.0, (arrival - deadline_s[node]) / mean_deadline_s)
+            arrived = mass
+            nm = mass_add(acc, nm, -payload_kg[node])
+            mass = mass_value(acc, nm)
+            if flight:
+                e_stop, hold = flight_stop(problem, node, arrived, mass)
+                e = e + e_stop
+                t = (t + ready_dt) + hold
+            else:
+                if service_s[node] > 0:
+                    e = (
+                        e
+                        + power_at(power_kind, power_params, arrived, 0.0)
+                        * service_s[node]
+                        / 3600.0
+                    )
+                t = (t + ready_dt) + service_s[node]
+        elif flight:
             e = e + landing_wh(problem, mass)
         prev = node
     return miss, late, e, ok
