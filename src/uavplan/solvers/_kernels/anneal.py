@@ -242,58 +242,26 @@ def propose(
 # The annealing loop.
 
 
-@jit_inline
-def try_move(
+@jit
+def start_point(
     problem: KernelProblem,
     perm: NDArray[np.int64],
     lvl: NDArray[np.int64],
     nv: int,
-    cost: float,
-    temp: float,
-    state: NDArray[np.int64],
-    cand_perm: NDArray[np.int64],
-    cand_lvl: NDArray[np.int64],
-    trial_perm: NDArray[np.int64],
-    trial_lvl: NDArray[np.int64],
     used: NDArray[np.int64],
     mean_deadline_s: float,
     acc: NDArray[np.float64],
-) -> tuple[bool, int, float, int, float, bool]:
-    """One annealing step from the candidate (``perm``, ``lvl``, ``nv``) of cost ``cost``:
-    propose a move (:func:`propose`), judge it (:func:`.tour.tour_eval`), accept it by the
-    Metropolis rule at temperature ``temp`` (then ``perm`` and ``lvl`` hold it).
-    ``cand_perm`` and ``cand_lvl`` receive the proposal; ``trial_perm``, ``trial_lvl``,
-    ``used`` and ``acc`` are scratch (:func:`unskip_move`). Returns (accepted, visited
-    count, cost, the proposal's misses among visited, its energy Wh, whether it is
-    feasible)."""
+) -> tuple[float, int, int, float]:
+    """Judge the start (``perm[:nv]`` at levels ``lvl``, clipped in place to what each leg's
+    mass allows). Returns (its cost, and as the best so far: misses, skips and energy Wh,
+    or n + 1, n + 1 and inf when it is not feasible)."""
     n = problem.dist_m.shape[0] - 1
-    budget_wh = problem.budget_wh
-    cand_perm[:] = perm
-    cand_lvl[:] = lvl
-    cand_visited = propose(
-        problem,
-        cand_perm,
-        cand_lvl,
-        nv,
-        state,
-        trial_perm,
-        trial_lvl,
-        used,
-        mean_deadline_s,
-        acc,
-    )
-    cm, cl, ce, cok = tour_eval(
-        problem, cand_perm, cand_visited, cand_lvl, used, mean_deadline_s, acc
-    )
-    cand_lvl[: cand_visited + 1] = used[: cand_visited + 1]
-    ccost = _cost(cm, cl, ce, cok, n, cand_visited, budget_wh)
-    feas = cok and ce <= budget_wh + ENERGY_TOL_WH
-    delta = ccost - cost
-    if delta <= 0 or _rand(state) < np.exp(-delta / temp):
-        perm[:] = cand_perm
-        lvl[:] = cand_lvl
-        return True, cand_visited, ccost, cm, ce, feas
-    return False, nv, cost, cm, ce, feas
+    miss, late, e, ok = tour_eval(problem, perm, nv, lvl, used, mean_deadline_s, acc)
+    lvl[: nv + 1] = used[: nv + 1]
+    cost = _cost(miss, late, e, ok, n, nv, problem.budget_wh)
+    if ok and e <= problem.budget_wh + ENERGY_TOL_WH:
+        return cost, miss + n - nv, n - nv, e
+    return cost, n + 1, n + 1, INF
 
 
 @jit
@@ -311,8 +279,7 @@ def anneal_kernel(
     """Anneal from (perm0[:nv0], lvl0) by the cost of :func:`_cost`; lateness sums
     min(1, delay / mean deadline) over late stops, so a late visit costs less than a skip.
     Moves (:func:`propose`): swap, insert, 2-opt reversal, skip, unskip (at the best of up
-    to 6 places), exchange of a visited and a skipped waypoint, speed level change; one step
-    is :func:`try_move`.
+    to 6 places), exchange of a visited and a skipped waypoint, speed level change.
 
     Returns (best perm, best visited count, best levels, misses, skipped, energy Wh,
     iterations run, moves accepted). The best is kept by the true objective among feasible
@@ -328,20 +295,12 @@ def anneal_kernel(
     cand_perm, cand_lvl = perm.copy(), lvl.copy()
     trial_perm, trial_lvl = perm.copy(), lvl.copy()
     acc = np.zeros(TERMS)
-    miss, late, e, ok = tour_eval(problem, perm, nv, lvl, used, mean_deadline_s, acc)
-    lvl[: nv + 1] = used[: nv + 1]
-    cost = _cost(miss, late, e, ok, n, nv, budget_wh)
+    cost, best_m, best_s, best_e = start_point(problem, perm, lvl, nv, used, mean_deadline_s, acc)
     best_perm, best_lvl, best_nv = perm.copy(), lvl.copy(), nv
-    best_m, best_s, best_e = n + 1, n + 1, INF
-    if ok and e <= budget_wh + ENERGY_TOL_WH:
-        best_m, best_s, best_e = miss + n - nv, n - nv, e
     temp = t_start
     alpha = (t_end / t_start) ** (1.0 / max(iterations, 1))
-    accepted = 0
     start_clock = now()
-    work = 0
-    next_check = 0
-    it = 0
+    accepted = work = next_check = it = 0
     for step in range(iterations):
         it = step
         work += nv + 1
@@ -349,25 +308,33 @@ def anneal_kernel(
             next_check = work + CHECK_EVERY
             if out_of_time(start_clock, time_limit):
                 break
-        took, nv, cost, cm, ce, feas = try_move(
+        cand_perm[:] = perm
+        cand_lvl[:] = lvl
+        cand_visited = propose(
             problem,
-            perm,
-            lvl,
-            nv,
-            cost,
-            temp,
-            state,
             cand_perm,
             cand_lvl,
+            nv,
+            state,
             trial_perm,
             trial_lvl,
             used,
             mean_deadline_s,
             acc,
         )
-        if took:
+        cm, cl, ce, cok = tour_eval(
+            problem, cand_perm, cand_visited, cand_lvl, used, mean_deadline_s, acc
+        )
+        cand_lvl[: cand_visited + 1] = used[: cand_visited + 1]
+        ccost = _cost(cm, cl, ce, cok, n, cand_visited, budget_wh)
+        delta = ccost - cost
+        if delta <= 0 or _rand(state) < np.exp(-delta / temp):
+            perm[:] = cand_perm
+            lvl[:] = cand_lvl
+            nv, cost = cand_visited, ccost
             accepted += 1
             skipped = n - nv
+            feas = cok and ce <= budget_wh + ENERGY_TOL_WH
             if feas and better(cm + skipped, skipped, ce, best_m, best_s, best_e):
                 best_m, best_s, best_e = cm + skipped, skipped, ce
                 best_perm[:] = perm

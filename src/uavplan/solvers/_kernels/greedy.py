@@ -97,7 +97,7 @@ def flight_fit(
     return e2, home_level >= 0 and fits
 
 
-@jit
+@jit_inline
 def greedy_tour(
     problem: KernelProblem,
     base: int,
