@@ -21,6 +21,7 @@ from uavplan.solvers._kernels.common import (
     now,
     out_of_time,
     power_row,
+    top_level,
 )
 from uavplan.solvers._kernels.labels import (
     LVL,
@@ -36,10 +37,13 @@ from uavplan.solvers._kernels.labels import (
     store,
     trace_back,
 )
-from uavplan.solvers._kernels.legs import landing_wh, stop_wh
-from uavplan.solvers._kernels.tour import flight_leg, flight_stop, return_leg_wh
+from uavplan.solvers._kernels.legs import landing_wh, leg_times_s, leg_wh, stop_wh
+from uavplan.solvers._kernels.tour import flight_stop, return_leg_wh
 from uavplan.tolerances import ENERGY_TOL_WH
 
+LEG, ARRIVE, READY = 0, 1, 2
+"""Rows of a step's table per speed level: the leg's energy (Wh), the offsets (s) of its
+arrival and of the start of the hold."""
 BOUND_SLACK = 1e-11
 """Relative amount by which a flight-timed bound of the energy still to come is lowered, so
 that summing it in another order than the plan's legs never rounds it above them."""
@@ -54,19 +58,20 @@ def step_costs(
     mass: float,
     acc: NDArray[np.float64],
     nm: int,
+    legs: NDArray[np.float64],
     rest: NDArray[np.float64],
     scratch: NDArray[np.float64],
     row: NDArray[np.float64],
-    leg_e: NDArray[np.float64],
-    arrive_dt: NDArray[np.float64],
-    ready_dt: NDArray[np.float64],
+    per_level: NDArray[np.float64],
 ) -> tuple[float, float, float]:
     """The costs of step ``s``: the leg into ``order[s]`` at ``mass`` kg and its stop (the
     carried mass after it in ``acc[:nm]``). Fills per speed level ``k`` the leg's energy
-    ``leg_e[k]`` (Wh; inf for a level the mass does not allow or, under cruise timing, one a
-    faster level costs no more per metre than) and the offsets (s) of its arrival and of the
-    start of the hold (:func:`.legs.leg_times_s`); returns (the stop's energy Wh, its hold
-    s, a bound of the energy Wh after it: :func:`lightest_home_wh` or ``rest[s]``)."""
+    ``per_level[LEG, k]`` (Wh; inf for a level the mass does not allow or, under cruise
+    timing, one a faster level costs no more per metre than) and the offsets (s) of its
+    arrival and of the start of the hold, ``per_level[ARRIVE, k]`` and
+    ``per_level[READY, k]`` (:func:`.legs.leg_times_s`); returns (the stop's energy Wh, its hold
+    s, a bound of the energy Wh after it: :func:`lightest_home_wh` or ``rest[s]``). Under
+    flight timing the energies are ``legs[s]`` (:func:`flight_tables`)."""
     levels_ms = problem.levels_ms
     node = order[s] + 1
     length_m = problem.dist_m[order[s - 1] + 1 if s > 0 else 0, node]
@@ -84,12 +89,13 @@ def step_costs(
     for k in range(levels_ms.size):
         v = levels_ms[k]
         if row[k] == INF:
-            leg_e[k] = INF
+            per_level[LEG, k] = INF
         elif flight:
-            arrive_dt[k], ready_dt[k], leg_e[k] = flight_leg(problem, mass, length_m, v)
+            per_level[LEG, k] = legs[s, k]
+            per_level[ARRIVE, k], per_level[READY, k] = leg_times_s(problem, length_m, v)
         else:
-            leg_e[k] = row[k] * length_m / v / 3600.0
-            arrive_dt[k] = ready_dt[k] = length_m / v
+            per_level[LEG, k] = row[k] * length_m / v / 3600.0
+            per_level[ARRIVE, k] = per_level[READY, k] = length_m / v
     if flight:
         stop_e, hold = flight_stop(problem, node, mass, m_next)
         return stop_e, hold, rest[s]
@@ -105,9 +111,7 @@ def extend_labels(
     pool: NDArray[np.float64],
     a0: int,
     a1: int,
-    leg_e: NDArray[np.float64],
-    arrive_dt: NDArray[np.float64],
-    ready_dt: NDArray[np.float64],
+    per_level: NDArray[np.float64],
     deadline: float,
     stop_e: float,
     hold: float,
@@ -115,25 +119,25 @@ def extend_labels(
     budget_wh: float,
     cand: NDArray[np.float64],
 ) -> int:
-    """Write to ``cand`` every label ``pool[a0:a1]`` extended by the leg of :func:`leg_row`
-    at each level of finite energy, arriving against ``deadline`` (s), then the stop:
-    ``stop_e`` Wh and a hold of ``hold`` s. Candidates whose energy plus ``rest_wh`` (a
-    bound of the energy still to come) exceeds the budget are dropped. ``cand`` must have
-    room. Returns the candidate count."""
+    """Write to ``cand`` every label ``pool[a0:a1]`` extended by the leg of ``per_level``
+    (:func:`step_costs`) at each level of finite energy, arriving against ``deadline`` (s),
+    then the stop: ``stop_e`` Wh and a hold of ``hold`` s. Candidates whose energy plus
+    ``rest_wh`` (a bound of the energy still to come) exceeds the budget are dropped.
+    ``cand`` must have room. Returns the candidate count."""
     nc = 0
     for a in range(a0, a1):
-        for k in range(leg_e.size):
-            if leg_e[k] == INF:
+        for k in range(per_level.shape[1]):
+            if per_level[LEG, k] == INF:
                 continue
             t = pool[a, T]
             m2 = pool[a, M]
-            if t + arrive_dt[k] > deadline:
+            if t + per_level[ARRIVE, k] > deadline:
                 m2 += 1.0
-            e2 = (pool[a, E] + leg_e[k]) + stop_e
+            e2 = (pool[a, E] + per_level[LEG, k]) + stop_e
             if e2 + rest_wh > budget_wh + ENERGY_TOL_WH:
                 continue
             cand[nc, M] = m2
-            cand[nc, T] = (t + ready_dt[k]) + hold
+            cand[nc, T] = (t + per_level[READY, k]) + hold
             cand[nc, E] = e2
             cand[nc, PAR] = a
             cand[nc, LVL] = k
@@ -142,13 +146,14 @@ def extend_labels(
 
 
 @jit
-def rest_bounds_wh(
+def flight_tables(
     problem: KernelProblem, order: NDArray[np.int64], nv: int, row: NDArray[np.float64]
-) -> NDArray[np.float64]:
-    """Under flight timing, per position ``s`` of ``order[:nv]``: the least energy (Wh) of
-    the flight after the stop at ``order[s]`` (each later leg at its level of least energy,
-    the later stops, the return and the landing), lowered by :data:`BOUND_SLACK`; inf when a
-    later leg has no level its mass allows. The masses are those of this order, exactly."""
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Under flight timing, for ``order[:nv]`` (whose masses are known exactly): the energy
+    (Wh) of the leg into each position ``s`` at each speed level ``k``, ``legs[s, k]`` (inf
+    for a level its mass does not allow), and per position the least energy of the flight
+    after its stop (each later leg at its level of least energy, the later stops, the return
+    and the landing), lowered by :data:`BOUND_SLACK` (inf when a later leg has no level)."""
     acc = np.zeros(TERMS)
     nm = mass_begin(acc, problem.takeoff_kg)
     leg_kg = np.empty(nv + 1)  # mass on the leg into position s (nv: the return)
@@ -156,22 +161,34 @@ def rest_bounds_wh(
     for s in range(nv):
         nm = mass_add(acc, nm, -problem.payload_kg[order[s] + 1])
         leg_kg[s + 1] = mass_value(acc, nm)
+    legs = np.full((max(nv, 1), problem.levels_ms.size), INF)
+    least = np.full(max(nv, 1), INF)
+    for s in range(nv):
+        top = top_level(
+            problem.power_kind,
+            problem.power_params,
+            leg_kg[s],
+            problem.levels_ms,
+            problem.max_takeoff_kg,
+        )
+        length_m = problem.dist_m[order[s - 1] + 1 if s > 0 else 0, order[s] + 1]
+        for k in range(top + 1):
+            legs[s, k] = leg_wh(problem, leg_kg[s], length_m, problem.levels_ms[k], 0.0)
+            least[s] = min(least[s], legs[s, k])
     rest = np.empty(max(nv, 1))
     if nv == 0:
-        return rest
+        return legs, rest
     last = order[nv - 1] + 1
     e_home = return_leg_wh(problem, leg_kg[nv], problem.dist_m[last, 0], row)[0]
     acc_wh = e_home + landing_wh(problem, leg_kg[nv])
     rest[nv - 1] = acc_wh
     for s in range(nv - 2, -1, -1):
-        here = order[s] + 1
         there = order[s + 1] + 1
-        e_leg = return_leg_wh(problem, leg_kg[s + 1], problem.dist_m[here, there], row)[0]
-        acc_wh = acc_wh + (e_leg + stop_wh(problem, there, leg_kg[s + 1], leg_kg[s + 2]))
+        acc_wh = acc_wh + (least[s + 1] + stop_wh(problem, there, leg_kg[s + 1], leg_kg[s + 2]))
         rest[s] = acc_wh
     for s in range(nv):
         rest[s] = rest[s] * (1.0 - BOUND_SLACK)
-    return rest
+    return legs, rest
 
 
 @jit
@@ -245,14 +262,14 @@ def speeds_kernel(
     tried, and a label is dropped when even flying straight home from it at the least energy
     per metre of the lightest mass still to come breaks the budget
     (:func:`lightest_home_wh`); under flight timing every level is tried and the bound is the
-    least energy of the rest of this order (:func:`rest_bounds_wh`). Returns (found, misses
+    least energy of the rest of this order (:func:`flight_tables`). Returns (found, misses
     among visited, energy Wh, levels per leg, labels created, cut by ``time_limit``); a cut
     run has found nothing.
     """
     n = problem.dist_m.shape[0] - 1
     nlev = problem.levels_ms.size
     row = np.empty(nlev)
-    leg_e, arrive_dt, ready_dt = np.empty(nlev), np.empty(nlev), np.empty(nlev)
+    per_level = np.empty((3, nlev))  # a step's leg per level: LEG, ARRIVE, READY
     pool = new_pool(64)
     pool[0, T] = problem.start_s  # the start label: after the take-off
     pool[0, E] = problem.start_wh
@@ -263,7 +280,7 @@ def speeds_kernel(
     nm = mass_begin(acc, problem.takeoff_kg)
     mass = mass_value(acc, nm)
     out = np.zeros(nv + 1, dtype=np.int64)
-    rest = rest_bounds_wh(problem, order, nv, row) if problem.flight else np.empty(0)
+    legs, rest = flight_tables(problem, order, nv, row) if problem.flight else (cand, row)
     t0 = now()
     work = 0
     next_check = CHECK_EVERY
@@ -276,16 +293,14 @@ def speeds_kernel(
         node = order[s] + 1
         nm = mass_add(acc, nm, -problem.payload_kg[node])
         stop_e, hold, lb_rest = step_costs(
-            problem, order, s, nv, mass, acc, nm, rest, scratch, row, leg_e, arrive_dt, ready_dt
+            problem, order, s, nv, mass, acc, nm, legs, rest, scratch, row, per_level
         )
         cand = grow(cand, 0, (off[s + 1] - off[s]) * nlev)
         nc = extend_labels(
             pool,
             off[s],
             off[s + 1],
-            leg_e,
-            arrive_dt,
-            ready_dt,
+            per_level,
             problem.deadline_s[node],
             stop_e,
             hold,
