@@ -243,6 +243,28 @@ def propose(
 
 
 @jit
+def start_point(
+    problem: KernelProblem,
+    perm: NDArray[np.int64],
+    lvl: NDArray[np.int64],
+    nv: int,
+    used: NDArray[np.int64],
+    mean_deadline_s: float,
+    acc: NDArray[np.float64],
+) -> tuple[float, int, int, float]:
+    """Judge the start (``perm[:nv]`` at levels ``lvl``, clipped in place to what each leg's
+    mass allows). Returns (its cost, and as the best so far: misses, skips and energy Wh,
+    or n + 1, n + 1 and inf when it is not feasible)."""
+    n = problem.dist_m.shape[0] - 1
+    miss, late, e, ok = tour_eval(problem, perm, nv, lvl, used, mean_deadline_s, acc)
+    lvl[: nv + 1] = used[: nv + 1]
+    cost = _cost(miss, late, e, ok, n, nv, problem.budget_wh)
+    if ok and e <= problem.budget_wh + ENERGY_TOL_WH:
+        return cost, miss + n - nv, n - nv, e
+    return cost, n + 1, n + 1, INF
+
+
+@jit
 def anneal_kernel(
     problem: KernelProblem,
     perm0: NDArray[np.int64],
@@ -263,33 +285,22 @@ def anneal_kernel(
     iterations run, moves accepted). The best is kept by the true objective among feasible
     tours only.
     """
-    dist_m = problem.dist_m
+    n = problem.dist_m.shape[0] - 1
     budget_wh = problem.budget_wh
-    n = dist_m.shape[0] - 1
     state = np.zeros(1, dtype=np.int64)
     state[0] = (seed % 2147483646) + 1
     mean_deadline_s = mean_deadline(problem)
-    perm = perm0.copy()
-    lvl = lvl0.copy()
-    nv = nv0
+    perm, lvl, nv = perm0.copy(), lvl0.copy(), nv0
     used = np.zeros(n + 1, dtype=np.int64)
     cand_perm, cand_lvl = perm.copy(), lvl.copy()
     trial_perm, trial_lvl = perm.copy(), lvl.copy()
     acc = np.zeros(TERMS)
-    miss, late, e, ok = tour_eval(problem, perm, nv, lvl, used, mean_deadline_s, acc)
-    lvl[: nv + 1] = used[: nv + 1]
-    cost = _cost(miss, late, e, ok, n, nv, budget_wh)
+    cost, best_m, best_s, best_e = start_point(problem, perm, lvl, nv, used, mean_deadline_s, acc)
     best_perm, best_lvl, best_nv = perm.copy(), lvl.copy(), nv
-    best_m, best_s, best_e = n + 1, n + 1, INF
-    if ok and e <= budget_wh + ENERGY_TOL_WH:
-        best_m, best_s, best_e = miss + n - nv, n - nv, e
     temp = t_start
     alpha = (t_end / t_start) ** (1.0 / max(iterations, 1))
-    accepted = 0
     start_clock = now()
-    work = 0
-    next_check = 0
-    it = 0
+    accepted = work = next_check = it = 0
     for step in range(iterations):
         it = step
         work += nv + 1
@@ -316,15 +327,14 @@ def anneal_kernel(
         )
         cand_lvl[: cand_visited + 1] = used[: cand_visited + 1]
         ccost = _cost(cm, cl, ce, cok, n, cand_visited, budget_wh)
-        feas = cok and ce <= budget_wh + ENERGY_TOL_WH
         delta = ccost - cost
         if delta <= 0 or _rand(state) < np.exp(-delta / temp):
             perm[:] = cand_perm
             lvl[:] = cand_lvl
-            nv = cand_visited
-            cost = ccost
+            nv, cost = cand_visited, ccost
             accepted += 1
-            skipped = n - cand_visited
+            skipped = n - nv
+            feas = cok and ce <= budget_wh + ENERGY_TOL_WH
             if feas and better(cm + skipped, skipped, ce, best_m, best_s, best_e):
                 best_m, best_s, best_e = cm + skipped, skipped, ce
                 best_perm[:] = perm
