@@ -53,12 +53,12 @@ def test_with_timing_overrides_and_refuses() -> None:
 
 
 def test_repair_makes_the_campus_plan_feasible_in_flight() -> None:
-    """The cruise plan of the campus example breaks the budget once flown; the repaired
-    plan does not, and says how it was made."""
+    """The cruise plan of the campus example breaks the budget once flown; repaired (as a
+    baseline that knows only l / V is) it does not, and says how it was made."""
     p = with_timing(load_problem(CAMPUS), "flight", "ardupilot")
     cruise = solve(p.replace(timing="cruise"), "greedy", time_limit_s=1.0)
     flown = evaluate(p, cruise.order, cruise.speeds_ms)
-    plan = solve_judged(p, "greedy", time_limit_s=1.0)
+    plan = judge_repaired(p, lambda q: solve(q, "greedy", time_limit_s=1.0))
     assert not flown.feasible  # the climb, S-curves, holds and landing break the budget
     assert plan.feasible and not plan.optimal
     assert plan.stats["repair"]["budget_reductions_wh"][0] > 0
@@ -66,6 +66,9 @@ def test_repair_makes_the_campus_plan_feasible_in_flight() -> None:
     assert plan.energy_wh <= p.energy_budget_wh
     assert plan.stats["optimised_under"] == "cruise"
     assert 0 < overhead_bound_wh(p) < p.energy_budget_wh
+    direct = solve_judged(p, "greedy", time_limit_s=1.0)  # planned with the flight model
+    assert direct.feasible and "optimised_under" not in direct.stats
+    assert direct.energy_wh <= p.energy_budget_wh
 
 
 @settings(max_examples=12, deadline=None)

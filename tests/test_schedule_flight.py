@@ -168,11 +168,16 @@ def test_export_must_match_the_model_that_timed_the_plan(tmp_path: Path) -> None
     assert main([*args, "--firmware", "ardupilot"]) == 2
 
 
-def test_no_plan_is_labelled_optimal_under_flight_timing() -> None:
+def test_exact_proves_its_optimum_under_flight_timing() -> None:
+    """The solvers plan with the flight model, so exact's proof holds under flight timing:
+    no plan found by a heuristic is better than exact's."""
     p = problem_from_dict(campus_doc(timing="flight", flight={"firmware": "ardupilot"}))
-    plan = uavplan.evaluate(p, GOLDEN["order"], GOLDEN["speeds_ms"], optimal=True)
-    assert not plan.optimal
-    assert not plan.with_meta("exact", True, {}).optimal
+    best = uavplan.solve(p, "exact", time_limit_s=60.0)
+    assert best.optimal and best.feasible and best.stats["status"] == "optimal"
+    for method in ("greedy", "anneal", "ils"):
+        other = uavplan.solve(p, method, time_limit_s=60.0)
+        assert other.feasible and not other.optimal
+        assert best.objective[:2] <= other.objective[:2]
 
 
 def test_plan_command_on_a_flight_timed_problem(tmp_path: Path) -> None:
@@ -182,7 +187,7 @@ def test_plan_command_on_a_flight_timed_problem(tmp_path: Path) -> None:
     assert main(["plan", str(problem), "-o", str(out), "--time-limit", "0.5"]) == 0
     doc = json.loads(out.read_text())
     assert doc["timing"] == "flight" and doc["flight"]["firmware"] == "px4"
-    assert doc["optimal"] is False and doc["stats"]["optimised_under"] == "cruise"
+    assert "optimised_under" not in doc["stats"] and doc["feasible"] is True
     again = uavplan.evaluate(
         problem_from_dict(json.loads(problem.read_text())),
         doc["order"],

@@ -385,9 +385,6 @@ def evaluate(
     budget = problem.energy_budget_wh
     if energy > budget + ENERGY_TOL_WH:
         violations.append(f"energy {energy:.4f} Wh exceeds the budget {budget:.4f} Wh")
-    if spec is not None:
-        # no solver optimises flight timing yet: a proof made under l / V does not carry over
-        optimal = False
     visited = set(idx)
     skipped = tuple(w.id for i, w in enumerate(wps) if i not in visited)
     met_count = sum(1 for s in stops if s.met)

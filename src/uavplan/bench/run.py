@@ -60,7 +60,8 @@ class RunConfig:
     profile: drone profile to run with instead of the instances' own (None: as written).
     timing, firmware, min_hold_s: ``--timing``, ``--firmware`` and ``--min-hold`` applied to
         every instance (:func:`uavplan.flight.planning.with_timing`; None: as written).
-        Under flight timing every method's plan is judged, and repaired, in flight
+        Under flight timing our solvers plan with the flight model and the baselines'
+        plans are judged, and repaired, in flight
         (:func:`uavplan.flight.planning.judge_repaired`); under cruise timing each row
         also holds its ``flight_check`` (:mod:`uavplan.bench.flight_misses`).
     """
@@ -148,16 +149,15 @@ _WARM: set[str] = set()
 
 
 def _solver(method: str) -> Callable[..., Plan]:
-    """The method as ``fn(problem, time_limit_s, seed, iterations)``; a flight-timed problem
-    is solved under cruise timing and judged (and repaired) in flight."""
+    """The method as ``fn(problem, time_limit_s, seed, iterations)``. Our solvers plan under
+    the problem's own timing; a baseline (``l / V`` only) solves a flight-timed problem under
+    cruise timing and is judged (and repaired) in flight."""
     if method in SOLVER_METHODS:
         from uavplan.solvers import solve
 
         def ours(problem: Problem, time_limit_s: float, seed: int, iterations: int) -> Plan:
             opts: dict[str, Any] = {"iterations": iterations} if method == "anneal" else {}
-            return judge_repaired(
-                problem, lambda p: solve(p, method, time_limit_s=time_limit_s, seed=seed, **opts)
-            )
+            return solve(problem, method, time_limit_s=time_limit_s, seed=seed, **opts)
 
         return ours
     if method in BASELINES:

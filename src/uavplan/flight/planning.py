@@ -1,11 +1,15 @@
-"""Planning a problem whatever its timing, until the solvers optimise flight timing.
+"""Planning a problem whatever its timing: our solvers directly, l / V solvers repaired.
 
-A ``cruise`` problem is solved as it is. A ``flight`` problem is solved under ``cruise``
-timing (the solver kernels time legs with ``l / V``) and the plan found is judged again,
-same order and speeds, under the problem's flight timing by :func:`uavplan.schedule.evaluate`:
-its times, energy, misses and feasibility are those of the flight, it is never labelled
-optimal, and its ``stats`` say ``"optimised_under": "cruise"``.
+Every solver of :data:`uavplan.solvers.SOLVERS` times and costs legs and stops with the
+problem's own timing (its kernels call the flight model under ``flight`` timing), so a
+flight-timed problem is solved as it is (:func:`solve_judged`), and ``exact`` and ``brute``
+prove their optimum under it.
 
+A solver that knows only ``l / V`` (the routing baselines of the bench) is wrapped by
+:func:`judge_repaired`: the problem is solved under ``cruise`` timing and the plan found is
+judged again, same order and speeds, under the problem's flight timing by
+:func:`uavplan.schedule.evaluate`: its times, energy, misses and feasibility are those of the
+flight, it is never labelled optimal, and its ``stats`` say ``"optimised_under": "cruise"``.
 ``l / V`` does not count the climb, the acceleration and braking of every leg, the settle and
 least hold at a stop or the landing, so the plan found may need more energy in flight than
 the budget holds. Such a plan is repaired, never returned infeasible: the problem is solved
@@ -13,11 +17,10 @@ again under cruise timing with the energy budget reduced (the reserve raised) by
 overheads, first by those of the plan found (its flight energy minus its cruise energy),
 then, while the plan judged in flight still exceeds the budget, by more (the excess over the
 budget and a quarter of the new plan's overheads added), and finally by a bound of the
-overheads of any plan
-(:func:`overhead_bound_wh`). When no attempt is feasible the plan that visits nothing is
-returned. ``stats["repair"]`` says how the plan returned was obtained (with the wall time of
-every solve, ``total_wall_ms``: each re-solve has the caller's time limit, so a repaired plan
-takes up to ``REPAIR_ATTEMPTS + 2`` times it).
+overheads of any plan (:func:`overhead_bound_wh`). When no attempt is feasible the plan that
+visits nothing is returned. ``stats["repair"]`` says how the plan returned was obtained (with
+the wall time of every solve, ``total_wall_ms``: each re-solve has the caller's time limit,
+so a repaired plan takes up to ``REPAIR_ATTEMPTS + 2`` times it).
 
 :func:`with_timing` applies the command line's ``--timing``, ``--firmware`` and
 ``--min-hold`` to a problem, the same way for ``plan``, ``evaluate``, ``bench run`` and the
@@ -97,15 +100,15 @@ def with_timing(
 
 
 def solve_judged(problem: Problem, method: str = "auto", **options: Any) -> Plan:
-    """:func:`uavplan.solve`, judged under the problem's own timing (see the module)."""
+    """:func:`uavplan.solve`: every solver plans under the problem's own timing."""
     from uavplan.solvers import solve
 
-    return judge_repaired(problem, lambda p: solve(p, method, **options))
+    return solve(problem, method, **options)
 
 
 def judge_repaired(problem: Problem, solver: Solver) -> Plan:
-    """The plan ``solver`` finds, judged under ``problem``'s timing and repaired to fit the
-    energy budget in flight (see the module)."""
+    """The plan ``solver`` (which knows only ``l / V`` timing) finds, judged under
+    ``problem``'s timing and repaired to fit the energy budget in flight (see the module)."""
     if problem.timing == "cruise":
         return solver(problem)
     t0 = time.perf_counter()

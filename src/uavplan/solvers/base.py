@@ -159,11 +159,5 @@ class Solver(Protocol):
 
 
 def labelled(plan: Plan, method: str, *, optimal: bool, stats: Mapping[str, object]) -> Plan:
-    """``plan`` labelled with the method that found it, its proof and its statistics (never
-    ``optimal`` under flight timing, which no solver optimises yet)."""
-    return replace(
-        plan,
-        method=method,
-        optimal=optimal and plan.problem.timing == "cruise",
-        stats=dict(stats),
-    )
+    """``plan`` labelled with the method that found it, its proof and its statistics."""
+    return replace(plan, method=method, optimal=optimal, stats=dict(stats))
