@@ -21,6 +21,7 @@ from uavplan.flight.traces import SAME_PLACE_M
 from uavplan.formats import FormatError
 from uavplan.formats.mavlink_items import to_json
 from uavplan.formats.mission import MissionOptions
+from uavplan.formats.planfile import plan_from_dict
 from uavplan.formats.wpl import to_wpl_text
 from uavplan.problem import Problem, ProblemError, problem_from_dict
 from uavplan.schedule import Plan
@@ -178,6 +179,8 @@ def test_exact_proves_its_optimum_under_flight_timing() -> None:
         other = uavplan.solve(p, method, time_limit_s=60.0)
         assert other.feasible and not other.optimal
         assert best.objective[:2] <= other.objective[:2]
+    # its plan JSON is read back as the proven optimum it is
+    assert plan_from_dict(best.to_dict(), p).optimal
 
 
 def test_plan_command_on_a_flight_timed_problem(tmp_path: Path) -> None:
