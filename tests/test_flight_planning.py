@@ -83,7 +83,7 @@ def test_every_plan_of_plan_timing_flight_is_feasible_in_flight(
     keep: list[bool], battery_wh: float, firmware: str, min_hold: float, method: str
 ) -> None:
     """Whatever the budget, the autopilot and the least hold, the plan ``uavplan plan
-    --timing flight`` prints is feasible under flight timing, or visits nothing."""
+    --timing flight`` prints is feasible under flight timing (at worst it visits nothing)."""
     doc = _doc()
     doc["waypoints"] = [w for w, k in zip(doc["waypoints"], keep, strict=True) if k]
     doc["drone"] = {"profile": "quad-1kg", "battery_wh": battery_wh}
@@ -97,11 +97,12 @@ def test_every_plan_of_plan_timing_flight_is_feasible_in_flight(
             assert main([*args, "--json"]) == 0
     got = json.loads(out.getvalue())
     assert got["timing"] == "flight" and got["flight"]["firmware"] == firmware
-    assert got["flight"]["min_hold_s"] == min_hold and not got["optimal"]
+    assert got["flight"]["min_hold_s"] == min_hold
+    # the solvers plan with the flight model: exact's proof holds under flight timing
+    assert got["optimal"] == (method in ("exact", "auto") and got["stats"]["status"] == "optimal")
     p = with_timing(problem_from_dict(doc), "flight", firmware, min_hold)
     judged = evaluate(p, got["order"], [g["speed_ms"] for g in got["legs"]])  # once more
-    assert judged.feasible or not got["order"]
-    assert got["feasible"] == judged.feasible
+    assert judged.feasible and got["feasible"]
     assert judged.energy_wh == pytest.approx(got["energy_wh"], abs=1e-9)
 
 
