@@ -53,12 +53,12 @@ def test_with_timing_overrides_and_refuses() -> None:
 
 
 def test_repair_makes_the_campus_plan_feasible_in_flight() -> None:
-    """The cruise plan of the campus example breaks the budget once flown; the repaired
-    plan does not, and says how it was made."""
+    """The cruise plan of the campus example breaks the budget once flown; repaired (as a
+    baseline that knows only l / V is) it does not, and says how it was made."""
     p = with_timing(load_problem(CAMPUS), "flight", "ardupilot")
     cruise = solve(p.replace(timing="cruise"), "greedy", time_limit_s=1.0)
     flown = evaluate(p, cruise.order, cruise.speeds_ms)
-    plan = solve_judged(p, "greedy", time_limit_s=1.0)
+    plan = judge_repaired(p, lambda q: solve(q, "greedy", time_limit_s=1.0))
     assert not flown.feasible  # the climb, S-curves, holds and landing break the budget
     assert plan.feasible and not plan.optimal
     assert plan.stats["repair"]["budget_reductions_wh"][0] > 0
@@ -66,6 +66,9 @@ def test_repair_makes_the_campus_plan_feasible_in_flight() -> None:
     assert plan.energy_wh <= p.energy_budget_wh
     assert plan.stats["optimised_under"] == "cruise"
     assert 0 < overhead_bound_wh(p) < p.energy_budget_wh
+    direct = solve_judged(p, "greedy", time_limit_s=1.0)  # planned with the flight model
+    assert direct.feasible and "optimised_under" not in direct.stats
+    assert direct.energy_wh <= p.energy_budget_wh
 
 
 @settings(max_examples=12, deadline=None)
@@ -80,7 +83,7 @@ def test_every_plan_of_plan_timing_flight_is_feasible_in_flight(
     keep: list[bool], battery_wh: float, firmware: str, min_hold: float, method: str
 ) -> None:
     """Whatever the budget, the autopilot and the least hold, the plan ``uavplan plan
-    --timing flight`` prints is feasible under flight timing, or visits nothing."""
+    --timing flight`` prints is feasible under flight timing (at worst it visits nothing)."""
     doc = _doc()
     doc["waypoints"] = [w for w, k in zip(doc["waypoints"], keep, strict=True) if k]
     doc["drone"] = {"profile": "quad-1kg", "battery_wh": battery_wh}
@@ -94,11 +97,12 @@ def test_every_plan_of_plan_timing_flight_is_feasible_in_flight(
             assert main([*args, "--json"]) == 0
     got = json.loads(out.getvalue())
     assert got["timing"] == "flight" and got["flight"]["firmware"] == firmware
-    assert got["flight"]["min_hold_s"] == min_hold and not got["optimal"]
+    assert got["flight"]["min_hold_s"] == min_hold
+    # the solvers plan with the flight model: exact's proof holds under flight timing
+    assert got["optimal"] == (method in ("exact", "auto") and got["stats"]["status"] == "optimal")
     p = with_timing(problem_from_dict(doc), "flight", firmware, min_hold)
     judged = evaluate(p, got["order"], [g["speed_ms"] for g in got["legs"]])  # once more
-    assert judged.feasible or not got["order"]
-    assert got["feasible"] == judged.feasible
+    assert judged.feasible and got["feasible"]
     assert judged.energy_wh == pytest.approx(got["energy_wh"], abs=1e-9)
 
 

@@ -69,8 +69,7 @@ def plan_from_dict(doc: Any, problem: Problem, where: str = "plan") -> Plan:
     return replace(
         plan,
         method=str(method) if isinstance(method, str) else "evaluate",
-        # never optimal under flight timing, which no solver optimises yet
-        optimal=bool(doc.get("optimal", False)) and plan.problem.timing == "cruise",
+        optimal=bool(doc.get("optimal", False)),
         stats=dict(stats) if isinstance(stats, dict) else {},
     )
 
