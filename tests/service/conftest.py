@@ -21,7 +21,7 @@ pytest.importorskip("uvicorn")
 pytest.importorskip("httpx")
 
 SRC = Path(__file__).resolve().parents[2] / "src"
-START_TIMEOUT_S = 30.0
+START_TIMEOUT_S = 180.0
 
 
 def write_config(

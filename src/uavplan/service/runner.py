@@ -22,6 +22,7 @@ from uavplan.service.config import (
     parse_toml,
 )
 from uavplan.service.planner import Service, Vehicle
+from uavplan.service.sortie import warm_up
 from uavplan.service.tokens import new_token, token_sha256
 
 DEMO_APPS = ("parcels", "pharmacy", "lab-samples")
@@ -135,6 +136,8 @@ async def serve_async(
     if with_vehicle:
         vehicle = make_vehicle(config, clock)
     service = Service(config, journal, clock, vehicle)
+    ready_s = await asyncio.to_thread(warm_up, config)
+    announce(f"planner: solver kernels ready in {ready_s:.1f} s")
     app = create_app(service)
     server = uvicorn.Server(
         uvicorn.Config(

@@ -141,6 +141,37 @@ def build_problem(
     return problem_from_dict(doc)
 
 
+def warm_up(config: Config) -> float:
+    """Load (or compile, on a first run) the solver kernels the planner uses, by planning two
+    requests beside the depot with the service's drone and method, from the depot and from a
+    start state in flight, so that no dispatch waits for a compilation. Returns the seconds
+    it took."""
+    t0 = time.perf_counter()
+    lat, lon = config.depot
+    rows = [
+        {
+            "id": f"warm-{i}",
+            "lat": lat + 0.0004 * (i + 1),
+            "lon": lon,
+            "payload_kg": 0.0,
+            "deadline": 600.0,
+            "app": "warm-up",
+            "service_s": 0.0,
+        }
+        for i in range(2)
+    ]
+    method = config.service.method
+    for start in (
+        StartState(time_s=0.0, charge=1.0),
+        StartState(time_s=0.0, charge=1.0, position=(lat, lon), energy_wh=None),
+    ):
+        problem = build_problem(rows, config, start, name="warm-up")
+        solve(problem, method, time_limit_s=60.0, seed=config.service.seed)
+        if method == "auto":  # past exact's reach auto runs ils
+            solve(problem, "ils", time_limit_s=60.0, seed=config.service.seed)
+    return time.perf_counter() - t0
+
+
 def plan_sortie(
     candidates: Sequence[Mapping[str, Any]], config: Config, start: StartState
 ) -> SortiePlan:
