@@ -258,8 +258,8 @@ def test_profile_that_cannot_carry_an_instance_leaves_it_out(tmp_path: Path) -> 
 
 def test_run_in_both_timing_modes(tmp_path: Path) -> None:
     """A cruise run stores, per row, the deadlines it reports met that each autopilot's
-    flight misses; a flight run judges (and repairs) every plan in flight; the re-check and
-    the report follow the run's timing."""
+    flight misses; a flight run plans with the flight model (exact proves its optimum under
+    it); the re-check and the report follow the run's timing."""
     from uavplan.bench.flight_misses import FIRMWARES, tabulate
 
     folder = tiny_suite(tmp_path, ["n08/L_A2", "n10/H_C2"])
@@ -278,7 +278,8 @@ def test_run_in_both_timing_modes(tmp_path: Path) -> None:
     flown = run(
         files, ["greedy", "exact"], flight_cfg, workers=1, progress=False, suite=str(folder)
     )
-    assert all(r["feasible"] and not r["optimal"] for r in flown["results"])
+    assert all(r["feasible"] for r in flown["results"])
+    assert not any(r["optimal"] for r in flown["results"] if r["method"] == "greedy")
     assert all("flight_check" not in r for r in flown["results"])
     problems = load_problems(flown, str(folder))
     assert all(p.timing == "flight" and p.flight is not None for p in problems.values())
