@@ -39,7 +39,6 @@ from typing import TypedDict
 
 import numpy as np
 
-from uavplan.errors import SolverError
 from uavplan.problem import Problem, direct_return
 from uavplan.schedule import Plan, evaluate
 from uavplan.solvers import greedy
@@ -85,16 +84,8 @@ def supports(problem: Problem) -> bool:
 
 
 def start_plan(problem: Problem, time_limit_s: float) -> Plan:
-    """The search's start: the greedy plan; under flight timing, where greedy cannot plan
-    that timing, greedy's plan for the problem under cruise timing judged in flight (it may
-    break the budget: the search repairs it)."""
-    try:
-        return greedy.solve(problem, time_limit_s=time_limit_s)
-    except SolverError:
-        if problem.timing == "cruise":
-            raise
-        cruise = greedy.solve(problem.replace(timing="cruise"), time_limit_s=time_limit_s)
-        return evaluate(problem, list(cruise.order), list(cruise.speeds_ms), method=greedy.name)
+    """The search's start: the greedy plan (under the problem's timing)."""
+    return greedy.solve(problem, time_limit_s=time_limit_s)
 
 
 def nothing_plan(problem: Problem) -> Plan:
