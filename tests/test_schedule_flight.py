@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from hypothesis import assume, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 import uavplan
@@ -68,7 +68,9 @@ def test_evaluator_and_exported_mission_agree(firmware: str, hold: float) -> Non
     assert ours == pytest.approx(model, abs=1e-9)
 
 
-@settings(max_examples=25)
+# random plans are often over the budget once the climb and landing count: they are assumed
+# away, which may trip hypothesis's filter health check on an unlucky draw
+@settings(max_examples=25, suppress_health_check=[HealthCheck.filter_too_much])
 @given(problems(max_n=5), st.data(), st.sampled_from(["ardupilot", "px4"]))
 def test_agreement_holds_for_random_plans(
     problem: Problem, data: st.DataObject, firmware: str
