@@ -450,3 +450,42 @@ def test_flight_timing_from_a_start_state_has_no_take_off() -> None:
     assert a.legs[0].energy_wh > b.legs[0].energy_wh
     assert [g.energy_wh for g in a.legs[1:]] == [g.energy_wh for g in b.legs[1:]]
     assert a.duration_s - b.duration_s == pytest.approx(a.legs[0].depart_s)
+
+
+def test_the_way_home_is_checked_under_the_problems_timing() -> None:
+    """A start whose straight flight home fits by l / V but not once the flight model's
+    ramps, hover and landing count is refused under flight timing (one line naming the
+    field), so that the plan visiting nothing stays a feasible fallback for every solver."""
+    from uavplan.errors import ProblemError
+    from uavplan.flight.planning import with_timing
+    from uavplan.problem import direct_return, problem_from_dict
+    from uavplan.schedule import evaluate
+
+    doc = {
+        "name": "home",
+        "depot": {"x_m": 0, "y_m": 0},
+        "waypoints": [
+            {"id": "w0", "x_m": 0, "y_m": 0, "payload_kg": 0.1, "deadline_s": 9, "app": "a"}
+        ],
+        "drone": {"profile": "quad-1kg"},
+        "start": {"x_m": 0.0, "y_m": 796.0, "time_s": 0.0, "energy_wh": 30.0},
+    }
+    cruise = problem_from_dict(doc)
+    reserve = cruise.drone.reserve_wh
+    _, e_cruise = direct_return(cruise)
+    doc["start"]["energy_wh"] = reserve + e_cruise * 1.01  # fits by l / V only
+    fits = problem_from_dict(doc)
+    assert direct_return(fits)[1] <= fits.energy_budget_wh
+    with pytest.raises(ProblemError, match=r"start\.energy_wh") as err:
+        with_timing(fits, "flight", "ardupilot")
+    assert "\n" not in str(err.value)
+    doc["start"]["energy_wh"] = reserve + 6.0
+    flown = with_timing(problem_from_dict(doc), "flight", "ardupilot")
+    v, e_home = direct_return(flown)
+    nothing = evaluate(flown, [], [v])
+    assert nothing.feasible and nothing.energy_wh == e_home > e_cruise
+    # without a start state the take-off and landing alone must fit under flight timing
+    del doc["start"]
+    doc["drone"] = {"profile": "quad-1kg", "battery_wh": 0.05, "reserve_wh": 0.0}
+    with pytest.raises(ProblemError, match="take-off and landing"):
+        with_timing(problem_from_dict(doc), "flight", "px4")

@@ -154,12 +154,15 @@ def _validate_start(problem: Problem) -> None:
 
 def direct_return(problem: Problem) -> tuple[float, float]:
     """The flight from the start of the plan straight to the depot, visiting nothing: the
-    speed (m/s) of least energy per metre allowed at the start mass and its energy (Wh).
+    speed (m/s) of its leg and its energy (Wh).
 
-    The level is chosen as the solvers choose a return leg's level (least energy per metre
-    among the levels the thrust limit allows, the fastest on a tie), and the energy is
-    computed with the evaluator's expression, so the evaluated plan that visits nothing costs
-    exactly this. Without a start state the flight is 0 m and costs 0 Wh.
+    Under cruise timing the level is chosen as the solvers choose a return leg's level
+    (least energy per metre among the levels the thrust limit allows, the fastest on a tie)
+    and without a start state the flight is 0 m and costs 0 Wh. Under flight timing the
+    level is the one of least flight-model leg energy (the fastest on a tie), and the energy
+    counts the take-off (without a start state), the leg and the landing. Either way the
+    energy is computed with the evaluator's expressions in its order, so the evaluated plan
+    that visits nothing costs exactly this.
     """
     d = problem.drone
     kind, params = d.power.kind, d.power.params
@@ -173,6 +176,10 @@ def direct_return(problem: Problem) -> tuple[float, float]:
                 top = k
     if top < 0:
         return float(levels[0]), math.inf
+    length = float(problem.leg_distances_m[0, 0])
+    spec = problem.flight if problem.timing == "flight" else None
+    if spec is not None:
+        return _direct_return_flown(problem, top, length)
     best_k, best_epm = top, math.inf
     for k in range(top, -1, -1):
         v = float(levels[k])
@@ -180,17 +187,52 @@ def direct_return(problem: Problem) -> tuple[float, float]:
         if epm < best_epm:
             best_epm, best_k = epm, k
     v = float(levels[best_k])
-    length = float(problem.leg_distances_m[0, 0])
     pw = float(power_at(kind, params, mass, v))
     return v, pw * length / v / 3600.0
 
 
+def _direct_return_flown(problem: Problem, top: int, length_m: float) -> tuple[float, float]:
+    """:func:`direct_return` under flight timing, up to the level ``top``."""
+    import numpy as np
+
+    from uavplan.flight import energy as flight_energy
+
+    spec = problem.flight
+    assert spec is not None
+    d = problem.drone
+    kind, params = d.power.kind, d.power.params
+    mass = problem.takeoff_mass_kg
+    levels = d.speed_levels_ms
+    fp = np.array(spec.params.packed(), dtype=np.float64)
+    best_k, best_e = top, math.inf
+    for k in range(top, -1, -1):
+        e = float(flight_energy.leg_energy_j(fp, kind, params, mass, length_m, float(levels[k])))
+        if e < best_e:
+            best_e, best_k = e, k
+    e_leg = best_e / 3600.0
+    if problem.start is None:  # the take-off, counted with the first leg as the evaluator does
+        e_leg = e_leg + float(
+            flight_energy.takeoff_energy_j(fp, kind, params, mass, spec.altitude_m) / 3600
+        )
+    landing = float(
+        flight_energy.landing_energy_j(fp, kind, params, mass, spec.altitude_m, 0.0) / 3600.0
+    )
+    return float(levels[best_k]), e_leg + landing
+
+
 def validate_way_home(problem: Problem) -> None:
-    """With a start state: the direct flight home must fit the energy above the reserve, so
-    that the plan visiting nothing is always a feasible fallback."""
+    """The plan visiting nothing must fit the energy above the reserve, so that it is always
+    a feasible fallback: with a start state the direct flight home, under flight timing also
+    the take-off and landing."""
     _, e_home = direct_return(problem)
     budget = problem.energy_budget_wh
     if not e_home <= budget:
+        if problem.start is None:
+            raise ProblemError(
+                f"drone.battery_wh: {budget:.2f} Wh above the {problem.drone.reserve_wh:.2f} Wh"
+                f" reserve, but the take-off and landing alone need {e_home:.2f} Wh under"
+                " flight timing"
+            )
         raise ProblemError(
             f"start.energy_wh: {problem.start_energy_wh:.2f} Wh left, but flying straight home"
             f" needs {e_home:.2f} Wh above the {problem.drone.reserve_wh:.2f} Wh reserve;"

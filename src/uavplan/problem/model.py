@@ -212,7 +212,7 @@ class Problem:
             legs[0, :] = with_start[0, 1:]
             legs.setflags(write=False)
         object.__setattr__(self, "leg_distances_m", legs)
-        if self.start is not None:
+        if self.start is not None or (self.timing == "flight" and self.flight is not None):
             validate_way_home(self)
 
     @property
