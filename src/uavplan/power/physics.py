@@ -129,6 +129,61 @@ def physics_power(p: NDArray[np.float64], mass_kg: float, speed_ms: float) -> fl
 
 
 @jit
+def physics_power_row(
+    p: NDArray[np.float64],
+    mass_kg: float,
+    speed_ms: NDArray[np.float64],
+    count: int,
+    out: NDArray[np.float64],
+) -> None:
+    """``out[k] = physics_power(p, mass_kg, speed_ms[k])`` (W) for ``k < count``, bit for bit:
+    the same operations in the same order, with the terms that depend on the mass alone
+    computed once and each step of the Newton iteration taken for every speed in one loop,
+    which the compiler can run on several speeds at a time (no reassociation: no fast-math)."""
+    weight = mass_kg * p[G]
+    area = drag_area_m2(p, mass_kg)
+    disk_area = p[NROT] * math.pi * p[RADIUS] ** 2
+    k = 2.0 * p[RHO] * disk_area
+    rotor_area = math.pi * p[RADIUS] ** 2
+    work = np.empty((5, count))
+    thrust, drag, a, b, w = work[0], work[1], work[2], work[3], work[4]
+    for i in range(count):
+        v = speed_ms[i]
+        d = 0.5 * p[RHO] * v * v * area
+        t = math.sqrt(weight * weight + d * d)
+        drag[i] = d
+        thrust[i] = t
+        a[i] = v * (weight / t)
+        b[i] = v * (d / t)
+        w[i] = math.sqrt(t / (2.0 * p[RHO] * disk_area))
+    for _ in range(_NEWTON_STEPS):
+        for i in range(count):
+            wi = w[i]
+            bw = b[i] + wi
+            root = math.sqrt(a[i] * a[i] + bw * bw)
+            f = k * wi * root - thrust[i]
+            df = k * (root + wi * bw / root)
+            w[i] = wi - f / df
+    for i in range(count):
+        t = thrust[i]
+        p_induced = p[KAPPA] * t * w[i]
+        p_parasitic = drag[i] * speed_ms[i]
+        tip_speed = math.sqrt(t / (p[NROT] * p[CT] * p[RHO] * rotor_area))
+        mu = a[i] / tip_speed
+        p_profile = (
+            p[NROT]
+            * p[SIGMA]
+            * p[CD0]
+            / 8.0
+            * p[RHO]
+            * rotor_area
+            * tip_speed**3
+            * (1.0 + 4.65 * mu * mu)
+        )
+        out[i] = (p_induced + p_parasitic + p_profile) / p[ETA] + p[P_AVIONICS]
+
+
+@jit
 def physics_max_speed(p: NDArray[np.float64], mass_kg: float) -> float:
     """Fastest level speed (m/s) the usable thrust allows at total mass (kg); 0 if none."""
     weight = mass_kg * p[G]

@@ -11,7 +11,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from uavplan._jit import HAVE_NUMBA, jit
-from uavplan.power.kernel import max_speed_at, power_at
+from uavplan.power.kernel import PHYSICS, max_speed_at, power_at
+from uavplan.power.physics import physics_power_row
 from uavplan.tolerances import ENERGY_TIE_WH, MASS_TOL_KG, SPEED_TOL_MS
 
 
@@ -139,13 +140,16 @@ def power_row(
     Returns the index of the level of least energy per metre (-1 if none is allowed).
     """
     top = top_level(power_kind, power_params, mass, levels_ms, max_takeoff_kg)
+    rowwise = power_kind == PHYSICS and top >= 0
+    if rowwise:  # the same bits as power_at, every level at once
+        physics_power_row(power_params, mass, levels_ms, top + 1, out)
     best = -1
     best_epm = INF
     for k in range(levels_ms.size - 1, -1, -1):
         if k > top:
             out[k] = INF
             continue
-        pw = power_at(power_kind, power_params, mass, levels_ms[k])
+        pw = out[k] if rowwise else power_at(power_kind, power_params, mass, levels_ms[k])
         epm = pw / levels_ms[k]
         if prune_dominated and epm >= best_epm:
             out[k] = INF
