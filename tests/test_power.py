@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from uavplan import power
 from uavplan.power import physics, thrust_current
@@ -132,6 +134,26 @@ def test_vectorized_over_arrays() -> None:
             assert out[i, j] == QUAD.power_w(float(m[i, 0]), float(v[j]))
     assert np.asarray(QUAD.max_speed_ms(np.array([1.0, 1.5]))).shape == (2,)
 
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    mass_kg=st.floats(0.3, 3.0),
+    speeds=st.lists(st.floats(0.0, 25.0), min_size=1, max_size=12),
+    scale=st.floats(0.5, 2.0),
+)
+def test_the_physics_row_gives_the_formulas_bits(
+    mass_kg: float, speeds: list[float], scale: float
+) -> None:
+    # power_row's one-pass physics row must equal physics_power at every level, bit for bit
+    params = dict(P, rotor_radius_m=P["rotor_radius_m"] * scale)
+    vec = physics.pack(params)
+    levels = np.array(speeds)
+    out = np.full(levels.size + 1, -1.0)
+    physics.physics_power_row(vec, mass_kg, levels, levels.size, out)
+    for k, v in enumerate(speeds):
+        assert out[k] == physics.physics_power(vec, mass_kg, v)
+    assert out[-1] == -1.0  # nothing past count written
 
 TC_SPEC = {
     "thrust_fraction": {

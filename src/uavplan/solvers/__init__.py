@@ -10,9 +10,9 @@ Which to pick:
   grows with n; any size, the best plans past exact's reach, reproducible from the seed.
 - ``greedy``: the paper's nearest-first heuristic per speed level; instant, any size.
 - ``auto`` (default): exact when it proves optimality within the time limit, otherwise the
-  best plan found by annealing; past exact's size limit, ils with its default evaluation
-  budget (the time limit only stops it on a slow machine), so the plan depends on the
-  seed alone.
+  better of exact's best and its incumbent (annealing's plan up to n = 15, ils's past it);
+  past exact's size limit, ils with its default evaluation budget (the time limit only
+  stops it on a slow machine), so the plan depends on the seed alone.
 
 ``solve(problem, method="auto", time_limit_s=1.0, seed=0) -> Plan``. Every plan returned is
 evaluated by :func:`uavplan.schedule.evaluate` and feasible.
@@ -96,21 +96,24 @@ def _auto(problem: Problem, *, time_limit_s: float, seed: int, **options: Any) -
     t0 = time.perf_counter()
     iterations = int(options.get("iterations", 5000))
     status = None
+    evaluations = options.get("evaluations")
+    search_budget = None if evaluations is None else int(evaluations)
     if exact.supports(problem):
-        inc = anneal.solve(problem, seed=seed, iterations=iterations, time_limit_s=time_limit_s / 4)
+        if problem.n <= exact.GREEDY_INCUMBENT_MAX_N:
+            inc = anneal.solve(
+                problem, seed=seed, iterations=iterations, time_limit_s=time_limit_s / 4
+            )
+        else:  # the incumbent exact is given past n = 15: ils's (see exact)
+            inc = ils.solve(
+                problem, seed=seed, evaluations=search_budget, time_limit_s=time_limit_s / 2
+            )
         remaining = max(time_limit_s - (time.perf_counter() - t0), 1e-3)
         plan = exact.solve(problem, time_limit_s=remaining, seed=seed, incumbent=inc)
         status = plan.stats["status"]
         if not plan.optimal and inc.objective <= plan.objective:
             plan = inc
     else:
-        evaluations = options.get("evaluations")
-        plan = ils.solve(
-            problem,
-            time_limit_s=time_limit_s,
-            seed=seed,
-            evaluations=None if evaluations is None else int(evaluations),
-        )
+        plan = ils.solve(problem, time_limit_s=time_limit_s, seed=seed, evaluations=search_budget)
     stats = dict(plan.stats)
     if status is not None:
         stats["status"] = status

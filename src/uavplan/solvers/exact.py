@@ -51,12 +51,14 @@ proportional to l, and not even monotone in l by a few mJ near 0 m):
   leg's least arrival, at any level (a completion reaching q is such a path);
 - speed levels: no level is left out by energy per metre (every allowed level is tried).
 
-The incumbent comes from greedy (n <= 15) or annealing. When the DP finds nothing strictly
-better, the incumbent is returned; greedy's plan, when optimal, is also the plan annealing
-returns (annealing starts from it and only keeps a strictly better one), and otherwise the
-DP returns its own first optimum, which equals annealing's optimum unless two plans' energies
-lie within the tie slack: on the 108 paper and the 12 scaling instances with n <= 15 the
-plans are the same bit for bit either way. Sets are bitmasks handled layer by layer, by size, so
+The incumbent comes from greedy (n <= 15) or ils (n > 15). When the DP finds nothing
+strictly better, the incumbent is returned; up to n = 15 greedy's plan, when optimal, is
+replaced by the plan annealing returns (annealing starts from it and only keeps a strictly
+better one), and otherwise the DP returns its own first optimum, which equals annealing's
+optimum unless two plans' energies lie within the tie slack: on the 108 paper and the 12
+scaling instances with n <= 15 the plans are the same bit for bit either way. Past n = 15 the
+incumbent is ils's plan (any incumbent gives a proven optimum; a tighter one prunes more).
+Sets are bitmasks handled layer by layer, by size, so
 every subset of S is finished before S, and only two layers are held at a time: the
 predecessors' label index and carried mass, and the current layer's index, mass, way home
 and bound, built when the layer starts and counted against the time limit. Only the two
@@ -132,7 +134,7 @@ from typing import TypedDict
 from uavplan.errors import OptionError
 from uavplan.problem import Problem
 from uavplan.schedule import Plan
-from uavplan.solvers import anneal, greedy
+from uavplan.solvers import anneal, greedy, ils
 from uavplan.solvers._kernels.exact import (
     IMPROVED,
     INCUMBENT_OPTIMAL,
@@ -160,8 +162,10 @@ MAX_N_BOUNDED = 40
 bitmasks); :func:`supports`, which ``auto`` and the registry ask, stays at :data:`MAX_N`."""
 GREEDY_INCUMBENT_MAX_N = 15
 """Up to this n the default incumbent is the greedy plan (well under a millisecond), past it
-annealing's (``anneal_iterations``): at n <= 15 the DP proves the optimum faster than
-annealing improves its bound, at n = 20 annealing's bound pays for itself."""
+ils's plan with its default evaluation budget (reproducible from the seed; about 0.35 s at
+n = 20): at n <= 15 the DP proves the optimum faster than a search improves its bound; at
+n = 20 ils's plan, which has the optimum's misses on every scaling instance, halves the DP's
+time and its labels against annealing's (docs/performance.md)."""
 MAX_LABELS = 1 << 23
 """Default cap on the labels stored (8.4 million), which bounds the memory (see above)."""
 STATUS = {
@@ -216,8 +220,9 @@ def solve(
     """Proven optimum over the speed levels, or the best found when a limit stops it.
 
     ``incumbent`` (a feasible plan) bounds the search; by default the greedy plan up to
-    :data:`GREEDY_INCUMBENT_MAX_N` waypoints, annealing's above. ``kernel`` picks the DP's
-    kernel (:data:`KERNELS`; both return the same plan).
+    :data:`GREEDY_INCUMBENT_MAX_N` waypoints (and, when the DP proves it optimal, annealing's
+    ``anneal_iterations`` plan is returned), ils's above. ``kernel`` picks the DP's kernel
+    (:data:`KERNELS`; both return the same plan).
     """
     if kernel not in KERNELS:
         raise ValueError(f"kernel: unknown {kernel!r} (known: {', '.join(KERNELS)})")
@@ -236,9 +241,7 @@ def solve(
     elif problem.n <= GREEDY_INCUMBENT_MAX_N:
         inc = greedy.solve(problem, time_limit_s=time_limit_s / 4)
     else:
-        inc = anneal.solve(
-            problem, seed=seed, iterations=anneal_iterations, time_limit_s=time_limit_s / 4
-        )
+        inc = ils.solve(problem, seed=seed, time_limit_s=time_limit_s / 2)
     a = arrays(problem)
     remaining = max(time_limit_s - (time.perf_counter() - t0), 1e-3)
     bound = (inc.missed, len(inc.skipped), inc.energy_wh, remaining, max_labels)
