@@ -135,7 +135,6 @@ def test_vectorized_over_arrays() -> None:
     assert np.asarray(QUAD.max_speed_ms(np.array([1.0, 1.5]))).shape == (2,)
 
 
-
 @settings(max_examples=60, deadline=None)
 @given(
     mass_kg=st.floats(0.3, 3.0),
@@ -154,6 +153,7 @@ def test_the_physics_row_gives_the_formulas_bits(
     for k, v in enumerate(speeds):
         assert out[k] == physics.physics_power(vec, mass_kg, v)
     assert out[-1] == -1.0  # nothing past count written
+
 
 TC_SPEC = {
     "thrust_fraction": {

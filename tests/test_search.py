@@ -76,7 +76,6 @@ def test_reaches_the_optimum_exact_proves_and_bounds_it() -> None:
     assert found.energy_wh == pytest.approx(opt.energy_wh, rel=1e-9)
 
 
-
 def test_exact_past_15_waypoints_starts_from_ils_and_proves_the_same_optimum() -> None:
     p = random_problem(16, 5, initial_charge=0.5)
     proven = exact.solve(p, time_limit_s=120.0)
@@ -87,6 +86,7 @@ def test_exact_past_15_waypoints_starts_from_ils_and_proves_the_same_optimum() -
     assert other.optimal and other.objective[:2] == proven.objective[:2]
     assert other.energy_wh == pytest.approx(proven.energy_wh, abs=1e-6)
     assert_consistent(p, proven)
+
 
 def test_the_time_limit_stops_a_long_search_and_says_so() -> None:
     p = random_problem(60, 4)
