@@ -121,6 +121,18 @@ def test_console_script_runs_as_a_process() -> None:
     assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "Traceback" not in bad.stderr
 
 
+def test_the_cli_module_runs_as_a_script_too() -> None:
+    res = subprocess.run(
+        [sys.executable, "-m", "uavplan.cli", "plan", "--method", "greedy", "--json"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    assert res.returncode == 0, res.stderr
+    assert json.loads(res.stdout)["problem"] == "campus-deliveries"
+
+
 def test_nothing_reachable_says_so(tmp_path: Path) -> None:
     doc = {
         "depot": {"x_m": 0, "y_m": 0},

@@ -220,3 +220,7 @@ def main(argv: list[str] | None = None) -> int:
 def run() -> None:
     """Console-script entry point."""
     sys.exit(main())
+
+
+if __name__ == "__main__":  # ``python -m uavplan.cli``, as ``python -m uavplan``
+    run()
