@@ -37,6 +37,7 @@ def one_size(suite: str, n: int, kernel: str, limit: float, incumbent: str) -> d
     warm = problem_from_dict(json.loads((ROOT / "paper" / "n05" / "M_A1.json").read_text()))
     exact.solve(warm, kernel=kernel)
     uavplan.solve(warm, "greedy")
+    uavplan.solve(warm, "ils")  # exact's incumbent past 15 waypoints
     if incumbent != "default":
         uavplan.solve(warm, incumbent)
     walls, greedy, labels, proven = [], [], [], 0

@@ -100,6 +100,8 @@ def child(n: int, method: str, limit_s: float, levels: int, path: str = "") -> d
     problem = uavplan.load_problem(path) if path else instance(n, 0, levels)
     warm = instance(min(problem.n, 8), 1, levels)
     uavplan.solve(warm, method, time_limit_s=limit_s)
+    if method in ("exact", "auto"):  # past 15 waypoints exact starts from ils's plan
+        uavplan.solve(warm, "ils", time_limit_s=limit_s)
     before = _rss_mb("VmRSS")
     reset = _reset_peak()
     t0 = time.perf_counter()
