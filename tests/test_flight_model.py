@@ -156,6 +156,23 @@ def test_leg_energy_integrates_power_over_the_profile(m: float, length: float, v
     assert e == pytest.approx(expect, rel=1e-4)
 
 
+@given(st.floats(0.8, 2.5), speeds, accels, jerks)
+def test_the_ramp_rule_takes_the_physics_powers_in_one_pass_with_the_same_bits(
+    m: float, v: float, a: float, j: float
+) -> None:
+    # Simpson's rule over the ramp, term by term with the scalar formula, in the same order
+    from uavplan.power.kernel import PHYSICS, power_at
+
+    assert QUAD.kind == PHYSICS
+    total = ramp_time_s(v, a, j)
+    h = total / 32
+    acc = power_at(QUAD.kind, QUAD.params, m, 0.0) + power_at(QUAD.kind, QUAD.params, m, v)
+    for i in range(1, 32):
+        w = 4.0 if i % 2 == 1 else 2.0
+        acc += w * power_at(QUAD.kind, QUAD.params, m, ramp_speed_ms(i * h, v, a, j))
+    assert energy.ramp_energy_j(QUAD.kind, QUAD.params, m, v, a, j) == acc * h / 3.0
+
+
 def test_leg_energy_tends_to_cruise_energy_with_instant_acceleration() -> None:
     fp = (
         default_params("ardupilot")

@@ -39,7 +39,8 @@ from uavplan.flight.profile import (
     ramp_speed_ms,
     ramp_time_s,
 )
-from uavplan.power.kernel import power_at
+from uavplan.power.kernel import PHYSICS, power_at
+from uavplan.power.physics import physics_power_row
 
 G_MS2 = 9.80665
 """Standard gravity (m/s^2)."""
@@ -50,11 +51,25 @@ _PANELS = 32
 def ramp_energy_j(
     kind: int, pp: NDArray[np.float64], mass_kg: float, speed_ms: float, accel: float, jerk: float
 ) -> float:
-    """Energy (J) of one jerk-limited ramp between rest and ``speed_ms`` (m/s)."""
+    """Energy (J) of one jerk-limited ramp between rest and ``speed_ms`` (m/s). The physics
+    model's powers at the rule's speeds are taken in one pass (the same bits)."""
     total = ramp_time_s(speed_ms, accel, jerk)
     if total <= 0.0:
         return 0.0
     h = total / _PANELS
+    if kind == PHYSICS:
+        speeds = np.empty(_PANELS + 1)
+        speeds[0] = 0.0
+        speeds[1] = speed_ms
+        for i in range(1, _PANELS):
+            speeds[i + 1] = ramp_speed_ms(i * h, speed_ms, accel, jerk)
+        pw = np.empty(_PANELS + 1)
+        physics_power_row(pp, mass_kg, speeds, _PANELS + 1, pw)
+        acc = pw[0] + pw[1]
+        for i in range(1, _PANELS):
+            w = 4.0 if i % 2 == 1 else 2.0
+            acc += w * pw[i + 1]
+        return acc * h / 3.0
     acc = power_at(kind, pp, mass_kg, 0.0) + power_at(kind, pp, mass_kg, speed_ms)
     for i in range(1, _PANELS):
         v = ramp_speed_ms(i * h, speed_ms, accel, jerk)
