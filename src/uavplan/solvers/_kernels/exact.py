@@ -129,8 +129,9 @@ def run_layer(
         if flight:
             parts = (hover, p_ramp[rp], p_peak[rp])
             flight_set_legs(
-                problem, binom, k, sp, live, mass_p, row, parts, tables, flight_legs, state
-            )
+                problem, binom, k, sp, live, mass_p, row, parts, tables, flight_legs, state,
+                bounds[4],
+            )  # fmt: skip
         cand = extend_from_set(
             problem.dist_m, problem.levels_ms, nodes, bounds[2], binom, legs,
             (prev[0], prev[1], prev[3]), (cur[0], cur[1], cur[3]), (ret_p, ret_v, lb_epm),

@@ -18,16 +18,23 @@ from uavplan.solvers._kernels.labels import (
     cheapest_leg,
     leg_times,
 )
-from uavplan.solvers._kernels.legs import flight_row, landing_wh
+from uavplan.solvers._kernels.legs import flight_row, landing_wh, leg_parts
 
 BOUND_SLACK = 1e-9
 """Relative (energy) and absolute (s) amount the flight-timing bounds are lowered by, so
 that a sum rounded in another order never cuts a plan the evaluator accepts."""
 
-Bounds = tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]
+Bounds = tuple[
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+]
 """Per run: the legs' arrival and ready times per level (s, (n + 1) x (n + 1) x levels;
-:func:`~.labels.leg_times`), the soonest arrival (s, :func:`soonest_arrival_s`) and the
-flight-timing energy bound home per node (Wh, :func:`flight_home_bound_wh`)."""
+:func:`~.labels.leg_times`), the soonest arrival (s, :func:`soonest_arrival_s`), the
+flight-timing energy bound home per node (Wh, :func:`flight_home_bound_wh`) and the legs'
+mass-free energy parts (:func:`~.legs.leg_parts`)."""
 
 
 @jit
@@ -154,4 +161,4 @@ def run_bounds(problem: KernelProblem, drops: int) -> Bounds:
     soon = soonest_arrival_s(problem, arrive, ready)
     acc = np.zeros(TERMS)
     lightest = set_mass(problem.takeoff_kg, problem.payload_kg, drops, acc)
-    return arrive, ready, soon, flight_home_bound_wh(problem, lightest)
+    return arrive, ready, soon, flight_home_bound_wh(problem, lightest), leg_parts(problem)

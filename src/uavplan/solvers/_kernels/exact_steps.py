@@ -28,7 +28,7 @@ from uavplan.solvers._kernels.labels import (
     grow,
     pareto_front,
 )
-from uavplan.solvers._kernels.legs import landing_wh, leg_wh_cached, stop_wh
+from uavplan.solvers._kernels.legs import landing_wh, leg_wh_parts, stop_wh
 from uavplan.tolerances import ENERGY_TIE_WH, ENERGY_TOL_WH
 
 IMPROVED = 0
@@ -84,10 +84,12 @@ def flight_set_legs(
     tables: LayerTables,
     leg_e: NDArray[np.float64],
     state: NDArray[np.float64],
+    leg_parts: NDArray[np.float64],
 ) -> None:
     """Flight timing, for predecessor set ``sp`` (size ``k - 1``, carried mass ``mass_p``
     kg, power row ``row`` W, ``parts`` = its hover power W, ramps J and peak powers W per
-    level): ``leg_e[i, j, level]`` the energy (Wh) of each leg from a member ``i`` whose run
+    level; ``leg_parts`` the legs' mass-free parts, :func:`~.legs.leg_parts`):
+    ``leg_e[i, j, level]`` the energy (Wh) of each leg from a member ``i`` whose run
     holds labels (bitmask ``live``; or the depot) to an unvisited waypoint ``j``, and per
     unvisited ``j`` in ``state[j]``: the stop's energy, the way home's cheapest leg and the
     landing (Wh) of the set ``sp + j``."""
@@ -102,15 +104,8 @@ def flight_set_legs(
                 for lv in range(row.size):
                     leg_e[i, j, lv] = INF
                     if row[lv] != INF:
-                        leg_e[i, j, lv] = leg_wh_cached(
-                            problem,
-                            mass_p,
-                            problem.dist_m[i, j],
-                            lv,
-                            row[lv],
-                            hover,
-                            ramp_j,
-                            peak_w,
+                        leg_e[i, j, lv] = leg_wh_parts(
+                            problem, leg_parts, (i, j), mass_p, lv, hover, ramp_j, peak_w
                         )
         rs = subset_rank(sp | (1 << (j - 1)), binom)
         m = mass[rs]

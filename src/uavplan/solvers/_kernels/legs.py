@@ -30,8 +30,9 @@ from uavplan.flight.energy import (
     ramp_energy_j,
     stop_energy_j,
 )
-from uavplan.flight.params import ACCEL, JERK
-from uavplan.flight.phases import arrival_s, flown_speed_ms, leg_s
+from uavplan.flight.params import ACCEL, JERK, START_DELAY
+from uavplan.flight.phases import arrival_s, flown_speed_ms, leg_s, move_s
+from uavplan.flight.profile import ramp_distance_m
 from uavplan.power.kernel import power_at
 from uavplan.solvers._kernels.common import KernelProblem, jit_inline
 
@@ -123,6 +124,77 @@ def leg_wh_cached(
             peak = 0.0
         return leg_energy_from_parts_j(fp, hover_w, ramp, peak, vp, length_m, v) / 3600.0
     return power_w * length_m / v / 3600.0
+
+
+PEAK, STILL, CRUISE = 0, 1, 2
+"""Rows of :func:`leg_parts`: a leg's peak speed (m/s), its time in hover (s: the start delay
+and whatever of the leg's time is not the move) and its length at the peak speed (m)."""
+
+
+@jit
+def leg_parts(problem: KernelProblem) -> NDArray[np.float64]:
+    """Under flight timing, per leg ``(i, j)`` and speed level, the parts of its energy that do
+    not depend on the mass (:data:`PEAK`, :data:`STILL`, :data:`CRUISE`), as
+    :func:`uavplan.flight.energy.leg_energy_from_parts_j` computes them; a kernel that costs
+    every leg at many masses computes them once (:func:`leg_wh_parts`). One unused entry
+    under cruise timing."""
+    if not problem.flight:
+        return np.zeros((3, 1, 1, 1))
+    fp = problem.flight_params
+    size = problem.dist_m.shape[0]
+    nlev = problem.levels_ms.size
+    parts = np.zeros((3, size, size, nlev))
+    for i in range(size):
+        for j in range(size):
+            length = problem.dist_m[i, j]
+            for k in range(nlev):
+                v = problem.levels_ms[k]
+                vp = leg_peak_ms(fp, length, v)
+                parts[PEAK, i, j, k] = vp
+                parts[STILL, i, j, k] = fp[START_DELAY] + max(
+                    leg_s(fp, length, v) - move_s(fp, length, v), 0.0
+                )
+                if length > 0.0 and vp > 0.0:
+                    ramps = 2.0 * ramp_distance_m(vp, fp[ACCEL], fp[JERK])
+                    parts[CRUISE, i, j, k] = max(length - ramps, 0.0)
+    return parts
+
+
+@jit_inline
+def leg_wh_parts(
+    problem: KernelProblem,
+    parts: NDArray[np.float64],
+    leg: tuple[int, int],
+    mass_kg: float,
+    level: int,
+    hover_w: float,
+    ramp_j: NDArray[np.float64],
+    peak_power_w: NDArray[np.float64],
+) -> float:
+    """Flight timing: :func:`leg_wh_cached` of the leg ``(i, j)`` at speed level ``level``
+    from its mass-free :func:`leg_parts`: the same bits, without timing the leg again."""
+    i, j = leg
+    fp = problem.flight_params
+    vp = parts[PEAK, i, j, level]
+    if vp == flown_speed_ms(fp, problem.levels_ms[level]):
+        ramp = ramp_j[level]
+        peak = peak_power_w[level]
+    elif vp > 0.0:
+        ramp = ramp_energy_j(
+            problem.power_kind, problem.power_params, mass_kg, vp, fp[ACCEL], fp[JERK]
+        )
+        peak = power_at(problem.power_kind, problem.power_params, mass_kg, vp)
+    else:
+        ramp = 0.0
+        peak = 0.0
+    e = hover_w * parts[STILL, i, j, level]
+    if problem.dist_m[i, j] <= 0.0 or vp <= 0.0:
+        return e / 3600.0
+    e += 2.0 * ramp
+    cruise = parts[CRUISE, i, j, level]
+    if cruise > 0.0:
+        e += peak * cruise / vp
+    return e / 3600.0
 
 
 @jit_inline
