@@ -7,6 +7,7 @@ import json
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 from hypothesis import given, settings
@@ -45,6 +46,34 @@ def test_bounded_matches_layered_bit_for_bit(n: int, seed: int) -> None:
     for inc in (anneal.solve(problem, iterations=200), ils.solve(problem, evaluations=20_000)):
         layered, bounded = both(problem, inc)
         assert layered.optimal
+        assert fingerprint(bounded) == fingerprint(layered)
+        assert bounded.stats["labels_stored"] <= layered.stats["labels_stored"]
+
+
+SCALING = Path(__file__).resolve().parents[1] / "benchmarks" / "scaling"
+
+
+@pytest.mark.parametrize(
+    "path",
+    sorted((SCALING / "n012").glob("*.json")) + sorted((SCALING / "n015").glob("*.json")),
+    ids=lambda p: f"{p.parent.name}/{p.stem}",
+)
+def test_bounded_matches_layered_on_the_scaling_suite(path: Path) -> None:
+    """Bit for bit on the scaling suite's n = 12 and 15 instances (base, pickups, service),
+    from exact's default incumbent and from ils's: the same order, speeds and energy (its
+    repr), with no more labels stored."""
+    problem = problem_from_dict(json.loads(path.read_text()))
+    for inc in (None, ils.solve(problem)):
+        kw = {"incumbent": inc, "time_limit_s": 120.0}
+        layered = exact.solve(problem, kernel="layered", **kw)
+        bounded = exact.solve(problem, kernel="bounded", **kw)
+        assert layered.optimal
+        assert bounded.optimal
+        assert (list(bounded.order), list(bounded.speeds_ms), repr(bounded.energy_wh)) == (
+            list(layered.order),
+            list(layered.speeds_ms),
+            repr(layered.energy_wh),
+        )
         assert fingerprint(bounded) == fingerprint(layered)
         assert bounded.stats["labels_stored"] <= layered.stats["labels_stored"]
 

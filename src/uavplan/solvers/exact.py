@@ -77,21 +77,38 @@ visited sets that hold a label, as a sorted list of states, and drops every cand
 cannot be strictly better than the best plan so far, by these lower bounds on any
 completion's objective (misses M, skips K, energy E):
 
-- further stops: each stop q of U is entered by a leg from another waypoint, at least
-  ``min_r l_rq`` long, and the last leg home from a waypoint of U is at least
-  ``min_{r in U} l_r0``; each metre costs at least ``epm_min`` at the lightest reachable mass
-  (as above). So with ``c_1 <= c_2 <= ...`` these least leg energies, at most ``V`` further
-  stops fit, V the largest count with ``e + c_1 + ... + c_V + home <= budget``, and
-  ``K >= |U| - V``; with K = 0 every stop is flown and ``E >= e + c_1 + ... + c_|U| + home``;
-  the bounds are lowered by a relative 1e-9 so that rounding never cuts a plan the evaluator
-  accepts;
+- further stops: a completion making k further stops is a path j -> q_1 -> ... -> q_k -> D
+  through waypoints of U. Each stop q is entered by a leg from j or from another waypoint
+  of U, at least ``in_q = min_{r in U + j, r != q} l_rq`` long, flown with q's parcel still
+  on board (a delivery drops it at q; a pickup's is not yet taken), so at a mass of at least
+  the lightest reachable one plus q's payload (if a delivery), and each of its metres costs
+  at least ``epm_q``, the least energy per metre at that mass (power grows with mass, and a
+  heavier mass allows no more levels); q's service hover is flown at that mass too, at
+  least ``h_q`` (hover power there times s_q). The last leg home is at least
+  ``min_{r in U} l_r0`` at ``epm_min``. So one bound on the k stops' energy is the sum of
+  the k least ``in_q epm_q + h_q`` plus that way home. Another: the path's k + 1 legs join
+  distinct nodes of U + {j, D}, so they form a forest in the complete graph over those
+  nodes (an edge weighing the shorter of its two legs; to D the leg into D); the graphic
+  matroid's greedy property (Kruskal's algorithm) makes the k + 1 shortest edges of that
+  graph's minimum spanning tree the lightest forest of k + 1 edges, so the path is at least
+  their sum long; every metre costs at least ``epm_min`` at the lightest reachable mass, and
+  the k stops add at least the k least surcharges ``in_q (epm_q - epm_min) + h_q`` over it.
+  With ``c(k)`` the larger of the two bounds (non-decreasing in k), at most ``V`` further
+  stops fit, V the largest count with ``e + c(V) <= budget``, and ``K >= |U| - V``; the
+  bounds are lowered by a relative 1e-9 so that rounding never cuts a plan the evaluator
+  accepts. U + {j} is the set of waypoints unvisited before j, so ``in_q`` and the spanning
+  tree are computed once for every state grown from one visited set;
 - misses: a waypoint met by a completion is visited, so at most V are met; and the met ones,
   in visiting order, form a one-machine schedule with deadlines d_q and job lengths
-  ``p_q = min(l_jq / v_top, min_r (s_r + l_rq / v_top))`` (the least time between the
-  previous arrival, or the label's time t, and the arrival at q: triangle inequality, no
-  speed above the top level), starting at t; a waypoint whose direct flight from j at the top
-  speed is already late is never met. Moore and Hodgson's rule gives the most jobs such a
-  schedule can meet, so ``M >= m + |U| - min(V, that)``;
+  ``p_q = min(l_jq / v_top, min_{r in U, r != q} (s_r + l_rq / v_top))`` (the least time
+  between the previous arrival, or the label's time t, and the arrival at q: triangle
+  inequality, no speed above the top level), starting at t; a waypoint whose direct flight
+  from j at the top speed is already late is never met. Moore and Hodgson's rule gives the
+  most jobs such a schedule can meet, so ``M >= m + |U| - min(V, that)``;
+- energy: ``E >= e + l_j0 epm_min`` (flying home at once is the shortest completion); and
+  when the bounds leave M and K no larger than the best's (M = the best's misses, K = the
+  best's skips), a completion as good skips exactly the best's skips, so it makes
+  ``k = |U| - K`` stops and ``E >= e + c(k)`` (k > 0);
 - a candidate is dropped when no objective with M, K and E above these bounds is strictly
   better than the best: M above the best's misses, or equal and K above the best's skips, or
   both equal and E at least the best's energy less the tie slack.
@@ -102,7 +119,8 @@ label the layered kernel's best plan is traced through is kept, the best plan is
 the same moments and the returned plan is the same bit for bit (the kernels store different
 numbers of labels). Every rule of the layered kernel is among these (the miss bound is at
 least its unreachable-waypoint count; with no skip in the best, its energy rule is the K = 0
-case), so it keeps no label the layered kernel drops.
+case, and each ``c(k)`` is at least the sum of k shortest legs into a stop and the way home at
+``epm_min``), so it keeps no label the layered kernel drops.
 
 With a start state (:class:`uavplan.problem.Start`: a position X other than the depot D, a
 start time, parcels carried, energy left) the same recurrence is exact, with the kernel

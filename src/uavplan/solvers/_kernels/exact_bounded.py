@@ -32,7 +32,7 @@ from uavplan.solvers._kernels.common import (
     power_row,
 )
 from uavplan.solvers._kernels.exact_bounded_layers import Trail, grow_layer, regroup
-from uavplan.solvers._kernels.exact_bounded_tables import static_bounds
+from uavplan.solvers._kernels.exact_bounded_tables import stop_bounds
 from uavplan.solvers._kernels.exact_sets import trail_back
 
 
@@ -60,7 +60,7 @@ def exact_bounded_kernel(
     t0 = now()
     n = dist.shape[0] - 1
     vtop = levels[levels.size - 1]
-    into_m, into_s, by_deadline = static_bounds(dist, sv, dl, vtop)
+    by_deadline = np.argsort(dl[1:], kind="mergesort")
     acc = np.zeros(TERMS)
     row = np.empty(levels.size)
     drops = 0
@@ -70,9 +70,11 @@ def exact_bounded_kernel(
             drops |= 1 << (j - 1)
         if pay[j] < 0:
             have_pickups = True
-    kb = power_row(kind, p, set_mass(m0, pay, drops, acc), levels, mtom, row, False)
+    m_light = set_mass(m0, pay, drops, acc)
+    kb = power_row(kind, p, m_light, levels, mtom, row, False)
     lb_epm_all = row[kb] / levels[kb] if kb >= 0 else 0.0
-    fixed = (into_m, into_s, by_deadline, vtop, drops, have_pickups, lb_epm_all)
+    epm_q, stop_j = stop_bounds(kind, p, pay, sv, levels, mtom, m_light, lb_epm_all, row)
+    fixed = (by_deadline, vtop, drops, have_pickups, lb_epm_all, epm_q, stop_j)
     cap = max(max_labels, 1) + 1  # memory pages are only taken up as entries are written
     trail = (
         np.empty(cap, dtype=np.int32),

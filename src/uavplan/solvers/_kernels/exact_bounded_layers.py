@@ -24,6 +24,7 @@ from uavplan.solvers._kernels.exact_bounded_tables import (
     Fixed,
     bounded_candidates,
     cached_tables,
+    group_bounds,
     int_dict,
 )
 from uavplan.solvers._kernels.labels import (
@@ -306,8 +307,9 @@ def survivors(
     node: int,
     dist: NDArray[np.float64],
     dl: NDArray[np.float64],
+    sv: NDArray[np.float64],
     fixed: Fixed,
-    lb_epm: float,
+    light: tuple[float, float],
     lbhome: float,
     budget: float,
     scratch: NDArray[np.float64],
@@ -316,7 +318,10 @@ def survivors(
     small_e: NDArray[np.float64],
 ) -> NDArray[np.int64]:
     """The rows of ``cand[:nc]`` (labels at state (``s``, ``node``), ``left`` waypoints
-    unvisited) to store: those that may still beat ``best`` and are Pareto-optimal."""
+    unvisited) to store: those that may still beat ``best`` and are Pareto-optimal;
+    ``light`` is the least energy per metre (J/m) and hover power (W) at the lightest
+    reachable mass, ``scratch`` holds the group's rows of
+    :func:`~.exact_bounded_tables.group_bounds` (rows 5 and 6)."""
     best_m, best_s, best_e = best
     n = dist.shape[0] - 1
     worst = 0
@@ -325,7 +330,7 @@ def survivors(
     w = nc
     if worst + left >= best_m:  # some candidate may need its bounds
         w = bounded_candidates(
-            cand, nc, s, node, dist, dl, fixed, lb_epm, lbhome, budget, scratch,
+            cand, nc, s, node, dist, dl, sv, fixed, light, lbhome, budget, scratch,
             best_m, best_s, best_e,
         )  # fmt: skip
     if w <= SMALL:
@@ -378,9 +383,9 @@ def grow_layer(
     new = (np.empty(cap, dtype=np.int64), np.empty(cap, dtype=np.int64),
            np.empty(cap, dtype=np.int64), np.empty(cap, dtype=np.int64), np.empty(cap))  # fmt: skip
     bufs = (np.empty(levels.size), np.empty(levels.size), np.zeros(TERMS),
-            np.empty((5, n + 1)), np.empty(SMALL, dtype=np.int64), np.empty(n + 2),
-            np.empty((cap, 4)))  # fmt: skip
-    seen = int_dict()  # visited set -> row of bufs[6] (carried mass, way home, energy bound)
+            np.empty((9, n + 2)), np.empty(SMALL, dtype=np.int64), np.empty(n + 2),
+            np.empty((cap, 5)))  # fmt: skip
+    seen = int_dict()  # visited set -> row of bufs[6] (mass, way home, lightest epm, hover)
     cand = np.empty((4 * levels.size, NCOL))
     problem = (kind, p, dist, pay, dl, sv, levels, mtom, m0, budget)
     counts = (0, 0, 0, 0)  # status, labels created, work, states
@@ -439,12 +444,13 @@ def grow_group(
     power_row(kind, p, g_mass[g], levels, mtom, row, True)
     ph = power_at(kind, p, g_mass[g], 0.0)
     cand = grow(cand, 0, sum_counts(st_cnt, x0, x1) * levels.size)
+    group_bounds(sp, dist, sv, fixed[1], scratch)
     for j in range(n):
         if (sp >> j) & 1:
             continue
         s = sp | (1 << j)
         node = j + 1
-        mass_s, ret_p, ret_v, lb_epm = cached_tables(
+        mass_s, ret_p, ret_v, lb_epm, lb_hover = cached_tables(
             seen, tab, s, kind, p, pay, levels, mtom, m0, fixed, acc, row_s
         )
         lbhome = dist[node, 0] * lb_epm / 3600.0
@@ -457,8 +463,8 @@ def grow_group(
         if nc == 0:
             continue
         keep = survivors(
-            cand, nc, n - k, s, node, dist, dl, fixed, lb_epm, lbhome, budget, scratch,
-            (best_m, best_s, best_e), small_keep, small_e,
+            cand, nc, n - k, s, node, dist, dl, sv, fixed, (lb_epm, lb_hover), lbhome, budget,
+            scratch, (best_m, best_s, best_e), small_keep, small_e,
         )  # fmt: skip
         if keep.size == 0:
             continue

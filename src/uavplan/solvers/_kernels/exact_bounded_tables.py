@@ -12,6 +12,7 @@ from numpy.typing import NDArray
 
 from uavplan._jit import HAVE_NUMBA, jit
 from uavplan.carried_mass import set_mass
+from uavplan.power.kernel import power_at
 from uavplan.solvers._kernels.common import (
     INF,
     power_row,
@@ -39,10 +40,12 @@ else:  # pragma: no cover - depends on the environment
         return {}
 
 
-Fixed = tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64], float, int, bool, float]
-"""Per problem: :func:`static_bounds`' three arrays, the top speed (m/s), the bitmask of the
-deliveries, whether there are pickups, and the least energy per metre with every parcel
-dropped (J/m)."""
+Fixed = tuple[NDArray[np.int64], float, int, bool, float, NDArray[np.float64], NDArray[np.float64]]
+"""Per problem: the waypoint indices by increasing deadline, the top speed (m/s), the
+bitmask of the deliveries, whether there are pickups, the least energy per metre with every
+parcel dropped (J/m), and per node q the least energy per metre of a leg into q (J/m) and
+of q's service hover (J), at the lightest mass any flight reaches with q's parcel still on
+board (:func:`stop_bounds`)."""
 
 BOUND_SLACK = 1e-9
 """Relative slack (dimensionless) taken off every energy bound, so that rounding in the
@@ -50,22 +53,96 @@ bound's own sums never prunes a completion the evaluator would accept."""
 
 
 @jit
-def static_bounds(
-    dist: NDArray[np.float64], sv: NDArray[np.float64], dl: NDArray[np.float64], vtop: float
-) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]]:
-    """Per waypoint node q: the shortest leg into q from another waypoint (m), the least
-    time (s) from the arrival at another waypoint to the arrival at q (its service plus the
-    leg at the top speed ``vtop`` m/s), and the waypoint indices by increasing deadline."""
-    n = dist.shape[0] - 1
-    into_m = np.full(n + 1, INF)
-    into_s = np.full(n + 1, INF)
+def stop_bounds(
+    kind: int,
+    p: NDArray[np.float64],
+    pay: NDArray[np.float64],
+    sv: NDArray[np.float64],
+    levels: NDArray[np.float64],
+    mtom: float,
+    m_light: float,
+    lb_epm_all: float,
+    row: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Per node q: the least energy per metre (J/m) of a leg into q and the least energy
+    (J) of q's service hover. Both are flown with q's parcel on board (a delivery drops it
+    at q; a pickup's is not yet taken), so at a mass of at least ``m_light`` (kg, the
+    lightest any flight reaches) plus q's payload if it is a delivery; power grows with
+    mass and fewer levels are allowed, so no lighter figure is ever flown."""
+    n = pay.size - 1
+    epm_q = np.full(n + 1, lb_epm_all)
+    stop_j = np.zeros(n + 1)
+    hover_light = power_at(kind, p, m_light, 0.0)
     for q in range(1, n + 1):
-        for r in range(1, n + 1):
-            if r != q:
-                into_m[q] = min(into_m[q], dist[r, q])
-                into_s[q] = min(into_s[q], sv[r] + dist[r, q] / vtop)
-    by_deadline = np.argsort(dl[1:], kind="mergesort")
-    return into_m, into_s, by_deadline
+        mq = m_light + max(pay[q], 0.0)
+        kq = power_row(kind, p, mq, levels, mtom, row, False)
+        if kq >= 0:
+            epm_q[q] = max(lb_epm_all, row[kq] / levels[kq])
+        stop_j[q] = max(hover_light, power_at(kind, p, mq, 0.0)) * sv[q]
+    return epm_q, stop_j
+
+
+@jit
+def group_bounds(
+    sp: int,
+    dist: NDArray[np.float64],
+    sv: NDArray[np.float64],
+    vtop: float,
+    rows: NDArray[np.float64],
+) -> None:
+    """For the states grown from the visited set ``sp`` (state (``sp`` + j, j) for each
+    unvisited j), into ``rows[5]``, ``rows[6]`` and ``rows[7]`` (``rows[8]`` is scratch):
+    per unvisited waypoint node q, the shortest leg into q from another waypoint unvisited
+    in ``sp`` (m) and the least time (s) from the arrival at one to the arrival at q (its
+    service plus the leg at the top speed ``vtop`` m/s); and the prefix sums (m) of the
+    edges, shortest first, of the minimum spanning tree over the unvisited waypoints and
+    the depot (:func:`spanning_tree`). A completion from (``sp`` + j, j) is a path from j
+    through waypoints unvisited in ``sp`` to the depot, so each of its legs joins two nodes
+    of that tree's graph: the figures do not depend on j (from j, the time is that of the
+    direct leg, which the caller takes as well)."""
+    in_m, in_s, tree = rows[5], rows[6], rows[7]
+    n = dist.shape[0] - 1
+    for q in range(n):
+        if (sp >> q) & 1:
+            continue
+        bm = INF
+        bs = INF
+        for r in range(n):
+            if r == q or (sp >> r) & 1:
+                continue
+            bm = min(bm, dist[r + 1, q + 1])
+            bs = min(bs, sv[r + 1] + dist[r + 1, q + 1] / vtop)
+        in_m[q + 1] = bm
+        in_s[q + 1] = bs
+    spanning_tree(sp, dist, rows[8], tree)
+
+
+@jit
+def spanning_tree(
+    sp: int, dist: NDArray[np.float64], key: NDArray[np.float64], tree: NDArray[np.float64]
+) -> None:
+    """Prim's minimum spanning tree over the depot and the waypoints not in ``sp``, an
+    edge weighing the shorter of its two legs (to the depot: the leg into it): ``tree[K]``
+    is the sum (m) of its K shortest edges, K = 0 .. their number. ``key`` is scratch."""
+    n = dist.shape[0] - 1
+    count = 0
+    for q in range(n):
+        if not (sp >> q) & 1:
+            key[q + 1] = dist[q + 1, 0]
+            count += 1
+        else:
+            key[q + 1] = -1.0  # not in the graph (or already in the tree)
+    for e in range(count):  # add the nearest node outside the tree
+        v = -1
+        for q in range(1, n + 1):
+            if key[q] >= 0.0 and (v < 0 or key[q] < key[v]):
+                v = q
+        tree[e + 1] = key[v]
+        key[v] = -1.0
+        for q in range(1, n + 1):
+            if key[q] >= 0.0:
+                key[q] = min(key[q], dist[v, q], dist[q, v])
+    sort_prefix_sums(tree, count)
 
 
 @jit
@@ -82,19 +159,23 @@ def set_tables(
     lb_epm_all: float,
     acc: NDArray[np.float64],
     row: NDArray[np.float64],
-) -> tuple[float, float, float, float]:
+) -> tuple[float, float, float, float, float]:
     """For the visited set ``s``: carried mass (kg), power (W) and speed (m/s) of the
-    least-energy way home, and the least energy per metre (J/m) at the lightest mass any
-    completion can reach — the same figures, computed the same way, as the layered DP."""
+    least-energy way home — the same figures, computed the same way, as the layered DP —
+    and the least energy per metre (J/m) and the hover power (W) at the lightest mass any
+    completion can reach (every parcel still on board dropped, no further pickup)."""
     mass = set_mass(m0, pay, s, acc)
     kr = power_row(kind, p, mass, levels, mtom, row, True)
     ret_p = row[kr] if kr >= 0 else INF
     ret_v = levels[kr] if kr >= 0 else 1.0
     lb_epm = lb_epm_all
+    lb_hover = 0.0
     if have_pickups:
-        kb = power_row(kind, p, set_mass(m0, pay, s | drops, acc), levels, mtom, row, False)
+        light = set_mass(m0, pay, s | drops, acc)
+        kb = power_row(kind, p, light, levels, mtom, row, False)
         lb_epm = row[kb] / levels[kb] if kb >= 0 else 0.0
-    return mass, ret_p, ret_v, lb_epm
+        lb_hover = power_at(kind, p, light, 0.0)
+    return mass, ret_p, ret_v, lb_epm, lb_hover
 
 
 @jit
@@ -103,22 +184,34 @@ def state_bounds(
     node: int,
     dist: NDArray[np.float64],
     dl: NDArray[np.float64],
-    vtop: float,
-    into_m: NDArray[np.float64],
-    into_s: NDArray[np.float64],
-    by_deadline: NDArray[np.int64],
-    lb_epm: float,
-    u_dl: NDArray[np.float64],
-    u_direct: NDArray[np.float64],
-    u_step: NDArray[np.float64],
-    cum_wh: NDArray[np.float64],
-) -> tuple[int, float]:
-    """Completion data of state (``s``, ``node``) shared by its labels. For the unvisited
-    waypoints by deadline: the deadline (s), the direct flight time from ``node`` at the top
-    speed (s) and the least time from the previous arrival (s). ``cum_wh[K]``: the least
-    energy (Wh) of the legs into the K cheapest of them. Returns (how many, least energy
-    of the last leg home from one of them, Wh)."""
+    sv: NDArray[np.float64],
+    fixed: Fixed,
+    light: tuple[float, float],
+    scratch: NDArray[np.float64],
+) -> int:
+    """Completion data of state (``s``, ``node``) shared by its labels, from the group's
+    rows 5 to 7 of ``scratch`` (:func:`group_bounds`), into rows 0 to 3: for the
+    unvisited waypoints by deadline, the deadline (s), the direct flight time from ``node``
+    at the top speed (s) and the least time from the previous arrival (s); and
+    ``cum_wh[K]`` (row 3, K = 1 .. how many), the least energy (Wh) of any K further stops
+    and the way home after them, the larger of two bounds (see :mod:`uavplan.solvers.exact`):
+    the K cheapest legs into a stop with its service hover, at the masses of
+    :func:`stop_bounds` (``light``: the lightest mass's energy per metre J/m and hover
+    power W, when larger), plus the shortest last leg home; and the K + 1 shortest edges of
+    the group's spanning tree at the lightest mass's energy per metre, plus the K least
+    mass and hover surcharges over it. Row 4 is scratch. Returns how many unvisited."""
+    by_deadline, vtop, _, _, _, epm_q, stop_j = fixed
+    lb_epm, lb_hover = light
+    u_dl, u_direct, u_step, cum_wh, extra = (
+        scratch[0],
+        scratch[1],
+        scratch[2],
+        scratch[3],
+        scratch[4],
+    )
+    in_m, in_s, tree = scratch[5], scratch[6], scratch[7]
     n = dist.shape[0] - 1
+    keep = 1.0 - BOUND_SLACK
     nu = 0
     home_m = INF
     for a in range(n):
@@ -127,21 +220,35 @@ def state_bounds(
             continue
         u_dl[nu] = dl[q + 1]
         u_direct[nu] = dist[node, q + 1] / vtop
-        u_step[nu] = min(into_s[q + 1], u_direct[nu])
-        cum_wh[nu + 1] = into_m[q + 1] * lb_epm / 3600.0 * (1.0 - BOUND_SLACK)
+        u_step[nu] = min(in_s[q + 1], u_direct[nu])
+        epm = max(lb_epm, epm_q[q + 1])
+        stop = max(stop_j[q + 1], lb_hover * sv[q + 1])
+        cum_wh[nu + 1] = (in_m[q + 1] * epm + stop) / 3600.0 * keep
+        extra[nu + 1] = (in_m[q + 1] * (epm - lb_epm) + stop) / 3600.0 * keep
         home_m = min(home_m, dist[q + 1, 0])
         nu += 1
-    for a in range(2, nu + 1):  # sort the leg energies (insertion sort, in place)
-        x = cum_wh[a]
+    sort_prefix_sums(cum_wh, nu)
+    sort_prefix_sums(extra, nu)
+    home_wh = home_m * lb_epm / 3600.0 * keep
+    for a in range(1, nu + 1):
+        cum_wh[a] = max(cum_wh[a] + home_wh, tree[a + 1] * lb_epm / 3600.0 * keep + extra[a])
+    return nu
+
+
+@jit
+def sort_prefix_sums(x: NDArray[np.float64], count: int) -> None:
+    """Sort ``x[1 : count + 1]`` increasing (insertion sort, in place), then replace it by
+    its prefix sums, with ``x[0] = 0``."""
+    for a in range(2, count + 1):
+        v = x[a]
         b = a - 1
-        while b >= 1 and cum_wh[b] > x:
-            cum_wh[b + 1] = cum_wh[b]
+        while b >= 1 and x[b] > v:
+            x[b + 1] = x[b]
             b -= 1
-        cum_wh[b + 1] = x
-    cum_wh[0] = 0.0
-    for a in range(nu):
-        cum_wh[a + 1] = cum_wh[a] + cum_wh[a + 1]
-    return nu, home_m * lb_epm / 3600.0 * (1.0 - BOUND_SLACK)
+        x[b + 1] = v
+    x[0] = 0.0
+    for a in range(count):
+        x[a + 1] = x[a] + x[a + 1]
 
 
 @jit
@@ -197,18 +304,19 @@ def cannot_win(
     u_direct: NDArray[np.float64],
     u_step: NDArray[np.float64],
     cum_wh: NDArray[np.float64],
-    home_wh: float,
     heap: NDArray[np.float64],
     best_m: int,
     best_s: int,
     best_e: float,
 ) -> bool:
     """Whether no completion of a label (misses ``m``, time ``t`` s, energy ``e`` Wh) can
-    be strictly better than the best plan (``best_m``, ``best_s``, ``best_e``)."""
+    be strictly better than the best plan (``best_m``, ``best_s``, ``best_e``);
+    ``cum_wh[K]`` (K >= 1) is the least energy (Wh) of K further stops and the way home
+    (:func:`state_bounds`), ``lbhome`` that of flying home at once."""
     if m + nu < best_m:  # fewer misses even if every remaining waypoint is missed
         return False
     visits = 0  # most further stops the energy pays for
-    while visits < nu and e + cum_wh[visits + 1] + home_wh <= budget + ENERGY_TOL_WH:
+    while visits < nu and e + cum_wh[visits + 1] <= budget + ENERGY_TOL_WH:
         visits += 1
     on_time = min(on_time_most(t, nu, u_dl, u_direct, u_step, heap), visits)
     mlb = m + nu - on_time
@@ -218,8 +326,8 @@ def cannot_win(
     if slb != best_s:
         return slb > best_s
     e_lb = e + lbhome
-    if slb == 0 and nu > 0:
-        e_lb = max(e_lb, e + cum_wh[nu] + home_wh)
+    if nu > slb:  # a completion as good skips exactly slb: it makes nu - slb stops
+        e_lb = max(e_lb, e + cum_wh[nu - slb])
     return e_lb >= best_e - ENERGY_TIE_WH
 
 
@@ -231,7 +339,6 @@ def keep_promising(
     lbhome: float,
     budget: float,
     scratch: NDArray[np.float64],
-    home_wh: float,
     best_m: int,
     best_s: int,
     best_e: float,
@@ -252,7 +359,6 @@ def keep_promising(
             scratch[1],
             scratch[2],
             scratch[3],
-            home_wh,
             scratch[4],
             best_m,
             best_s,
@@ -273,8 +379,9 @@ def bounded_candidates(
     node: int,
     dist: NDArray[np.float64],
     dl: NDArray[np.float64],
+    sv: NDArray[np.float64],
     fixed: Fixed,
-    lb_epm: float,
+    light: tuple[float, float],
     lbhome: float,
     budget: float,
     scratch: NDArray[np.float64],
@@ -282,14 +389,12 @@ def bounded_candidates(
     best_s: int,
     best_e: float,
 ) -> int:
-    """:func:`keep_promising` for the candidates at state (``s``, ``node``) once the
-    state's completion data (:func:`state_bounds`) is in ``scratch``; returns how many."""
-    into_m, into_s, by_deadline, vtop, _, _, _ = fixed
-    nu, home_wh = state_bounds(
-        s, node, dist, dl, vtop, into_m, into_s, by_deadline, lb_epm,
-        scratch[0], scratch[1], scratch[2], scratch[3],
-    )  # fmt: skip
-    return keep_promising(cand, nc, nu, lbhome, budget, scratch, home_wh, best_m, best_s, best_e)
+    """:func:`keep_promising` for the candidates at state (``s``, ``node``), with the
+    state's completion data (:func:`state_bounds`, from the group's rows of ``scratch``);
+    ``light`` is the least energy per metre (J/m) and the hover power (W) at the lightest
+    reachable mass. Returns how many."""
+    nu = state_bounds(s, node, dist, dl, sv, fixed, light, scratch)
+    return keep_promising(cand, nc, nu, lbhome, budget, scratch, best_m, best_s, best_e)
 
 
 @jit
@@ -306,7 +411,7 @@ def cached_tables(
     fixed: Fixed,
     acc: NDArray[np.float64],
     row: NDArray[np.float64],
-) -> tuple[float, float, float, float]:
+) -> tuple[float, float, float, float, float]:
     """:func:`set_tables` of the visited set ``s``, computed once per layer: ``seen`` maps
     the sets met so far to their row of ``tab``."""
     if s in seen:
@@ -314,8 +419,8 @@ def cached_tables(
     else:
         slot = len(seen)
         seen[s] = slot
-        _, _, _, _, drops, have_pickups, lb_epm_all = fixed
-        tab[slot, 0], tab[slot, 1], tab[slot, 2], tab[slot, 3] = set_tables(
+        _, _, drops, have_pickups, lb_epm_all, _, _ = fixed
+        tab[slot, 0], tab[slot, 1], tab[slot, 2], tab[slot, 3], tab[slot, 4] = set_tables(
             kind, p, pay, levels, mtom, m0, s, drops, have_pickups, lb_epm_all, acc, row
         )
-    return tab[slot, 0], tab[slot, 1], tab[slot, 2], tab[slot, 3]
+    return tab[slot, 0], tab[slot, 1], tab[slot, 2], tab[slot, 3], tab[slot, 4]
