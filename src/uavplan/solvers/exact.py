@@ -93,7 +93,13 @@ completion's objective (misses M, skips K, energy E):
   graph's minimum spanning tree the lightest forest of k + 1 edges, so the path is at least
   their sum long; every metre costs at least ``epm_min`` at the lightest reachable mass, and
   the k stops add at least the k least surcharges ``in_q (epm_q - epm_min) + h_q`` over it.
-  With ``c(k)`` the larger of the two bounds (non-decreasing in k), at most ``V`` further
+  A third: a delivery q of U still on board is carried at least ``l_jq`` (to its stop, by
+  the triangle inequality) or, if skipped, the whole way; so at a distance x along the path
+  the mass is at least the lightest reachable mass plus the payloads of U's deliveries with
+  ``l_jq > x``, a step function of x, and the legs cost at least the integral over
+  [0, tree bound] of the least energy per metre at that mass (read from a table over a grid
+  of masses at the grid mass just below, lower as the rate grows with mass), plus the k
+  least ``h_q``. With ``c(k)`` the largest of the three (non-decreasing in k), at most ``V`` further
   stops fit, V the largest count with ``e + c(V) <= budget``, and ``K >= |U| - V``; the
   bounds are lowered by a relative 1e-9 so that rounding never cuts a plan the evaluator
   accepts. U + {j} is the set of waypoints unvisited before j, so ``in_q`` and the spanning

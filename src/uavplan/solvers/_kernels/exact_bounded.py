@@ -32,6 +32,7 @@ from uavplan.solvers._kernels.common import (
     power_row,
 )
 from uavplan.solvers._kernels.exact_bounded_layers import Trail, grow_layer, regroup
+from uavplan.solvers._kernels.exact_bounded_mass import epm_grid
 from uavplan.solvers._kernels.exact_bounded_tables import stop_bounds
 from uavplan.solvers._kernels.exact_sets import trail_back
 
@@ -74,7 +75,21 @@ def exact_bounded_kernel(
     kb = power_row(kind, p, m_light, levels, mtom, row, False)
     lb_epm_all = row[kb] / levels[kb] if kb >= 0 else 0.0
     epm_q, stop_j = stop_bounds(kind, p, pay, sv, levels, mtom, m_light, lb_epm_all, row)
-    fixed = (by_deadline, vtop, drops, have_pickups, lb_epm_all, epm_q, stop_j)
+    m_heavy = m0
+    for j in range(1, n + 1):
+        m_heavy -= min(pay[j], 0.0)
+    grid, step = epm_grid(kind, p, levels, mtom, m_light, m_heavy, row)
+    fixed = (
+        by_deadline,
+        vtop,
+        drops,
+        have_pickups,
+        lb_epm_all,
+        epm_q,
+        stop_j,
+        grid,
+        (m_light, step),
+    )
     cap = max(max_labels, 1) + 1  # memory pages are only taken up as entries are written
     trail = (
         np.empty(cap, dtype=np.int32),

@@ -306,10 +306,11 @@ def survivors(
     s: int,
     node: int,
     dist: NDArray[np.float64],
+    pay: NDArray[np.float64],
     dl: NDArray[np.float64],
     sv: NDArray[np.float64],
     fixed: Fixed,
-    light: tuple[float, float],
+    light: tuple[float, float, float],
     lbhome: float,
     budget: float,
     scratch: NDArray[np.float64],
@@ -319,8 +320,8 @@ def survivors(
 ) -> NDArray[np.int64]:
     """The rows of ``cand[:nc]`` (labels at state (``s``, ``node``), ``left`` waypoints
     unvisited) to store: those that may still beat ``best`` and are Pareto-optimal;
-    ``light`` is the least energy per metre (J/m) and hover power (W) at the lightest
-    reachable mass, ``scratch`` holds the group's rows of
+    ``light`` is the least energy per metre (J/m), hover power (W) and mass (kg) at the
+    lightest reachable mass, ``scratch`` holds the group's rows of
     :func:`~.exact_bounded_tables.group_bounds` (rows 5 and 6)."""
     best_m, best_s, best_e = best
     n = dist.shape[0] - 1
@@ -330,7 +331,7 @@ def survivors(
     w = nc
     if worst + left >= best_m:  # some candidate may need its bounds
         w = bounded_candidates(
-            cand, nc, s, node, dist, dl, sv, fixed, light, lbhome, budget, scratch,
+            cand, nc, s, node, dist, pay, dl, sv, fixed, light, lbhome, budget, scratch,
             best_m, best_s, best_e,
         )  # fmt: skip
     if w <= SMALL:
@@ -383,9 +384,9 @@ def grow_layer(
     new = (np.empty(cap, dtype=np.int64), np.empty(cap, dtype=np.int64),
            np.empty(cap, dtype=np.int64), np.empty(cap, dtype=np.int64), np.empty(cap))  # fmt: skip
     bufs = (np.empty(levels.size), np.empty(levels.size), np.zeros(TERMS),
-            np.empty((9, n + 2)), np.empty(SMALL, dtype=np.int64), np.empty(n + 2),
-            np.empty((cap, 5)))  # fmt: skip
-    seen = int_dict()  # visited set -> row of bufs[6] (mass, way home, lightest epm, hover)
+            np.empty((13, n + 2)), np.empty(SMALL, dtype=np.int64), np.empty(n + 2),
+            np.empty((cap, 6)))  # fmt: skip
+    seen = int_dict()  # visited set -> row of bufs[6] (mass, way home, the lightest mass)
     cand = np.empty((4 * levels.size, NCOL))
     problem = (kind, p, dist, pay, dl, sv, levels, mtom, m0, budget)
     counts = (0, 0, 0, 0)  # status, labels created, work, states
@@ -450,7 +451,7 @@ def grow_group(
             continue
         s = sp | (1 << j)
         node = j + 1
-        mass_s, ret_p, ret_v, lb_epm, lb_hover = cached_tables(
+        mass_s, ret_p, ret_v, lb_epm, lb_hover, light_kg = cached_tables(
             seen, tab, s, kind, p, pay, levels, mtom, m0, fixed, acc, row_s
         )
         lbhome = dist[node, 0] * lb_epm / 3600.0
@@ -463,8 +464,8 @@ def grow_group(
         if nc == 0:
             continue
         keep = survivors(
-            cand, nc, n - k, s, node, dist, dl, sv, fixed, (lb_epm, lb_hover), lbhome, budget,
-            scratch, (best_m, best_s, best_e), small_keep, small_e,
+            cand, nc, n - k, s, node, dist, pay, dl, sv, fixed, (lb_epm, lb_hover, light_kg),
+            lbhome, budget, scratch, (best_m, best_s, best_e), small_keep, small_e,
         )  # fmt: skip
         if keep.size == 0:
             continue

@@ -17,6 +17,7 @@ from uavplan.solvers._kernels.common import (
     INF,
     power_row,
 )
+from uavplan.solvers._kernels.exact_bounded_mass import carried_profile, profile_j
 from uavplan.solvers._kernels.labels import (
     E,
     M,
@@ -40,12 +41,24 @@ else:  # pragma: no cover - depends on the environment
         return {}
 
 
-Fixed = tuple[NDArray[np.int64], float, int, bool, float, NDArray[np.float64], NDArray[np.float64]]
+Fixed = tuple[
+    NDArray[np.int64],
+    float,
+    int,
+    bool,
+    float,
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+    tuple[float, float],
+]
 """Per problem: the waypoint indices by increasing deadline, the top speed (m/s), the
 bitmask of the deliveries, whether there are pickups, the least energy per metre with every
-parcel dropped (J/m), and per node q the least energy per metre of a leg into q (J/m) and
-of q's service hover (J), at the lightest mass any flight reaches with q's parcel still on
-board (:func:`stop_bounds`)."""
+parcel dropped (J/m), per node q the least energy per metre of a leg into q (J/m) and of
+q's service hover (J), at the lightest mass any flight reaches with q's parcel still on
+board (:func:`stop_bounds`), and the least energy per metre on a grid of masses with the
+grid's (lightest mass any flight reaches, step) in kg
+(:func:`~.exact_bounded_mass.epm_grid`)."""
 
 BOUND_SLACK = 1e-9
 """Relative slack (dimensionless) taken off every energy bound, so that rounding in the
@@ -157,25 +170,28 @@ def set_tables(
     drops: int,
     have_pickups: bool,
     lb_epm_all: float,
+    m_light: float,
     acc: NDArray[np.float64],
     row: NDArray[np.float64],
-) -> tuple[float, float, float, float, float]:
+) -> tuple[float, float, float, float, float, float]:
     """For the visited set ``s``: carried mass (kg), power (W) and speed (m/s) of the
     least-energy way home — the same figures, computed the same way, as the layered DP —
-    and the least energy per metre (J/m) and the hover power (W) at the lightest mass any
-    completion can reach (every parcel still on board dropped, no further pickup)."""
+    and the least energy per metre (J/m), the hover power (W) and the mass (kg) at the
+    lightest mass any completion can reach (every parcel still on board dropped, no further
+    pickup; ``m_light`` kg when there are no pickups)."""
     mass = set_mass(m0, pay, s, acc)
     kr = power_row(kind, p, mass, levels, mtom, row, True)
     ret_p = row[kr] if kr >= 0 else INF
     ret_v = levels[kr] if kr >= 0 else 1.0
     lb_epm = lb_epm_all
     lb_hover = 0.0
+    light = m_light
     if have_pickups:
         light = set_mass(m0, pay, s | drops, acc)
         kb = power_row(kind, p, light, levels, mtom, row, False)
         lb_epm = row[kb] / levels[kb] if kb >= 0 else 0.0
         lb_hover = power_at(kind, p, light, 0.0)
-    return mass, ret_p, ret_v, lb_epm, lb_hover
+    return mass, ret_p, ret_v, lb_epm, lb_hover, light
 
 
 @jit
@@ -183,10 +199,11 @@ def state_bounds(
     s: int,
     node: int,
     dist: NDArray[np.float64],
+    pay: NDArray[np.float64],
     dl: NDArray[np.float64],
     sv: NDArray[np.float64],
     fixed: Fixed,
-    light: tuple[float, float],
+    light: tuple[float, float, float],
     scratch: NDArray[np.float64],
 ) -> int:
     """Completion data of state (``s``, ``node``) shared by its labels, from the group's
@@ -194,14 +211,16 @@ def state_bounds(
     unvisited waypoints by deadline, the deadline (s), the direct flight time from ``node``
     at the top speed (s) and the least time from the previous arrival (s); and
     ``cum_wh[K]`` (row 3, K = 1 .. how many), the least energy (Wh) of any K further stops
-    and the way home after them, the larger of two bounds (see :mod:`uavplan.solvers.exact`):
-    the K cheapest legs into a stop with its service hover, at the masses of
-    :func:`stop_bounds` (``light``: the lightest mass's energy per metre J/m and hover
-    power W, when larger), plus the shortest last leg home; and the K + 1 shortest edges of
-    the group's spanning tree at the lightest mass's energy per metre, plus the K least
-    mass and hover surcharges over it. Row 4 is scratch. Returns how many unvisited."""
-    by_deadline, vtop, _, _, _, epm_q, stop_j = fixed
-    lb_epm, lb_hover = light
+    and the way home after them, the largest of three bounds (see
+    :mod:`uavplan.solvers.exact`): the K cheapest legs into a stop with its service hover,
+    at the masses of :func:`stop_bounds` (``light``: the lightest reachable mass's energy
+    per metre J/m, hover power W and mass kg, when larger), plus the shortest last leg
+    home; the K + 1 shortest edges of the group's spanning tree at the lightest mass's
+    energy per metre, plus the K least mass and hover surcharges over it; and those edges
+    along the carried-mass profile (:func:`~.exact_bounded_mass.carried_profile`) plus
+    the K least hovers. Rows 4 and 9 to 12 are scratch. Returns how many unvisited."""
+    by_deadline, vtop, _, _, _, epm_q, stop_j, grid, grid_at = fixed
+    lb_epm, lb_hover, light_kg = light
     u_dl, u_direct, u_step, cum_wh, extra = (
         scratch[0],
         scratch[1],
@@ -209,7 +228,7 @@ def state_bounds(
         scratch[3],
         scratch[4],
     )
-    in_m, in_s, tree = scratch[5], scratch[6], scratch[7]
+    in_m, in_s, tree, hovers = scratch[5], scratch[6], scratch[7], scratch[9]
     n = dist.shape[0] - 1
     keep = 1.0 - BOUND_SLACK
     nu = 0
@@ -225,13 +244,23 @@ def state_bounds(
         stop = max(stop_j[q + 1], lb_hover * sv[q + 1])
         cum_wh[nu + 1] = (in_m[q + 1] * epm + stop) / 3600.0 * keep
         extra[nu + 1] = (in_m[q + 1] * (epm - lb_epm) + stop) / 3600.0 * keep
+        hovers[nu + 1] = stop / 3600.0 * keep
         home_m = min(home_m, dist[q + 1, 0])
         nu += 1
     sort_prefix_sums(cum_wh, nu)
     sort_prefix_sums(extra, nu)
+    sort_prefix_sums(hovers, nu)
+    pos, rate, area = scratch[10], scratch[11], scratch[12]
+    nd = carried_profile(s, node, dist, pay, light_kg, lb_epm, grid, grid_at, pos, rate, area)
     home_wh = home_m * lb_epm / 3600.0 * keep
+    at = 0
     for a in range(1, nu + 1):
-        cum_wh[a] = max(cum_wh[a] + home_wh, tree[a + 1] * lb_epm / 3600.0 * keep + extra[a])
+        legs_j, at = profile_j(tree[a + 1], nd, pos, rate, area, at)
+        cum_wh[a] = max(
+            cum_wh[a] + home_wh,
+            tree[a + 1] * lb_epm / 3600.0 * keep + extra[a],
+            legs_j / 3600.0 * keep + hovers[a],
+        )
     return nu
 
 
@@ -378,10 +407,11 @@ def bounded_candidates(
     s: int,
     node: int,
     dist: NDArray[np.float64],
+    pay: NDArray[np.float64],
     dl: NDArray[np.float64],
     sv: NDArray[np.float64],
     fixed: Fixed,
-    light: tuple[float, float],
+    light: tuple[float, float, float],
     lbhome: float,
     budget: float,
     scratch: NDArray[np.float64],
@@ -393,7 +423,7 @@ def bounded_candidates(
     state's completion data (:func:`state_bounds`, from the group's rows of ``scratch``);
     ``light`` is the least energy per metre (J/m) and the hover power (W) at the lightest
     reachable mass. Returns how many."""
-    nu = state_bounds(s, node, dist, dl, sv, fixed, light, scratch)
+    nu = state_bounds(s, node, dist, pay, dl, sv, fixed, light, scratch)
     return keep_promising(cand, nc, nu, lbhome, budget, scratch, best_m, best_s, best_e)
 
 
@@ -411,7 +441,7 @@ def cached_tables(
     fixed: Fixed,
     acc: NDArray[np.float64],
     row: NDArray[np.float64],
-) -> tuple[float, float, float, float, float]:
+) -> tuple[float, float, float, float, float, float]:
     """:func:`set_tables` of the visited set ``s``, computed once per layer: ``seen`` maps
     the sets met so far to their row of ``tab``."""
     if s in seen:
@@ -419,8 +449,11 @@ def cached_tables(
     else:
         slot = len(seen)
         seen[s] = slot
-        _, _, drops, have_pickups, lb_epm_all, _, _ = fixed
-        tab[slot, 0], tab[slot, 1], tab[slot, 2], tab[slot, 3], tab[slot, 4] = set_tables(
-            kind, p, pay, levels, mtom, m0, s, drops, have_pickups, lb_epm_all, acc, row
-        )
-    return tab[slot, 0], tab[slot, 1], tab[slot, 2], tab[slot, 3], tab[slot, 4]
+        _, _, drops, have_pickups, lb_epm_all, _, _, _, grid_at = fixed
+        got = set_tables(
+            kind, p, pay, levels, mtom, m0, s, drops, have_pickups, lb_epm_all, grid_at[0],
+            acc, row,
+        )  # fmt: skip
+        for c in range(6):
+            tab[slot, c] = got[c]
+    return tab[slot, 0], tab[slot, 1], tab[slot, 2], tab[slot, 3], tab[slot, 4], tab[slot, 5]
