@@ -34,6 +34,7 @@ from uavplan.solvers._kernels.common import (
 from uavplan.solvers._kernels.exact_bounded_layers import Trail, grow_layer, regroup
 from uavplan.solvers._kernels.exact_bounded_mass import epm_grid
 from uavplan.solvers._kernels.exact_bounded_tables import stop_bounds
+from uavplan.solvers._kernels.exact_bounded_tree import tree_penalties
 from uavplan.solvers._kernels.exact_sets import trail_back
 
 
@@ -89,6 +90,7 @@ def exact_bounded_kernel(
         stop_j,
         grid,
         (m_light, step),
+        tree_penalties(dist),
     )
     cap = max(max_labels, 1) + 1  # memory pages are only taken up as entries are written
     trail = (

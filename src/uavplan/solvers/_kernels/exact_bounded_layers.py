@@ -384,7 +384,7 @@ def grow_layer(
     new = (np.empty(cap, dtype=np.int64), np.empty(cap, dtype=np.int64),
            np.empty(cap, dtype=np.int64), np.empty(cap, dtype=np.int64), np.empty(cap))  # fmt: skip
     bufs = (np.empty(levels.size), np.empty(levels.size), np.zeros(TERMS),
-            np.empty((13, n + 2)), np.empty(SMALL, dtype=np.int64), np.empty(n + 2),
+            np.empty((19, n + 2)), np.empty(SMALL, dtype=np.int64), np.empty(n + 2),
             np.empty((cap, 6)))  # fmt: skip
     seen = int_dict()  # visited set -> row of bufs[6] (mass, way home, the lightest mass)
     cand = np.empty((4 * levels.size, NCOL))
@@ -445,7 +445,7 @@ def grow_group(
     power_row(kind, p, g_mass[g], levels, mtom, row, True)
     ph = power_at(kind, p, g_mass[g], 0.0)
     cand = grow(cand, 0, sum_counts(st_cnt, x0, x1) * levels.size)
-    group_bounds(sp, dist, sv, fixed[1], scratch)
+    group_bounds(sp, dist, sv, fixed[1], fixed[9], scratch)
     for j in range(n):
         if (sp >> j) & 1:
             continue

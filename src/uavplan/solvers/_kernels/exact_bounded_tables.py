@@ -18,6 +18,7 @@ from uavplan.solvers._kernels.common import (
     power_row,
 )
 from uavplan.solvers._kernels.exact_bounded_mass import carried_profile, profile_j
+from uavplan.solvers._kernels.exact_bounded_tree import penalized_tree
 from uavplan.solvers._kernels.labels import (
     E,
     M,
@@ -51,6 +52,7 @@ Fixed = tuple[
     NDArray[np.float64],
     NDArray[np.float64],
     tuple[float, float],
+    NDArray[np.float64],
 ]
 """Per problem: the waypoint indices by increasing deadline, the top speed (m/s), the
 bitmask of the deliveries, whether there are pickups, the least energy per metre with every
@@ -58,7 +60,8 @@ parcel dropped (J/m), per node q the least energy per metre of a leg into q (J/m
 q's service hover (J), at the lightest mass any flight reaches with q's parcel still on
 board (:func:`stop_bounds`), and the least energy per metre on a grid of masses with the
 grid's (lightest mass any flight reaches, step) in kg
-(:func:`~.exact_bounded_mass.epm_grid`)."""
+(:func:`~.exact_bounded_mass.epm_grid`), and the node penalties (m) of the spanning-tree
+bound on a completion visiting every waypoint left (:func:`~.exact_bounded_tree.tree_penalties`)."""
 
 BOUND_SLACK = 1e-9
 """Relative slack (dimensionless) taken off every energy bound, so that rounding in the
@@ -101,6 +104,7 @@ def group_bounds(
     dist: NDArray[np.float64],
     sv: NDArray[np.float64],
     vtop: float,
+    pi: NDArray[np.float64],
     rows: NDArray[np.float64],
 ) -> None:
     """For the states grown from the visited set ``sp`` (state (``sp`` + j, j) for each
@@ -127,24 +131,43 @@ def group_bounds(
             bs = min(bs, sv[r + 1] + dist[r + 1, q + 1] / vtop)
         in_m[q + 1] = bm
         in_s[q + 1] = bs
-    spanning_tree(sp, dist, rows[8], tree)
+    spanning_tree(sp, dist, rows[8], tree, True)
+    spanning_tree(sp, dist, rows[8], rows[17], False)
+    pen = penalized_tree(sp, dist, pi, rows[8], rows[14], rows[15], rows[16])
+    for q in range(n + 1):
+        if q == 0 or not (sp >> (q - 1)) & 1:
+            pen -= 2.0 * pi[q] if q > 0 else pi[0]
+    rows[13, 0] = pen
 
 
 @jit
 def spanning_tree(
-    sp: int, dist: NDArray[np.float64], key: NDArray[np.float64], tree: NDArray[np.float64]
+    sp: int,
+    dist: NDArray[np.float64],
+    key: NDArray[np.float64],
+    tree: NDArray[np.float64],
+    with_depot: bool,
 ) -> None:
-    """Prim's minimum spanning tree over the depot and the waypoints not in ``sp``, an
-    edge weighing the shorter of its two legs (to the depot: the leg into it): ``tree[K]``
-    is the sum (m) of its K shortest edges, K = 0 .. their number. ``key`` is scratch."""
+    """Prim's minimum spanning tree over the waypoints not in ``sp`` and, ``with_depot``,
+    the depot, an edge weighing the shorter of its two legs (to the depot: the leg into
+    it): ``tree[K]`` is the sum (m) of its K shortest edges, K = 0 .. their number.
+    ``key`` is scratch."""
     n = dist.shape[0] - 1
     count = 0
+    root = -1
     for q in range(n):
+        key[q + 1] = -1.0  # not in the graph (or already in the tree)
         if not (sp >> q) & 1:
             key[q + 1] = dist[q + 1, 0]
             count += 1
-        else:
-            key[q + 1] = -1.0  # not in the graph (or already in the tree)
+            if root < 0:
+                root = q + 1
+    if not with_depot and count > 0:  # grow from the first waypoint instead
+        key[root] = -1.0
+        count -= 1
+        for q in range(1, n + 1):
+            if key[q] >= 0.0:
+                key[q] = min(dist[root, q], dist[q, root])
     for e in range(count):  # add the nearest node outside the tree
         v = -1
         for q in range(1, n + 1):
@@ -219,7 +242,7 @@ def state_bounds(
     energy per metre, plus the K least mass and hover surcharges over it; and those edges
     along the carried-mass profile (:func:`~.exact_bounded_mass.carried_profile`) plus
     the K least hovers. Rows 4 and 9 to 12 are scratch. Returns how many unvisited."""
-    by_deadline, vtop, _, _, _, epm_q, stop_j, grid, grid_at = fixed
+    by_deadline, vtop, _, _, _, epm_q, stop_j, grid, grid_at, pi = fixed
     lb_epm, lb_hover, light_kg = light
     u_dl, u_direct, u_step, cum_wh, extra = (
         scratch[0],
@@ -228,11 +251,13 @@ def state_bounds(
         scratch[3],
         scratch[4],
     )
-    in_m, in_s, tree, hovers = scratch[5], scratch[6], scratch[7], scratch[9]
+    in_m, in_s, tree, hovers, inner = scratch[5], scratch[6], scratch[7], scratch[9], scratch[17]
+    detour = scratch[18]
     n = dist.shape[0] - 1
     keep = 1.0 - BOUND_SLACK
     nu = 0
     home_m = INF
+    first_m = INF
     for a in range(n):
         q = by_deadline[a]
         if (s >> q) & 1:
@@ -246,19 +271,25 @@ def state_bounds(
         extra[nu + 1] = (in_m[q + 1] * (epm - lb_epm) + stop) / 3600.0 * keep
         hovers[nu + 1] = stop / 3600.0 * keep
         home_m = min(home_m, dist[q + 1, 0])
+        first_m = min(first_m, dist[node, q + 1])
+        detour[nu] = dist[node, q + 1] + dist[q + 1, 0]
         nu += 1
     sort_prefix_sums(cum_wh, nu)
     sort_prefix_sums(extra, nu)
     sort_prefix_sums(hovers, nu)
+    detour[:nu].sort()
     pos, rate, area = scratch[10], scratch[11], scratch[12]
     nd = carried_profile(s, node, dist, pay, light_kg, lb_epm, grid, grid_at, pos, rate, area)
     home_wh = home_m * lb_epm / 3600.0 * keep
     at = 0
     for a in range(1, nu + 1):
-        legs_j, at = profile_j(tree[a + 1], nd, pos, rate, area, at)
+        length = max(tree[a + 1], first_m + home_m + inner[a - 1], detour[a - 1])
+        if a == nu:  # every waypoint left: the penalized tree's bound too
+            length = max(length, scratch[13, 0] + pi[node])
+        legs_j, at = profile_j(length, nd, pos, rate, area, at)
         cum_wh[a] = max(
             cum_wh[a] + home_wh,
-            tree[a + 1] * lb_epm / 3600.0 * keep + extra[a],
+            length * lb_epm / 3600.0 * keep + extra[a],
             legs_j / 3600.0 * keep + hovers[a],
         )
     return nu
@@ -449,7 +480,7 @@ def cached_tables(
     else:
         slot = len(seen)
         seen[s] = slot
-        _, _, drops, have_pickups, lb_epm_all, _, _, _, grid_at = fixed
+        _, _, drops, have_pickups, lb_epm_all, _, _, _, grid_at, _ = fixed
         got = set_tables(
             kind, p, pay, levels, mtom, m0, s, drops, have_pickups, lb_epm_all, grid_at[0],
             acc, row,
