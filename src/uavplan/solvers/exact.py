@@ -78,32 +78,50 @@ cannot be strictly better than the best plan so far, by these lower bounds on an
 completion's objective (misses M, skips K, energy E):
 
 - further stops: a completion making k further stops is a path j -> q_1 -> ... -> q_k -> D
-  through waypoints of U. Each stop q is entered by a leg from j or from another waypoint
-  of U, at least ``in_q = min_{r in U + j, r != q} l_rq`` long, flown with q's parcel still
-  on board (a delivery drops it at q; a pickup's is not yet taken), so at a mass of at least
-  the lightest reachable one plus q's payload (if a delivery), and each of its metres costs
-  at least ``epm_q``, the least energy per metre at that mass (power grows with mass, and a
-  heavier mass allows no more levels); q's service hover is flown at that mass too, at
-  least ``h_q`` (hover power there times s_q). The last leg home is at least
-  ``min_{r in U} l_r0`` at ``epm_min``. So one bound on the k stops' energy is the sum of
-  the k least ``in_q epm_q + h_q`` plus that way home. Another: the path's k + 1 legs join
-  distinct nodes of U + {j, D}, so they form a forest in the complete graph over those
-  nodes (an edge weighing the shorter of its two legs; to D the leg into D); the graphic
-  matroid's greedy property (Kruskal's algorithm) makes the k + 1 shortest edges of that
-  graph's minimum spanning tree the lightest forest of k + 1 edges, so the path is at least
-  their sum long; every metre costs at least ``epm_min`` at the lightest reachable mass, and
-  the k stops add at least the k least surcharges ``in_q (epm_q - epm_min) + h_q`` over it.
-  A third: a delivery q of U still on board is carried at least ``l_jq`` (to its stop, by
-  the triangle inequality) or, if skipped, the whole way; so at a distance x along the path
-  the mass is at least the lightest reachable mass plus the payloads of U's deliveries with
-  ``l_jq > x``, a step function of x, and the legs cost at least the integral over
-  [0, tree bound] of the least energy per metre at that mass (read from a table over a grid
-  of masses at the grid mass just below, lower as the rate grows with mass), plus the k
-  least ``h_q``. With ``c(k)`` the largest of the three (non-decreasing in k), at most ``V`` further
-  stops fit, V the largest count with ``e + c(V) <= budget``, and ``K >= |U| - V``; the
-  bounds are lowered by a relative 1e-9 so that rounding never cuts a plan the evaluator
-  accepts. U + {j} is the set of waypoints unvisited before j, so ``in_q`` and the spanning
-  tree are computed once for every state grown from one visited set;
+  through distinct waypoints of U; ``c(k)``, the largest of the bounds below on its energy
+  (legs and service hovers), is non-decreasing in k, at most ``V`` further stops fit, V the
+  largest count with ``e + c(V) <= budget``, and ``K >= |U| - V``. Every bound is lowered
+  by a relative 1e-9 so that rounding never cuts a plan the evaluator accepts.
+
+  Masses: each stop q is entered, and q's service hovered, with q's parcel still on board
+  (a delivery drops it at q; a pickup's is not yet taken), so at a mass of at least the
+  lightest reachable one plus q's payload if a delivery; power grows with mass and a
+  heavier mass allows no more levels, so a metre of that leg costs at least ``epm_q``, the
+  least energy per metre at that mass, and the hover at least ``h_q`` (hover power there
+  times s_q); every metre costs at least ``epm_min`` (lightest reachable mass).
+
+  Lengths: each stop q is entered from j or another waypoint of U, so by a leg at least
+  ``in_q = min_{r in U + j, r != q} l_rq`` long; the last leg home is at least
+  ``min_{r in U} l_r0``. The path's k + 1 legs join distinct nodes of U + {j, D}: they form
+  a forest in the complete graph over those nodes (an edge weighing the shorter of its two
+  legs; to D the leg into D), and by the graphic matroid's greedy property (Kruskal's
+  algorithm) the k + 1 shortest edges of that graph's minimum spanning tree are the
+  lightest forest of k + 1 edges; likewise its k - 1 legs between waypoints weigh at least
+  the k - 1 shortest edges of the spanning tree over U + {j}, to which the first leg adds
+  at least ``min_{q in U} l_jq`` and the last the way home above; and it is at least
+  ``l_jq + l_q0`` long for its farthest stop q, so at least the k-th least of these over U.
+  With every waypoint of U visited (k = |U|) it is a spanning tree of U + {j, D} in which j
+  and D have degree 1 and the rest 2, so with any node penalties pi (Held and Karp; the
+  kernel tunes them once, by subgradient steps, for the whole set) it is at least the
+  minimum spanning tree under the weights ``w_uv + pi_u + pi_v`` less
+  ``2 sum_{U + j} pi + pi_D - pi_j``. ``L(k)`` is the largest of these lengths.
+
+  Carried mass: a delivery q of U still on board at j is carried at least ``l_jq`` (to its
+  stop, by the triangle inequality) or, if skipped, the whole way; and the i-th further
+  stop is at least ``f_i`` along the path (the lengths above for i stops, without the way
+  home), so at a distance x at most ``#{i: f_i <= x}`` stops are behind and the rest are
+  still to come, each with its parcel if a delivery. At x the mass is thus at least the
+  lightest reachable mass plus the payloads of U's deliveries with ``l_jq > x`` plus the
+  least payloads of as many more of U as are still to come beyond those (pickups count 0);
+  a step function of x whose rate, the least energy per metre at that mass, is read from a
+  table over a grid of masses at the grid mass just below (lower, as the rate grows with
+  mass), and the legs cost at least its integral over [0, L(k)].
+
+  So ``c(k)`` is the largest of: the k least ``in_q epm_q + h_q`` plus the way home at
+  ``epm_min``; ``L(k) epm_min`` plus the k least surcharges ``in_q (epm_q - epm_min) + h_q``;
+  and the carried-mass integral over [0, L(k)] plus the k least ``h_q``. U + {j} is the set
+  of waypoints unvisited before j, so ``in_q`` and the spanning trees are computed once for
+  every state grown from one visited set;
 - misses: a waypoint met by a completion is visited, so at most V are met; and the met ones,
   in visiting order, form a one-machine schedule with deadlines d_q and job lengths
   ``p_q = min(l_jq / v_top, min_{r in U, r != q} (s_r + l_rq / v_top))`` (the least time

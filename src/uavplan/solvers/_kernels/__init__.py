@@ -5,9 +5,9 @@ row, objective order, time limit), :mod:`.legs` (a leg's and a stop's time and e
 the problem's timing), :mod:`.labels` (the Pareto label pool), :mod:`.tour` (one tour's
 figures), and one module per algorithm: :mod:`.greedy`, :mod:`.anneal`, :mod:`.speeds`,
 :mod:`.brute`, :mod:`.exact` (with :mod:`.exact_sets`), the alternative bounded exact
-kernel :mod:`.exact_bounded` (with :mod:`.exact_bounded_tables` and
-:mod:`.exact_bounded_layers`; cruise timing only), :mod:`.ils` (with :mod:`.ils_tables`,
-:mod:`.ils_judge` and :mod:`.ils_moves`).
+kernel :mod:`.exact_bounded` (with :mod:`.exact_bounded_tables`, :mod:`.exact_bounded_tree`,
+:mod:`.exact_bounded_mass` and :mod:`.exact_bounded_layers`; cruise timing only),
+:mod:`.ils` (with :mod:`.ils_tables`, :mod:`.ils_judge` and :mod:`.ils_moves`).
 
 Conventions shared by every kernel:
 

@@ -10,13 +10,17 @@ what differs is what it keeps (see :mod:`uavplan.solvers.exact` for why each rul
 - each candidate label is bounded from below before it is kept: its misses by the waypoints
   it can no longer reach in time plus those a one-machine schedule relaxation (Moore and
   Hodgson's rule over the least time into each waypoint) cannot fit, its skips by how many
-  further stops its energy can pay for at the lightest reachable mass, and its energy by
-  the least energy of the way home (or of visiting every remaining waypoint when it may
-  skip none). A label whose bound cannot beat the best plan so far is dropped.
+  further stops its energy can pay for, and its energy by the least energy of the way home
+  (or of the stops a completion as good as the best must make). The energy of k further
+  stops is bounded by the legs into them at their parcels' masses, by spanning trees and
+  forests of the waypoints left (with Held and Karp's node penalties for the path through
+  all of them), and by the mass each parcel still on board must be carried. A label whose
+  bound cannot beat the best plan so far is dropped.
 
-The completion bounds are in :mod:`.exact_bounded_tables`, the layers in
-:mod:`.exact_bounded_layers`. Conventions are those of :mod:`uavplan.solvers._kernels`
-(node 0 the depot, distances m, times s, energies Wh).
+The completion bounds are in :mod:`.exact_bounded_tables` (with :mod:`.exact_bounded_tree`
+and :mod:`.exact_bounded_mass`), the layers in :mod:`.exact_bounded_layers`. Conventions
+are those of :mod:`uavplan.solvers._kernels` (node 0 the depot, distances m, times s,
+energies Wh).
 """
 
 from __future__ import annotations

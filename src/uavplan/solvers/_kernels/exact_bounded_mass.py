@@ -65,47 +65,79 @@ def carried_profile(
     node: int,
     dist: NDArray[np.float64],
     pay: NDArray[np.float64],
-    light_kg: float,
-    lb_epm: float,
+    light: tuple[float, float],
     grid: NDArray[np.float64],
     grid_at: tuple[float, float],
-    pos: NDArray[np.float64],
-    rate: NDArray[np.float64],
-    area: NDArray[np.float64],
+    reach: tuple[int, NDArray[np.float64], NDArray[np.float64]],
+    work: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]],
 ) -> int:
     """The step function of the least energy per metre along any completion of state
-    (``s``, ``node``): ``pos[0] = 0 <= pos[1] <= ... <= pos[count]`` the direct distances
-    (m) from ``node`` to the unvisited deliveries, ``rate[i]`` (J/m) the least energy per
-    metre over ``[pos[i], pos[i + 1])`` (past ``pos[count]``: ``lb_epm``, that of
-    ``light_kg``, the lightest reachable mass) and ``area[i]`` (J) the integral from 0 to
-    ``pos[i]``. ``grid_at`` is the table's (base mass kg, step kg). Returns count."""
+    (``s``, ``node``), into ``work`` = (pos, rate, area): ``pos[0] = 0 <= pos[1] <= ...``
+    its steps (m), ``rate[i]`` (J/m) the least energy per metre over ``[pos[i], pos[i + 1])``
+    (past the last step: that of the lightest reachable mass) and ``area[i]`` (J) the
+    integral from 0 to ``pos[i]``. ``light`` is the lightest reachable mass's (energy per
+    metre J/m, mass kg), ``grid_at`` the table's (base mass kg, step kg), ``reach`` = (nu,
+    ``far``, ``lp``): the number of unvisited waypoints, ``far[i]`` (i = 1 .. nu) a lower
+    bound on the distance (m) flown to the i-th further stop and ``lp[k]`` the sum of the k
+    least unvisited payloads (kg; pickups count 0). At a distance x the mass is at least
+    the lightest plus the payloads of the deliveries farther than x from ``node`` (each is
+    carried at least to its stop) and at least the lightest plus the ``lp`` of the stops
+    that cannot have been reached by x (fewer than ``far`` allows), less those already
+    counted as far. Returns the number of steps."""
+    lb_epm, light_kg = light
+    nu, far, lp = reach
+    pos, rate, area = work
     n = dist.shape[0] - 1
+    base, step = grid_at
+    dpos = area  # the deliveries by distance (m) and payload (kg), for now
+    dpay = rate
     nd = 0
-    for q in range(n):  # deliveries still on board, sorted by distance (insertion)
+    for q in range(n):
         if (s >> q) & 1 or pay[q + 1] <= 0:
             continue
         d = dist[node, q + 1]
         w = pay[q + 1]
         b = nd
-        while b >= 1 and pos[b] > d:
-            pos[b + 1] = pos[b]
-            rate[b + 1] = rate[b]
+        while b >= 1 and dpos[b] > d:
+            dpos[b + 1] = dpos[b]
+            dpay[b + 1] = dpay[b]
             b -= 1
-        pos[b + 1] = d
-        rate[b + 1] = w  # the payload, for now
+        dpos[b + 1] = d
+        dpay[b + 1] = w
         nd += 1
-    pos[0] = 0.0
-    mass = light_kg
-    base, step = grid_at
-    for i in range(nd, -1, -1):  # on [pos[i], pos[i + 1]) the stops i + 1 .. nd are ahead
-        w = rate[i]
-        rate[i] = max(lb_epm, grid_epm(grid, base, step, mass)) if i < nd else lb_epm
-        if i >= 1:
-            mass += w
+    suffix = np.empty(nd + 2)  # payloads of the deliveries i + 1 .. nd
+    suffix[nd] = 0.0
+    for i in range(nd, 0, -1):
+        suffix[i - 1] = suffix[i] + dpay[i]
+    cuts = np.empty(nd + nu + 1)
+    masses = np.empty(nd + nu + 1)
+    i = 0  # deliveries passed
+    h = 0  # stops that may have been reached
+    x = 0.0
+    count = 0
+    while True:
+        extra = max(0, nu - h - (nd - i))
+        cuts[count] = x
+        masses[count] = light_kg + suffix[i] + lp[extra]
+        count += 1
+        nxt_d = dpos[i + 1] if i < nd else np.inf
+        nxt_h = far[h + 1] if h < nu else np.inf
+        if nxt_d == np.inf and nxt_h == np.inf:
+            break
+        if nxt_d <= nxt_h:
+            x = nxt_d
+            i += 1
+        else:
+            x = nxt_h
+            h += 1
+    for c in range(count):
+        pos[c] = cuts[c]
+        m = masses[c]
+        rate[c] = max(lb_epm, grid_epm(grid, base, step, m)) if c < count - 1 else lb_epm
     area[0] = 0.0
-    for i in range(nd):
-        area[i + 1] = area[i] + rate[i] * (pos[i + 1] - pos[i])
-    return nd
+    for c in range(count - 1):
+        area[c + 1] = area[c] + rate[c] * (pos[c + 1] - pos[c])
+    return count - 1
 
 
 @jit

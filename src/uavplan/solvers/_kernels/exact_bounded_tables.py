@@ -252,7 +252,7 @@ def state_bounds(
         scratch[4],
     )
     in_m, in_s, tree, hovers, inner = scratch[5], scratch[6], scratch[7], scratch[9], scratch[17]
-    detour = scratch[18]
+    detour, far, lp, direct_m = scratch[18], scratch[19], scratch[20], scratch[21]
     n = dist.shape[0] - 1
     keep = 1.0 - BOUND_SLACK
     nu = 0
@@ -273,13 +273,21 @@ def state_bounds(
         home_m = min(home_m, dist[q + 1, 0])
         first_m = min(first_m, dist[node, q + 1])
         detour[nu] = dist[node, q + 1] + dist[q + 1, 0]
+        direct_m[nu] = dist[node, q + 1]
+        lp[nu + 1] = max(pay[q + 1], 0.0)
         nu += 1
     sort_prefix_sums(cum_wh, nu)
     sort_prefix_sums(extra, nu)
     sort_prefix_sums(hovers, nu)
     detour[:nu].sort()
+    direct_m[:nu].sort()
+    sort_prefix_sums(lp, nu)
+    for a in range(1, nu + 1):  # the a-th further stop is at least this far along (m)
+        far[a] = max(inner[a], first_m + inner[a - 1], direct_m[a - 1])
     pos, rate, area = scratch[10], scratch[11], scratch[12]
-    nd = carried_profile(s, node, dist, pay, light_kg, lb_epm, grid, grid_at, pos, rate, area)
+    nd = carried_profile(
+        s, node, dist, pay, (lb_epm, light_kg), grid, grid_at, (nu, far, lp), (pos, rate, area)
+    )
     home_wh = home_m * lb_epm / 3600.0 * keep
     at = 0
     for a in range(1, nu + 1):
