@@ -37,7 +37,7 @@ from uavplan.solvers._kernels.common import (
 )
 from uavplan.solvers._kernels.exact_bounded_layers import Trail, grow_layer, regroup
 from uavplan.solvers._kernels.exact_bounded_mass import epm_grid
-from uavplan.solvers._kernels.exact_bounded_tables import stop_bounds
+from uavplan.solvers._kernels.exact_bounded_tables import Fixed, stop_bounds
 from uavplan.solvers._kernels.exact_bounded_tree import tree_penalties
 from uavplan.solvers._kernels.exact_sets import trail_back
 
@@ -65,37 +65,7 @@ def exact_bounded_kernel(
     :mod:`uavplan.solvers.exact` for the recurrence and the pruning rules."""
     t0 = now()
     n = dist.shape[0] - 1
-    vtop = levels[levels.size - 1]
-    by_deadline = np.argsort(dl[1:], kind="mergesort")
-    acc = np.zeros(TERMS)
-    row = np.empty(levels.size)
-    drops = 0
-    have_pickups = False
-    for j in range(1, n + 1):
-        if pay[j] > 0:
-            drops |= 1 << (j - 1)
-        if pay[j] < 0:
-            have_pickups = True
-    m_light = set_mass(m0, pay, drops, acc)
-    kb = power_row(kind, p, m_light, levels, mtom, row, False)
-    lb_epm_all = row[kb] / levels[kb] if kb >= 0 else 0.0
-    epm_q, stop_j = stop_bounds(kind, p, pay, sv, levels, mtom, m_light, lb_epm_all, row)
-    m_heavy = m0
-    for j in range(1, n + 1):
-        m_heavy -= min(pay[j], 0.0)
-    grid, step = epm_grid(kind, p, levels, mtom, m_light, m_heavy, row)
-    fixed = (
-        by_deadline,
-        vtop,
-        drops,
-        have_pickups,
-        lb_epm_all,
-        epm_q,
-        stop_j,
-        grid,
-        (m_light, step),
-        tree_penalties(dist),
-    )
+    fixed = problem_bounds(kind, p, dist, pay, dl, sv, levels, mtom, m0)
     cap = max(max_labels, 1) + 1  # memory pages are only taken up as entries are written
     trail = (
         np.empty(cap, dtype=np.int32),
@@ -129,6 +99,54 @@ def exact_bounded_kernel(
         prev = (pool_t, pool_e, pool_m, base, last[order], start[order], cnt[order],
                 g_set, g_first, g_mass)  # fmt: skip
     return finish(kind, p, pay, levels, mtom, m0, trail, best, status, used, created)
+
+
+@jit
+def problem_bounds(
+    kind: int,
+    p: NDArray[np.float64],
+    dist: NDArray[np.float64],
+    pay: NDArray[np.float64],
+    dl: NDArray[np.float64],
+    sv: NDArray[np.float64],
+    levels: NDArray[np.float64],
+    mtom: float,
+    m0: float,
+) -> Fixed:
+    """The completion bounds' figures per problem (:data:`~.exact_bounded_tables.Fixed`),
+    with the kernel's arguments."""
+    n = dist.shape[0] - 1
+    vtop = levels[levels.size - 1]
+    by_deadline = np.argsort(dl[1:], kind="mergesort")
+    acc = np.zeros(TERMS)
+    row = np.empty(levels.size)
+    drops = 0
+    have_pickups = False
+    for j in range(1, n + 1):
+        if pay[j] > 0:
+            drops |= 1 << (j - 1)
+        if pay[j] < 0:
+            have_pickups = True
+    m_light = set_mass(m0, pay, drops, acc)
+    kb = power_row(kind, p, m_light, levels, mtom, row, False)
+    lb_epm_all = row[kb] / levels[kb] if kb >= 0 else 0.0
+    epm_q, stop_j = stop_bounds(kind, p, pay, sv, levels, mtom, m_light, lb_epm_all, row)
+    m_heavy = m0
+    for j in range(1, n + 1):
+        m_heavy -= min(pay[j], 0.0)
+    grid, step = epm_grid(kind, p, levels, mtom, m_light, m_heavy, row)
+    return (
+        by_deadline,
+        vtop,
+        drops,
+        have_pickups,
+        lb_epm_all,
+        epm_q,
+        stop_j,
+        grid,
+        (m_light, step),
+        tree_penalties(dist),
+    )
 
 
 @jit

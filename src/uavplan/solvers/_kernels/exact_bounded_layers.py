@@ -384,7 +384,7 @@ def grow_layer(
     new = (np.empty(cap, dtype=np.int64), np.empty(cap, dtype=np.int64),
            np.empty(cap, dtype=np.int64), np.empty(cap, dtype=np.int64), np.empty(cap))  # fmt: skip
     bufs = (np.empty(levels.size), np.empty(levels.size), np.zeros(TERMS),
-            np.empty((22, 2 * n + 4)), np.empty(SMALL, dtype=np.int64), np.empty(n + 2),
+            np.empty((25, 2 * n + 4)), np.empty(SMALL, dtype=np.int64), np.empty(n + 2),
             np.empty((cap, 6)))  # fmt: skip
     seen = int_dict()  # visited set -> row of bufs[6] (mass, way home, the lightest mass)
     cand = np.empty((4 * levels.size, NCOL))

@@ -70,6 +70,7 @@ def carried_profile(
     grid_at: tuple[float, float],
     reach: tuple[int, NDArray[np.float64], NDArray[np.float64]],
     work: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]],
+    spare: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]],
 ) -> int:
     """The step function of the least energy per metre along any completion of state
     (``s``, ``node``), into ``work`` = (pos, rate, area): ``pos[0] = 0 <= pos[1] <= ...``
@@ -83,7 +84,8 @@ def carried_profile(
     the lightest plus the payloads of the deliveries farther than x from ``node`` (each is
     carried at least to its stop) and at least the lightest plus the ``lp`` of the stops
     that cannot have been reached by x (fewer than ``far`` allows), less those already
-    counted as far. Returns the number of steps."""
+    counted as far. ``spare`` is scratch (three rows of ``2 n + 2``). Returns the number of
+    steps."""
     lb_epm, light_kg = light
     nu, far, lp = reach
     pos, rate, area = work
@@ -105,12 +107,10 @@ def carried_profile(
         dpos[b + 1] = d
         dpay[b + 1] = w
         nd += 1
-    suffix = np.empty(nd + 2)  # payloads of the deliveries i + 1 .. nd
+    suffix, cuts, masses = spare  # suffix[i]: payloads of the deliveries i + 1 .. nd
     suffix[nd] = 0.0
     for i in range(nd, 0, -1):
         suffix[i - 1] = suffix[i] + dpay[i]
-    cuts = np.empty(nd + nu + 1)
-    masses = np.empty(nd + nu + 1)
     i = 0  # deliveries passed
     h = 0  # stops that may have been reached
     x = 0.0

@@ -286,8 +286,9 @@ def state_bounds(
         far[a] = max(inner[a], first_m + inner[a - 1], direct_m[a - 1])
     pos, rate, area = scratch[10], scratch[11], scratch[12]
     nd = carried_profile(
-        s, node, dist, pay, (lb_epm, light_kg), grid, grid_at, (nu, far, lp), (pos, rate, area)
-    )
+        s, node, dist, pay, (lb_epm, light_kg), grid, grid_at, (nu, far, lp), (pos, rate, area),
+        (scratch[22], scratch[23], scratch[24]),
+    )  # fmt: skip
     home_wh = home_m * lb_epm / 3600.0 * keep
     at = 0
     for a in range(1, nu + 1):

@@ -1,0 +1,87 @@
+"""The bounded exact kernel's completion bounds are lower bounds: no completion of a state
+costs less than the bound of its number of stops, and none meets more waypoints on time
+than the miss bound allows."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from uavplan.bench.generate import random_instance
+from uavplan.carried_mass import TERMS, set_mass
+from uavplan.power.kernel import power_at
+from uavplan.problem import problem_from_dict
+from uavplan.solvers._kernels.common import power_row
+from uavplan.solvers._kernels.exact_bounded import problem_bounds
+from uavplan.solvers._kernels.exact_bounded_tables import group_bounds, set_tables, state_bounds
+from uavplan.solvers.base import arrays
+
+
+def instance(n: int, seed: int, variant: int) -> dict[str, object]:
+    """A random instance; variant 1 adds service times, 2 also turns some stops into
+    pickups."""
+    doc = random_instance(n, seed)
+    for i, wp in enumerate(doc["waypoints"]):
+        if variant >= 1:
+            wp["service_s"] = 4.0 + 3.0 * (i % 5)
+        if variant >= 2 and i % 3 == 1:
+            wp["payload_kg"] = -wp["payload_kg"]
+    return doc
+
+
+def completion_wh(a: tuple, s: int, node: int, stops: list[int]) -> float:
+    """Least energy (Wh) of flying from waypoint ``node`` with ``s`` visited through the
+    waypoint nodes ``stops`` and home: each leg at its cheapest level at the mass it is
+    flown with, each service hovered with the parcel still on board."""
+    kind, p, dist, pay, _, sv, levels, mtom, m0, _ = a[:10]
+    acc = np.zeros(TERMS)
+    row = np.empty(levels.size)
+    total = 0.0
+    here = node
+    for q in [*stops, 0]:
+        mass = set_mass(m0, pay, s, acc)
+        k = power_row(kind, p, mass, levels, mtom, row, False)
+        total += row[k] * dist[here, q] / levels[k] / 3600.0
+        if q > 0:
+            total += power_at(kind, p, mass, 0.0) * sv[q] / 3600.0
+            s |= 1 << (q - 1)
+        here = q
+    return total
+
+
+@given(
+    n=st.integers(3, 9),
+    seed=st.integers(0, 10_000),
+    variant=st.integers(0, 2),
+    data=st.data(),
+)
+@settings(max_examples=60, deadline=None)
+def test_energy_bound_is_below_every_completion(
+    n: int, seed: int, variant: int, data: st.DataObject
+) -> None:
+    a = arrays(problem_from_dict(instance(n, seed, variant)))
+    kind, p, dist, pay, dl, sv, levels, mtom, m0, _ = a[:10]
+    fixed = problem_bounds(kind, p, dist, pay, dl, sv, levels, mtom, m0)
+    visited = data.draw(st.lists(st.integers(1, n), min_size=1, max_size=n - 1, unique=True))
+    sp = 0
+    for q in visited[:-1]:
+        sp |= 1 << (q - 1)
+    node = visited[-1]
+    s = sp | (1 << (node - 1))
+    scratch = np.zeros((25, 2 * n + 4))
+    group_bounds(sp, dist, sv, fixed[1], fixed[9], scratch)
+    _, drops, have_pickups, lb_epm_all = fixed[1], fixed[2], fixed[3], fixed[4]
+    tab = set_tables(
+        kind, p, pay, levels, mtom, m0, s, drops, have_pickups, lb_epm_all, fixed[8][0],
+        np.zeros(TERMS), np.empty(levels.size),
+    )  # fmt: skip
+    nu = state_bounds(s, node, dist, pay, dl, sv, fixed, (tab[3], tab[4], tab[5]), scratch)
+    left = [q for q in range(1, n + 1) if not (s >> (q - 1)) & 1]
+    assert nu == len(left)
+    for _ in range(4):
+        stops = data.draw(st.permutations(left))[: data.draw(st.integers(1, max(nu, 1)))]
+        if not stops:
+            continue
+        bound = scratch[3, len(stops)]
+        assert bound <= completion_wh(a, s, node, stops) + 1e-12
