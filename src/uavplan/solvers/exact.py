@@ -96,8 +96,8 @@ completion's objective (misses M, skips K, energy E):
   a forest in the complete graph over those nodes (an edge weighing the shorter of its two
   legs; to D the leg into D), and by the graphic matroid's greedy property (Kruskal's
   algorithm) the k + 1 shortest edges of that graph's minimum spanning tree are the
-  lightest forest of k + 1 edges; likewise its k - 1 legs between waypoints weigh at least
-  the k - 1 shortest edges of the spanning tree over U + {j}, to which the first leg adds
+  lightest forest of k + 1 edges; likewise its k - 1 legs from one stop to the next weigh at
+  least the k - 1 shortest edges of the spanning tree over U + {j}, to which the first leg adds
   at least ``min_{q in U} l_jq`` and the last the way home above; and it is at least
   ``l_jq + l_q0`` long for its farthest stop q, so at least the k-th least of these over U.
   With every waypoint of U visited (k = |U|) it is a spanning tree of U + {j, D} in which j
@@ -108,8 +108,9 @@ completion's objective (misses M, skips K, energy E):
 
   Carried mass: a delivery q of U still on board at j is carried at least ``l_jq`` (to its
   stop, by the triangle inequality) or, if skipped, the whole way; and the i-th further
-  stop is at least ``f_i`` along the path (the lengths above for i stops, without the way
-  home), so at a distance x at most ``#{i: f_i <= x}`` stops are behind and the rest are
+  stop is at least ``f_i`` along the path (the largest of: the i shortest edges of the
+  spanning tree over U + {j}, ``min_q l_jq`` plus its i - 1 shortest, and the i-th least
+  ``l_jq``), so at a distance x at most ``#{i: f_i <= x}`` stops are behind and the rest are
   still to come, each with its parcel if a delivery. At x the mass is thus at least the
   lightest reachable mass plus the payloads of U's deliveries with ``l_jq > x`` plus the
   least payloads of as many more of U as are still to come beyond those (pickups count 0);
