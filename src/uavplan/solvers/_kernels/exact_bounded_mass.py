@@ -1,0 +1,158 @@
+"""The carried-mass bound of the bounded exact kernel
+(:mod:`uavplan.solvers._kernels.exact_bounded`): the least energy of the legs of any
+completion of a state, from the parcels it still carries.
+
+A parcel still on board at waypoint j is carried at least the direct distance from j to
+its stop (triangle inequality) or, if skipped, the whole way home. So at a distance x (m)
+along any completion the mass is at least the lightest reachable mass plus the payloads of
+the stops farther than x from j, a step function of x; power grows with mass, so each metre
+costs at least the least energy per metre at that mass, and a completion of length at
+least L (m) flies its legs for at least the integral of that rate over [0, L]. The rate is
+read from a table of the least energy per metre on a grid of masses, taken at the grid
+mass just below (a lower bound, as the rate grows with mass). The argument is in
+:mod:`uavplan.solvers.exact`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from uavplan._jit import jit
+from uavplan.solvers._kernels.common import power_row
+
+GRID = 1024
+"""Mass steps of the energy-per-metre table (the table has one more entry)."""
+
+
+@jit
+def epm_grid(
+    kind: int,
+    p: NDArray[np.float64],
+    levels: NDArray[np.float64],
+    mtom: float,
+    base: float,
+    top: float,
+    row: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], float]:
+    """The least energy per metre (J/m) over the allowed levels at ``GRID + 1`` masses
+    evenly from ``base`` to at least ``top`` (kg), and the step (kg). Where no level is
+    allowed (no flight carries that mass) the entry repeats the one below."""
+    step = max(top - base, 1e-9) / GRID
+    grid = np.zeros(GRID + 1)
+    for t in range(GRID + 1):
+        k = power_row(kind, p, base + t * step, levels, mtom, row, False)
+        if k >= 0:
+            grid[t] = row[k] / levels[k]
+        elif t > 0:
+            grid[t] = grid[t - 1]
+    return grid, step
+
+
+@jit
+def grid_epm(grid: NDArray[np.float64], base: float, step: float, mass: float) -> float:
+    """The table's energy per metre (J/m) at the grid mass just below ``mass`` (kg), a
+    little lower still so that rounding in ``mass`` never reads the step above."""
+    t = int(np.floor((mass - base) / step - 1e-6))
+    if t < 0:
+        return grid[0] if mass >= base else 0.0
+    return grid[min(t, grid.size - 1)]
+
+
+@jit
+def carried_profile(
+    s: int,
+    node: int,
+    dist: NDArray[np.float64],
+    pay: NDArray[np.float64],
+    light: tuple[float, float],
+    grid: NDArray[np.float64],
+    grid_at: tuple[float, float],
+    reach: tuple[int, NDArray[np.float64], NDArray[np.float64]],
+    work: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]],
+    spare: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]],
+) -> int:
+    """The step function of the least energy per metre along any completion of state
+    (``s``, ``node``), into ``work`` = (pos, rate, area): ``pos[0] = 0 <= pos[1] <= ...``
+    its steps (m), ``rate[i]`` (J/m) the least energy per metre over ``[pos[i], pos[i + 1])``
+    (past the last step: that of the lightest reachable mass) and ``area[i]`` (J) the
+    integral from 0 to ``pos[i]``. ``light`` is the lightest reachable mass's (energy per
+    metre J/m, mass kg), ``grid_at`` the table's (base mass kg, step kg), ``reach`` = (nu,
+    ``far``, ``lp``): the number of unvisited waypoints, ``far[i]`` (i = 1 .. nu) a lower
+    bound on the distance (m) flown to the i-th further stop and ``lp[k]`` the sum of the k
+    least unvisited payloads (kg; pickups count 0). At a distance x the mass is at least
+    the lightest plus the payloads of the deliveries farther than x from ``node`` (each is
+    carried at least to its stop) and at least the lightest plus the ``lp`` of the stops
+    that cannot have been reached by x (fewer than ``far`` allows), less those already
+    counted as far. ``spare`` is scratch (three rows of ``2 n + 2``). Returns the number of
+    steps."""
+    lb_epm, light_kg = light
+    nu, far, lp = reach
+    pos, rate, area = work
+    n = dist.shape[0] - 1
+    base, step = grid_at
+    dpos = area  # the deliveries by distance (m) and payload (kg), for now
+    dpay = rate
+    nd = 0
+    for q in range(n):
+        if (s >> q) & 1 or pay[q + 1] <= 0:
+            continue
+        d = dist[node, q + 1]
+        w = pay[q + 1]
+        b = nd
+        while b >= 1 and dpos[b] > d:
+            dpos[b + 1] = dpos[b]
+            dpay[b + 1] = dpay[b]
+            b -= 1
+        dpos[b + 1] = d
+        dpay[b + 1] = w
+        nd += 1
+    suffix, cuts, masses = spare  # suffix[i]: payloads of the deliveries i + 1 .. nd
+    suffix[nd] = 0.0
+    for i in range(nd, 0, -1):
+        suffix[i - 1] = suffix[i] + dpay[i]
+    i = 0  # deliveries passed
+    h = 0  # stops that may have been reached
+    x = 0.0
+    count = 0
+    while True:
+        extra = max(0, nu - h - (nd - i))
+        cuts[count] = x
+        masses[count] = light_kg + suffix[i] + lp[extra]
+        count += 1
+        nxt_d = dpos[i + 1] if i < nd else np.inf
+        nxt_h = far[h + 1] if h < nu else np.inf
+        if nxt_d == np.inf and nxt_h == np.inf:
+            break
+        if nxt_d <= nxt_h:
+            x = nxt_d
+            i += 1
+        else:
+            x = nxt_h
+            h += 1
+    for c in range(count):
+        pos[c] = cuts[c]
+        m = masses[c]
+        rate[c] = max(lb_epm, grid_epm(grid, base, step, m)) if c < count - 1 else lb_epm
+    area[0] = 0.0
+    for c in range(count - 1):
+        area[c + 1] = area[c] + rate[c] * (pos[c + 1] - pos[c])
+    return count - 1
+
+
+@jit
+def profile_j(
+    length: float,
+    nd: int,
+    pos: NDArray[np.float64],
+    rate: NDArray[np.float64],
+    area: NDArray[np.float64],
+    at: int,
+) -> tuple[float, int]:
+    """The least energy (J) of ``length`` m of legs along the profile of
+    :func:`carried_profile`, searching the step from ``at`` on (lengths asked in
+    increasing order); returns it and the step."""
+    i = at
+    while i < nd and pos[i + 1] <= length:
+        i += 1
+    return area[i] + rate[i] * (length - pos[i]), i
