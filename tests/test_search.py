@@ -12,6 +12,8 @@ from hypothesis import strategies as st
 import uavplan
 from tests.helpers import EXAMPLES, assert_consistent, local_problem, run_cli, run_pure_python
 from tests.strategies import problems
+from uavplan.errors import OptionError
+from uavplan.flight.planning import with_timing
 from uavplan.problem import Problem
 from uavplan.solvers import exact, ils, solve
 
@@ -86,6 +88,36 @@ def test_exact_past_15_waypoints_starts_from_ils_and_proves_the_same_optimum() -
     assert other.optimal and other.objective[:2] == proven.objective[:2]
     assert other.energy_wh == pytest.approx(proven.energy_wh, abs=1e-6)
     assert_consistent(p, proven)
+
+
+def test_exact_runs_the_bounded_kernel_past_15_waypoints_with_the_layered_plan() -> None:
+    p = random_problem(17, 2, initial_charge=0.6)
+    assert exact.default_kernel(p) == "bounded"
+    bounded = solve(p, "exact", time_limit_s=120.0)
+    layered = exact.solve(p, time_limit_s=120.0, kernel="layered")
+    assert bounded.stats["kernel"] == "bounded" and layered.stats["kernel"] == "layered"
+    assert bounded.optimal and layered.optimal
+    assert (bounded.order, bounded.speeds_ms, repr(bounded.energy_wh)) == (
+        layered.order,
+        layered.speeds_ms,
+        repr(layered.energy_wh),
+    )
+    assert bounded.stats["labels_stored"] <= layered.stats["labels_stored"]
+
+
+def test_exact_takes_up_to_40_waypoints_under_cruise_timing_and_20_under_flight() -> None:
+    p = random_problem(24, 5, initial_charge=0.5)
+    plan = solve(p, "exact", time_limit_s=60.0)
+    assert plan.optimal and plan.stats["kernel"] == "bounded"
+    assert plan.objective <= solve(p, "ils", seed=0).objective
+    assert_consistent(p, plan)
+    assert exact.supports(random_problem(40, 1)) and not exact.supports(random_problem(41, 1))
+    flown = with_timing(random_problem(21, 1), "flight", "ardupilot")
+    assert not exact.supports(flown) and exact.default_kernel(flown) == "layered"
+    with pytest.raises(OptionError, match="method: exact does not support n = 21"):
+        solve(flown, "exact")
+    # auto keeps exact to n <= 20 and runs ils past it
+    assert solve(random_problem(21, 1), "auto", time_limit_s=5.0).method == "auto/ils"
 
 
 def test_the_time_limit_stops_a_long_search_and_says_so() -> None:

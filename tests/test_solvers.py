@@ -16,6 +16,7 @@ from tests.strategies import problems
 from uavplan.problem import Problem
 from uavplan.schedule import evaluate
 from uavplan.solvers import best_speeds, solve
+from uavplan.tolerances import ENERGY_TIE_WH
 
 METHODS = ["greedy", "anneal", "exact", "brute", "auto"]
 
@@ -40,7 +41,10 @@ def test_exact_le_anneal_le_greedy_in_missed(problem: Problem) -> None:
     e = solve(problem, "exact", time_limit_s=30.0)
     assert e.optimal
     assert e.missed <= a.missed <= g.missed
-    assert e.objective <= a.objective <= g.objective
+    assert e.objective[:2] <= a.objective[:2] <= g.objective[:2]
+    # equal misses and skips: exact's energy is the least, up to the tie slack it breaks ties by
+    if e.objective[:2] == a.objective[:2]:
+        assert e.energy_wh <= a.energy_wh + ENERGY_TIE_WH
 
 
 @given(problems(max_n=5, min_n=1))

@@ -142,7 +142,8 @@ def _markdown(rows: Rows, meta: dict[str, Any], h: dict[str, Any], figures: list
         if max(ns) > 10:
             lines += [
                 f"Largest n at which exact proves every instance within 10 s: **{big[10]}**;"
-                f" within 60 s: **{big[60]}** (exact accepts n <= 20).",
+                f" within 60 s: **{big[60]}** (exact accepts n <= 40 under cruise timing,"
+                " 20 under flight).",
                 "",
             ]
     lines += ["## Latency per n (median of instances)", ""]

@@ -174,7 +174,7 @@ def _solver(method: str) -> Callable[..., Plan]:
 
 def supports(method: str, problem: Problem) -> bool:
     """Whether ``method`` runs on ``problem``: the solver registry's answer for our solvers
-    (exact: n <= 20); the baselines take any size."""
+    (exact: n <= 40 under cruise timing, 20 under flight); the baselines take any size."""
     return method not in SOLVERS or SOLVERS[method].supports(problem)
 
 
@@ -188,6 +188,11 @@ def warm_up(methods: Iterable[str]) -> None:
     problem = problem_from_dict(instance(Spec("paper", 6, "M", "A", 1)))
     for m in todo:
         _solver(m)(problem, 0.05, 0, 200)
+        if m == "exact":  # what exact runs past 15 waypoints: ils's incumbent, bounded kernel
+            from uavplan.solvers import exact, ils
+
+            ils.solve(problem, evaluations=200)
+            exact.solve(problem, time_limit_s=0.05, kernel="bounded")
         _WARM.add(m)
 
 

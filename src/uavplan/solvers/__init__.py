@@ -3,7 +3,8 @@
 Which to pick:
 
 - ``exact``: proven optimum over the speed levels (label-setting DP); the default when it
-  finishes in the time limit. Up to n = 20.
+  finishes in the time limit. Up to n = 40 under cruise timing (``auto`` gives it n <= 20),
+  n = 20 under flight timing.
 - ``brute``: every visiting sequence; the slow reference for n <= 9.
 - ``anneal``: simulated annealing seeded by greedy (the paper's method); any size, no proof.
 - ``ils``: iterated local search from greedy with a budget of candidate evaluations that
@@ -98,7 +99,7 @@ def _auto(problem: Problem, *, time_limit_s: float, seed: int, **options: Any) -
     status = None
     evaluations = options.get("evaluations")
     search_budget = None if evaluations is None else int(evaluations)
-    if exact.supports(problem):
+    if problem.n <= exact.MAX_N:
         if problem.n <= exact.GREEDY_INCUMBENT_MAX_N:
             inc = anneal.solve(
                 problem, seed=seed, iterations=iterations, time_limit_s=time_limit_s / 4

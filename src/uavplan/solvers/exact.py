@@ -200,9 +200,16 @@ name = "exact"
 guarantee: Guarantee = "optimal"
 reference = False
 MAX_N = 20
+"""Largest n the ``layered`` kernel takes (its layers grow as C(n, n/2) n), so the largest
+under flight timing, and the largest ``auto`` gives exact (past it ``auto`` runs ils)."""
 MAX_N_BOUNDED = 40
-"""Largest n the ``bounded`` kernel takes when called directly (its sets are 64-bit
-bitmasks); :func:`supports`, which ``auto`` and the registry ask, stays at :data:`MAX_N`."""
+"""Largest n the ``bounded`` kernel takes (its sets are 64-bit bitmasks; its memory follows
+the labels it stores, at most ``max_labels``): the largest under cruise timing."""
+BOUNDED_FROM_N = 16
+"""From this n on, under cruise timing, the default kernel is ``bounded`` (at n = 20 it
+stores a twentieth of the layered kernel's labels and takes half its time; up to n = 15
+the two take about as long, docs/performance.md); ``layered`` below it and under flight
+timing. Both return the same plan bit for bit."""
 GREEDY_INCUMBENT_MAX_N = 15
 """Up to this n the default incumbent is the greedy plan (well under a millisecond), past it
 ils's plan with its default evaluation budget (reproducible from the seed; about 0.35 s at
@@ -246,8 +253,15 @@ class ExactStats(TypedDict):
 
 
 def supports(problem: Problem) -> bool:
-    """The DP's layers grow as C(n, n/2) n: up to n = 20."""
-    return problem.n <= MAX_N
+    """Up to :data:`MAX_N_BOUNDED` waypoints under cruise timing (the ``bounded`` kernel),
+    :data:`MAX_N` under flight timing."""
+    return problem.n <= (MAX_N_BOUNDED if problem.timing == "cruise" else MAX_N)
+
+
+def default_kernel(problem: Problem) -> str:
+    """The kernel :func:`solve` runs unless told: ``bounded`` under cruise timing from
+    :data:`BOUNDED_FROM_N` waypoints on, else ``layered``."""
+    return "bounded" if problem.timing == "cruise" and problem.n >= BOUNDED_FROM_N else "layered"
 
 
 def solve(
@@ -258,15 +272,17 @@ def solve(
     incumbent: Plan | None = None,
     max_labels: int = MAX_LABELS,
     anneal_iterations: int = 1500,
-    kernel: str = "layered",
+    kernel: str | None = None,
 ) -> Plan:
     """Proven optimum over the speed levels, or the best found when a limit stops it.
 
     ``incumbent`` (a feasible plan) bounds the search; by default the greedy plan up to
     :data:`GREEDY_INCUMBENT_MAX_N` waypoints (and, when the DP proves it optimal, annealing's
     ``anneal_iterations`` plan is returned), ils's above. ``kernel`` picks the DP's kernel
-    (:data:`KERNELS`; both return the same plan).
+    (:data:`KERNELS`; both return the same plan; by default :func:`default_kernel`).
     """
+    if kernel is None:
+        kernel = default_kernel(problem)
     if kernel not in KERNELS:
         raise ValueError(f"kernel: unknown {kernel!r} (known: {', '.join(KERNELS)})")
     if kernel == "bounded" and problem.timing != "cruise":
@@ -275,7 +291,10 @@ def solve(
         )
     top = MAX_N if kernel == "layered" else MAX_N_BOUNDED
     if problem.n > top:
-        raise ValueError(f"exact: supports n <= {top} waypoints, got {problem.n}")
+        raise ValueError(
+            f"exact: supports n <= {top} waypoints with the {kernel} kernel"
+            f" ({problem.timing} timing), got {problem.n}"
+        )
     if not 1 <= max_labels < 2**31 - 1:
         raise ValueError(f"max_labels: must be in [1, 2^31 - 1), got {max_labels}")
     t0 = time.perf_counter()
