@@ -9,7 +9,8 @@ resident memory (MB). The greedy median of the same instances is printed beside,
 the same process. Kernels are compiled on a small instance first.
 
 Run: ``python3 benchmarks/exact_reach.py --suite scaling --sizes 12,15,20``
-(``--kernels layered,bounded``, ``--time-limit 10``, ``--incumbent default``).
+(``--kernels layered,bounded``, or ``default`` for the kernel exact picks, ``--time-limit
+10``, ``--incumbent default``).
 """
 
 from __future__ import annotations
@@ -35,7 +36,9 @@ def one_size(suite: str, n: int, kernel: str, limit: float, incumbent: str) -> d
     folder = ROOT / suite / (f"n{n:02d}" if suite == "paper" else f"n{n:03d}")
     probs = [problem_from_dict(json.loads(f.read_text())) for f in sorted(folder.glob("*.json"))]
     warm = problem_from_dict(json.loads((ROOT / "paper" / "n05" / "M_A1.json").read_text()))
-    exact.solve(warm, kernel=kernel)
+    chosen = None if kernel == "default" else kernel
+    exact.solve(warm, kernel=chosen)
+    exact.solve(warm, kernel="bounded")  # exact's default past 15 waypoints
     uavplan.solve(warm, "greedy")
     uavplan.solve(warm, "ils")  # exact's incumbent past 15 waypoints
     if incumbent != "default":
@@ -47,7 +50,7 @@ def one_size(suite: str, n: int, kernel: str, limit: float, incumbent: str) -> d
         greedy.append(time.perf_counter() - t0)
         inc = uavplan.solve(p, incumbent) if incumbent != "default" else None
         t0 = time.perf_counter()
-        plan = exact.solve(p, kernel=kernel, time_limit_s=limit, incumbent=inc)
+        plan = exact.solve(p, kernel=chosen, time_limit_s=limit, incumbent=inc)
         walls.append(time.perf_counter() - t0)
         labels.append(float(plan.stats.get("labels_stored", 0)))
         proven += bool(plan.optimal)

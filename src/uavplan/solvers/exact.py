@@ -69,7 +69,13 @@ and 32 bytes of mass, way home and bound, so memory is about ``2 C(n, n/2) (4 n 
 bytes for the layers (about 40 MB at n = 20, whatever the number of speed levels), plus 6
 bytes per label stored and 17 per label of the two live layers; ``max_labels`` (default 8.4
 million) caps the labels stored, so at most about 40 + 8.4e6 x 23 B = 235 MB above the
-interpreter's own (measured figures in docs/performance.md). ``supports`` keeps n <= 20.
+interpreter's own (measured figures in docs/performance.md). The layered kernel takes
+n <= 20.
+
+Which kernel runs: ``layered`` under flight timing and up to n = 15, ``bounded`` under cruise
+timing from n = 16 on (:func:`default_kernel`), up to n = 40 (:func:`supports`; ``auto``
+gives exact n <= 20 and runs ils past it). Both return the same plan bit for bit, so the
+choice changes only the time and the memory.
 
 The ``bounded`` kernel (:mod:`uavplan.solvers._kernels.exact_bounded`) runs the same recurrence in
 the same order (visited sets by size, then by bitmask; within a set, last waypoints in
