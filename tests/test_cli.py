@@ -101,9 +101,10 @@ def test_bad_options_exit_2() -> None:
     assert "missing.json: file does not exist" in res.err
 
 
-def test_console_script_runs_as_a_process() -> None:
+@pytest.mark.parametrize("module", ["uavplan", "uavplan.cli"])
+def test_console_script_runs_as_a_process(module: str) -> None:
     res = subprocess.run(
-        [sys.executable, "-m", "uavplan", "plan", "--json", "--time-limit", "5"],
+        [sys.executable, "-m", module, "plan", "--json", "--time-limit", "5"],
         capture_output=True,
         text=True,
         timeout=300,
@@ -112,25 +113,13 @@ def test_console_script_runs_as_a_process() -> None:
     assert res.returncode == 0, res.stderr
     assert json.loads(res.stdout)["problem"] == "campus-deliveries"
     bad = subprocess.run(
-        [sys.executable, "-m", "uavplan", "plan", "nowhere.json"],
+        [sys.executable, "-m", module, "plan", "nowhere.json"],
         capture_output=True,
         text=True,
         timeout=300,
         check=False,
     )
     assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "Traceback" not in bad.stderr
-
-
-def test_the_cli_module_runs_as_a_script_too() -> None:
-    res = subprocess.run(
-        [sys.executable, "-m", "uavplan.cli", "plan", "--method", "greedy", "--json"],
-        capture_output=True,
-        text=True,
-        timeout=300,
-        check=False,
-    )
-    assert res.returncode == 0, res.stderr
-    assert json.loads(res.stdout)["problem"] == "campus-deliveries"
 
 
 def test_nothing_reachable_says_so(tmp_path: Path) -> None:

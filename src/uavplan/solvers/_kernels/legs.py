@@ -94,6 +94,30 @@ def flight_row(
 
 
 @jit_inline
+def ramp_parts(
+    problem: KernelProblem,
+    mass_kg: float,
+    peak_ms: float,
+    level: int,
+    ramp_j: NDArray[np.float64],
+    peak_power_w: NDArray[np.float64],
+) -> tuple[float, float]:
+    """A flight leg's ramp energy (J) and power at its peak speed ``peak_ms`` (W), at
+    ``mass_kg`` (kg) and speed level ``level``: the cached parts of :func:`flight_row` when the
+    leg reaches the level's flown speed, else integrated at its lower peak (0, 0 for none)."""
+    fp = problem.flight_params
+    if peak_ms == flown_speed_ms(fp, problem.levels_ms[level]):
+        return ramp_j[level], peak_power_w[level]
+    if peak_ms > 0.0:
+        kind, pp = problem.power_kind, problem.power_params
+        return (
+            ramp_energy_j(kind, pp, mass_kg, peak_ms, fp[ACCEL], fp[JERK]),
+            power_at(kind, pp, mass_kg, peak_ms),
+        )
+    return 0.0, 0.0
+
+
+@jit_inline
 def leg_wh_cached(
     problem: KernelProblem,
     mass_kg: float,
@@ -111,17 +135,7 @@ def leg_wh_cached(
     if problem.flight:
         fp = problem.flight_params
         vp = leg_peak_ms(fp, length_m, v)
-        if vp == flown_speed_ms(fp, v):
-            ramp = ramp_j[level]
-            peak = peak_power_w[level]
-        elif vp > 0.0:
-            ramp = ramp_energy_j(
-                problem.power_kind, problem.power_params, mass_kg, vp, fp[ACCEL], fp[JERK]
-            )
-            peak = power_at(problem.power_kind, problem.power_params, mass_kg, vp)
-        else:
-            ramp = 0.0
-            peak = 0.0
+        ramp, peak = ramp_parts(problem, mass_kg, vp, level, ramp_j, peak_power_w)
         return leg_energy_from_parts_j(fp, hover_w, ramp, peak, vp, length_m, v) / 3600.0
     return power_w * length_m / v / 3600.0
 
@@ -174,19 +188,8 @@ def leg_wh_parts(
     """Flight timing: :func:`leg_wh_cached` of the leg ``(i, j)`` at speed level ``level``
     from its mass-free :func:`leg_parts`: the same bits, without timing the leg again."""
     i, j = leg
-    fp = problem.flight_params
     vp = parts[PEAK, i, j, level]
-    if vp == flown_speed_ms(fp, problem.levels_ms[level]):
-        ramp = ramp_j[level]
-        peak = peak_power_w[level]
-    elif vp > 0.0:
-        ramp = ramp_energy_j(
-            problem.power_kind, problem.power_params, mass_kg, vp, fp[ACCEL], fp[JERK]
-        )
-        peak = power_at(problem.power_kind, problem.power_params, mass_kg, vp)
-    else:
-        ramp = 0.0
-        peak = 0.0
+    ramp, peak = ramp_parts(problem, mass_kg, vp, level, ramp_j, peak_power_w)
     e = hover_w * parts[STILL, i, j, level]
     if problem.dist_m[i, j] <= 0.0 or vp <= 0.0:
         return e / 3600.0
