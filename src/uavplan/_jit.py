@@ -31,7 +31,7 @@ def jit(func: F) -> F:
     """Compile ``func`` with numba (cached on disk) if available, else return it as is."""
     if _njit is None:
         return func
-    compiled: F = _njit(cache=True)(func)
+    compiled: F = _njit(cache=True, error_model="numpy")(func)
     return compiled
 
 

@@ -76,7 +76,7 @@ def jit_inline(func: F) -> F:
     import numba
 
     njit: Callable[..., Any] = numba.njit
-    compiled: F = njit(cache=True, inline="always")(func)
+    compiled: F = njit(cache=True, inline="always", error_model="numpy")(func)
     return compiled
 
 

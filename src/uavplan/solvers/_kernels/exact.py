@@ -23,6 +23,7 @@ from uavplan.solvers._kernels.exact_bounds import Bounds, completion_bound, run_
 from uavplan.solvers._kernels.exact_sets import (
     LayerTables,
     binomials,
+    cruise_set_tables,
     fill_set_tables,
     flight_set_tables,
     layer_tables,
@@ -101,6 +102,7 @@ def run_layer(
     _, ret_p, ret_v, lb_epm, _, _ = tables
     scratch = (np.empty(nlev), np.empty(nlev), np.empty(n + 2))
     row = scratch[0]
+    fill_row, acc = np.empty(nlev), np.zeros(TERMS)
     size = n + 1 if flight else 1
     flight_legs, state = np.empty((size, size, nlev)), np.empty((n + 1, 3))
     legs = (bounds[0], bounds[1], flight_legs)
@@ -119,12 +121,16 @@ def run_layer(
                 break
         if npred == 0:
             continue
-        fill_set_tables(problem, binom, sp, completion, tables)
+        fill_set_tables(problem, binom, sp, completion, tables, fill_row, acc)
         mass_p = p_mass[rp]
-        power_row(
-            problem.power_kind, problem.power_params, mass_p, problem.levels_ms,
-            problem.max_takeoff_kg, row, not flight,  # flight: energy is not proportional to l
-        )  # fmt: skip
+        if flight:  # energy is not proportional to l: no level is dominated
+            power_row(
+                problem.power_kind, problem.power_params, mass_p, problem.levels_ms,
+                problem.max_takeoff_kg, row, False,
+            )  # fmt: skip
+        else:  # the row filled with the set's tables (k > 1), or the start's
+            for lv in range(nlev):
+                row[lv] = p_ramp[rp, lv]
         hover = power_at(problem.power_kind, problem.power_params, mass_p, 0.0)
         if flight:
             parts = (hover, p_ramp[rp], p_peak[rp])
@@ -256,6 +262,11 @@ def exact_kernel(
     layer_tables(problem, 0, 1, prev_tables, t0, 0.0)
     if problem.flight:  # the start's legs
         flight_set_tables(problem, 0, prev_tables)
+    else:  # the start's power row
+        cruise_set_tables(
+            problem, 0, 0, drops, have_pickups, lb_epm_all, prev_tables, np.empty(nlev),
+            np.zeros(TERMS),
+        )  # fmt: skip
     completion = (drops, have_pickups, lb_epm_all)
     for k in range(1, n + 1):
         count = binom[n, k]

@@ -27,10 +27,12 @@ LayerTables = tuple[
     NDArray[np.float64],
 ]
 """Per visited set of a layer, by rank: carried mass (kg); under cruise timing the way
-home's power (W) and speed (m/s) and the energy bound's rate (J/m); under flight timing the
-hover power (W, in the second array) and, per speed level (two arrays of sets x levels), a
-ramp's energy (J; inf at a level the mass does not allow) and the power (W) at the flown
-speed (:func:`~.legs.flight_row`; one unused row under cruise timing)."""
+home's power (W) and speed (m/s), the energy bound's rate (J/m) and, per speed level (in
+the fifth array, sets x levels), the power row (W; inf at a level the mass does not allow
+or that a faster one dominates, :func:`~.common.power_row`); under flight timing the hover
+power (W, in the second array) and, per speed level (two arrays of sets x levels), a ramp's
+energy (J; inf at a level the mass does not allow) and the power (W) at the flown speed
+(:func:`~.legs.flight_row`). The sixth array holds one unused row under cruise timing."""
 
 
 @jit
@@ -105,9 +107,10 @@ def cruise_set_tables(
     row: NDArray[np.float64],
     acc: NDArray[np.float64],
 ) -> None:
-    """Cruise timing: fill the way home (its power W and speed m/s, at the level of least
-    energy per metre) and the energy bound's rate (J/m) of set ``s`` of rank ``r``."""
-    mass, ret_p, ret_v, lb_epm, _, _ = tables
+    """Cruise timing: fill the power row (W per level, dominated levels inf), the way home
+    (its power W and speed m/s, at the level of least energy per metre) and the energy
+    bound's rate (J/m) of set ``s`` of rank ``r``; ``row`` and ``acc`` are scratch space."""
+    mass, ret_p, ret_v, lb_epm, rows, _ = tables
     home_level = power_row(
         problem.power_kind,
         problem.power_params,
@@ -117,6 +120,8 @@ def cruise_set_tables(
         row,
         True,
     )
+    for lv in range(row.size):
+        rows[r, lv] = row[lv]
     ret_p[r] = row[home_level] if home_level >= 0 else INF
     ret_v[r] = problem.levels_ms[home_level] if home_level >= 0 else 1.0
     if have_pickups:
@@ -163,7 +168,7 @@ def new_layer_tables(problem: KernelProblem, count: int) -> LayerTables:
         np.empty(count),
         np.empty(count),
         np.empty(count),
-        np.empty((rows, nlev)),
+        np.empty((count, nlev)),
         np.empty((rows, nlev)),
     )
 
@@ -201,16 +206,18 @@ def fill_set_tables(
     sp: int,
     completion: tuple[int, bool, float],
     tables: LayerTables,
+    row: NDArray[np.float64],
+    acc: NDArray[np.float64],
 ) -> None:
     """Fill the :data:`LayerTables` rows not yet filled of the sets one waypoint larger than
     ``sp``: under cruise timing the way home's power (W) and speed (m/s) and the bound's
     rate (J/m) at the lightest mass any completion reaches (``completion`` = (the bitmask
     of the waypoints that drop a parcel, whether any picks one up, the rate when none
-    does)); under flight timing the hover power and the legs' parts per level."""
+    does)); under flight timing the hover power and the legs' parts per level. ``row`` (one
+    value per level) and ``acc`` (:data:`~uavplan.carried_mass.TERMS` values) are scratch
+    space."""
     drops, have_pickups, lb_epm_all = completion
     n = problem.dist_m.shape[0] - 1
-    row = np.empty(problem.levels_ms.size)
-    acc = np.zeros(TERMS)
     for j in range(n):
         if (sp >> j) & 1:
             continue
