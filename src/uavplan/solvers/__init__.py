@@ -11,7 +11,8 @@ Which to pick:
   grows with n; any size, the best plans past exact's reach, reproducible from the seed.
 - ``greedy``: the paper's nearest-first heuristic per speed level; instant, any size.
 - ``auto`` (default): exact when it proves optimality within the time limit, otherwise the
-  better of exact's best and its incumbent (annealing's plan up to n = 15, ils's past it);
+  better of exact's best and its incumbent (annealing's plan up to n = 15, ils's past it,
+  on exact's incumbent budget, :func:`uavplan.solvers.exact.incumbent_evaluations`);
   past exact's size limit, ils with its default evaluation budget (the time limit only
   stops it on a slow machine), so the plan depends on the seed alone.
 
@@ -105,9 +106,10 @@ def _auto(problem: Problem, *, time_limit_s: float, seed: int, **options: Any) -
                 problem, seed=seed, iterations=iterations, time_limit_s=time_limit_s / 4
             )
         else:  # the incumbent exact is given past n = 15: ils's (see exact)
-            inc = ils.solve(
-                problem, seed=seed, evaluations=search_budget, time_limit_s=time_limit_s / 2
-            )
+            budget = search_budget
+            if budget is None:
+                budget = exact.incumbent_evaluations(problem.n)
+            inc = ils.solve(problem, seed=seed, evaluations=budget, time_limit_s=time_limit_s / 2)
         remaining = max(time_limit_s - (time.perf_counter() - t0), 1e-3)
         plan = exact.solve(problem, time_limit_s=remaining, seed=seed, incumbent=inc)
         status = plan.stats["status"]

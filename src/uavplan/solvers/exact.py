@@ -51,7 +51,8 @@ proportional to l, and not even monotone in l by a few mJ near 0 m):
   leg's least arrival, at any level (a completion reaching q is such a path);
 - speed levels: no level is left out by energy per metre (every allowed level is tried).
 
-The incumbent comes from greedy (n <= 15) or ils (n > 15). When the DP finds nothing
+The incumbent comes from greedy (n <= 15) or ils (n > 15, with a fifth of its evaluation
+budget up to n = 20: :func:`incumbent_evaluations`). When the DP finds nothing
 strictly better, the incumbent is returned; up to n = 15 greedy's plan, when optimal, is
 replaced by the plan annealing returns (annealing starts from it and only keeps a strictly
 better one), and otherwise the DP returns its own first optimum, which equals annealing's
@@ -218,10 +219,28 @@ the two take about as long, docs/performance.md); ``layered`` below it and under
 timing. Both return the same plan bit for bit."""
 GREEDY_INCUMBENT_MAX_N = 15
 """Up to this n the default incumbent is the greedy plan (well under a millisecond), past it
-ils's plan with its default evaluation budget (reproducible from the seed; about 0.35 s at
-n = 20): at n <= 15 the DP proves the optimum faster than a search improves its bound; at
-n = 20 ils's plan, which has the optimum's misses on every scaling instance, halves the DP's
-time and its labels against annealing's (docs/performance.md)."""
+ils's plan with :func:`incumbent_evaluations` (reproducible from the seed): at n <= 15 the
+DP proves the optimum faster than a search improves its bound; at n = 20 ils's plan, which
+has the optimum's misses on every scaling instance, halves the DP's time and its labels
+against annealing's (docs/performance.md)."""
+INCUMBENT_SHARE = 5
+"""Up to :data:`MAX_N` waypoints the incumbent's ils search gets ``1 / INCUMBENT_SHARE`` of
+ils's default evaluation budget (:func:`incumbent_evaluations`)."""
+
+
+def incumbent_evaluations(n: int) -> int:
+    """ils's evaluation budget for exact's default incumbent at ``n`` > 15 waypoints: a fifth
+    of ils's default (:func:`uavplan.solvers.ils.default_evaluations`; 300,000 at n = 20,
+    about 0.08 s) up to :data:`MAX_N`, all of it past. At n <= 20 the DP takes well under a
+    second from either plan, and the full search would be a third to a half of exact's time
+    (on the scaling suite and on a second one generated with ``--seed 7``, the fifth gives
+    the same plans and the DP the same or nearly the same labels); past 20 the DP's time
+    grows fast with the incumbent's misses, and the whole budget pays for itself (at n = 25
+    a fifth made one scaling instance three times slower)."""
+    budget = ils.default_evaluations(n)
+    return budget // INCUMBENT_SHARE if n <= MAX_N else budget
+
+
 MAX_LABELS = 1 << 23
 """Default cap on the labels stored (8.4 million), which bounds the memory (see above)."""
 STATUS = {
@@ -284,8 +303,9 @@ def solve(
 
     ``incumbent`` (a feasible plan) bounds the search; by default the greedy plan up to
     :data:`GREEDY_INCUMBENT_MAX_N` waypoints (and, when the DP proves it optimal, annealing's
-    ``anneal_iterations`` plan is returned), ils's above. ``kernel`` picks the DP's kernel
-    (:data:`KERNELS`; both return the same plan; by default :func:`default_kernel`).
+    ``anneal_iterations`` plan is returned), ils's above (:func:`incumbent_evaluations`).
+    ``kernel`` picks the DP's kernel (:data:`KERNELS`; both return the same plan; by
+    default :func:`default_kernel`).
     """
     if kernel is None:
         kernel = default_kernel(problem)
@@ -309,7 +329,12 @@ def solve(
     elif problem.n <= GREEDY_INCUMBENT_MAX_N:
         inc = greedy.solve(problem, time_limit_s=time_limit_s / 4)
     else:
-        inc = ils.solve(problem, seed=seed, time_limit_s=time_limit_s / 2)
+        inc = ils.solve(
+            problem,
+            seed=seed,
+            evaluations=incumbent_evaluations(problem.n),
+            time_limit_s=time_limit_s / 2,
+        )
     a = arrays(problem)
     remaining = max(time_limit_s - (time.perf_counter() - t0), 1e-3)
     bound = (inc.missed, len(inc.skipped), inc.energy_wh, remaining, max_labels)

@@ -23,8 +23,9 @@ from uavplan.solvers._kernels.common import (
 from uavplan.solvers._kernels.exact_bounded_tables import (
     Fixed,
     bounded_candidates,
-    cached_tables,
-    group_bounds,
+    cached_home,
+    cached_light,
+    group_legs,
     int_dict,
 )
 from uavplan.solvers._kernels.labels import (
@@ -107,7 +108,8 @@ Buffers = tuple[
     NDArray[np.float64],
 ]
 """Scratch of a layer: two power rows, a carried-mass accumulator, the completion bounds'
-rows, the small Pareto filter's two buffers and the per-set table of :func:`cached_tables`."""
+rows, the small Pareto filter's two buffers and the per-set table of
+:func:`~.exact_bounded_tables.cached_light` and :func:`~.exact_bounded_tables.cached_home`."""
 
 SMALL = 48
 """Candidate counts up to which the Pareto filter sorts in place (insertion sort)."""
@@ -322,7 +324,7 @@ def survivors(
     unvisited) to store: those that may still beat ``best`` and are Pareto-optimal;
     ``light`` is the least energy per metre (J/m), hover power (W) and mass (kg) at the
     lightest reachable mass, ``scratch`` holds the group's rows of
-    :func:`~.exact_bounded_tables.group_bounds` (rows 5 and 6)."""
+    :func:`~.exact_bounded_tables.group_legs` (rows 5 and 6)."""
     best_m, best_s, best_e = best
     n = dist.shape[0] - 1
     worst = 0
@@ -385,7 +387,7 @@ def grow_layer(
            np.empty(cap, dtype=np.int64), np.empty(cap, dtype=np.int64), np.empty(cap))  # fmt: skip
     bufs = (np.empty(levels.size), np.empty(levels.size), np.zeros(TERMS),
             np.empty((25, 2 * n + 4)), np.empty(SMALL, dtype=np.int64), np.empty(n + 2),
-            np.empty((cap, 6)))  # fmt: skip
+            np.empty((cap, 7)))  # fmt: skip
     seen = int_dict()  # visited set -> row of bufs[6] (mass, way home, the lightest mass)
     cand = np.empty((4 * levels.size, NCOL))
     problem = (kind, p, dist, pay, dl, sv, levels, mtom, m0, budget)
@@ -445,13 +447,13 @@ def grow_group(
     power_row(kind, p, g_mass[g], levels, mtom, row, True)
     ph = power_at(kind, p, g_mass[g], 0.0)
     cand = grow(cand, 0, sum_counts(st_cnt, x0, x1) * levels.size)
-    group_bounds(sp, dist, sv, fixed[1], fixed[9], scratch)
+    group_legs(sp, dist, sv, fixed[1], scratch)  # the trees: when first needed
     for j in range(n):
         if (sp >> j) & 1:
             continue
         s = sp | (1 << j)
         node = j + 1
-        mass_s, ret_p, ret_v, lb_epm, lb_hover, light_kg = cached_tables(
+        lb_epm, lb_hover, light_kg = cached_light(
             seen, tab, s, kind, p, pay, levels, mtom, m0, fixed, acc, row_s
         )
         lbhome = dist[node, 0] * lb_epm / 3600.0
@@ -472,6 +474,7 @@ def grow_group(
         if used + keep.size > max_labels:
             status = 3
             break
+        mass_s, ret_p, ret_v = cached_home(seen, tab, s, kind, p, pay, levels, mtom, m0, acc, row_s)
         first = used - base
         used = store_labels(
             cand, keep, pool_t, pool_e, pool_m, base, used, prev_base, trail[0], trail[1],

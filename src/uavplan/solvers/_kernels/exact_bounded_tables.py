@@ -20,6 +20,7 @@ from uavplan.solvers._kernels.common import (
 from uavplan.solvers._kernels.exact_bounded_mass import carried_profile, profile_j
 from uavplan.solvers._kernels.exact_bounded_tree import penalized_tree
 from uavplan.solvers._kernels.labels import (
+    NODE,
     E,
     M,
     T,
@@ -117,7 +118,23 @@ def group_bounds(
     through waypoints unvisited in ``sp`` to the depot, so each of its legs joins two nodes
     of that tree's graph: the figures do not depend on j (from j, the time is that of the
     direct leg, which the caller takes as well)."""
-    in_m, in_s, tree = rows[5], rows[6], rows[7]
+    group_legs(sp, dist, sv, vtop, rows)
+    group_trees(sp, dist, pi, rows)
+
+
+@jit
+def group_legs(
+    sp: int,
+    dist: NDArray[np.float64],
+    sv: NDArray[np.float64],
+    vtop: float,
+    rows: NDArray[np.float64],
+) -> None:
+    """The first part of :func:`group_bounds`: per unvisited waypoint node q, the shortest
+    leg into q (m, ``rows[5]``) and the least time to it (s, ``rows[6]``); and
+    ``rows[13, 1]`` = 0, the mark that :func:`group_trees` is still to be run."""
+    in_m, in_s = rows[5], rows[6]
+    rows[13, 1] = 0.0
     n = dist.shape[0] - 1
     for q in range(n):
         if (sp >> q) & 1:
@@ -131,6 +148,23 @@ def group_bounds(
             bs = min(bs, sv[r + 1] + dist[r + 1, q + 1] / vtop)
         in_m[q + 1] = bm
         in_s[q + 1] = bs
+
+
+@jit
+def group_trees(
+    sp: int,
+    dist: NDArray[np.float64],
+    pi: NDArray[np.float64],
+    rows: NDArray[np.float64],
+) -> None:
+    """The second part of :func:`group_bounds`: the spanning trees' prefix sums (m; with
+    the depot in ``rows[7]``, without it in ``rows[17]``) and the penalized tree's bound
+    (m, ``rows[13, 0]``); marks ``rows[13, 1]`` = 1, done. Only the energy bounds
+    (:func:`state_energy`) use them, so a group none of whose candidates gets that far never
+    pays for them."""
+    tree = rows[7]
+    rows[13, 1] = 1.0
+    n = dist.shape[0] - 1
     spanning_tree(sp, dist, rows[8], tree, True)
     spanning_tree(sp, dist, rows[8], rows[17], False)
     pen = penalized_tree(sp, dist, pi, rows[8], rows[14], rows[15], rows[16])
@@ -201,20 +235,59 @@ def set_tables(
     least-energy way home — the same figures, computed the same way, as the layered DP —
     and the least energy per metre (J/m), the hover power (W) and the mass (kg) at the
     lightest mass any completion can reach (every parcel still on board dropped, no further
-    pickup; ``m_light`` kg when there are no pickups)."""
-    mass = set_mass(m0, pay, s, acc)
-    kr = power_row(kind, p, mass, levels, mtom, row, True)
-    ret_p = row[kr] if kr >= 0 else INF
-    ret_v = levels[kr] if kr >= 0 else 1.0
+    pickup; ``m_light`` kg when there are no pickups): :func:`set_home` and
+    :func:`set_light`."""
+    mass, ret_p, ret_v = set_home(kind, p, pay, levels, mtom, m0, s, acc, row)
     lb_epm = lb_epm_all
     lb_hover = 0.0
     light = m_light
     if have_pickups:
-        light = set_mass(m0, pay, s | drops, acc)
-        kb = power_row(kind, p, light, levels, mtom, row, False)
-        lb_epm = row[kb] / levels[kb] if kb >= 0 else 0.0
-        lb_hover = power_at(kind, p, light, 0.0)
+        lb_epm, lb_hover, light = set_light(kind, p, pay, levels, mtom, m0, s, drops, acc, row)
     return mass, ret_p, ret_v, lb_epm, lb_hover, light
+
+
+@jit
+def set_home(
+    kind: int,
+    p: NDArray[np.float64],
+    pay: NDArray[np.float64],
+    levels: NDArray[np.float64],
+    mtom: float,
+    m0: float,
+    s: int,
+    acc: NDArray[np.float64],
+    row: NDArray[np.float64],
+) -> tuple[float, float, float]:
+    """The carried mass (kg) after the visited set ``s`` and the power (W) and speed (m/s)
+    of the least-energy way home at it."""
+    mass = set_mass(m0, pay, s, acc)
+    kr = power_row(kind, p, mass, levels, mtom, row, True)
+    ret_p = row[kr] if kr >= 0 else INF
+    ret_v = levels[kr] if kr >= 0 else 1.0
+    return mass, ret_p, ret_v
+
+
+@jit
+def set_light(
+    kind: int,
+    p: NDArray[np.float64],
+    pay: NDArray[np.float64],
+    levels: NDArray[np.float64],
+    mtom: float,
+    m0: float,
+    s: int,
+    drops: int,
+    acc: NDArray[np.float64],
+    row: NDArray[np.float64],
+) -> tuple[float, float, float]:
+    """With pickups: the least energy per metre (J/m), the hover power (W) and the mass (kg)
+    at the lightest mass a completion of the visited set ``s`` can reach (every parcel still
+    on board dropped, no further pickup; ``drops`` the bitmask of the deliveries)."""
+    light = set_mass(m0, pay, s | drops, acc)
+    kb = power_row(kind, p, light, levels, mtom, row, False)
+    lb_epm = row[kb] / levels[kb] if kb >= 0 else 0.0
+    lb_hover = power_at(kind, p, light, 0.0)
+    return lb_epm, lb_hover, light
 
 
 @jit
@@ -242,22 +315,27 @@ def state_bounds(
     energy per metre, plus the K least mass and hover surcharges over it; and those edges
     along the carried-mass profile (:func:`~.exact_bounded_mass.carried_profile`) plus
     the K least hovers. Rows 4 and 9 to 12 are scratch. Returns how many unvisited."""
-    by_deadline, vtop, _, _, _, epm_q, stop_j, grid, grid_at, pi = fixed
-    lb_epm, lb_hover, light_kg = light
-    u_dl, u_direct, u_step, cum_wh, extra = (
-        scratch[0],
-        scratch[1],
-        scratch[2],
-        scratch[3],
-        scratch[4],
-    )
-    in_m, in_s, tree, hovers, inner = scratch[5], scratch[6], scratch[7], scratch[9], scratch[17]
-    detour, far, lp, direct_m = scratch[18], scratch[19], scratch[20], scratch[21]
+    nu = state_deadlines(s, node, dist, dl, fixed, scratch)
+    state_energy(s, node, dist, pay, sv, fixed, light, scratch, nu)
+    return nu
+
+
+@jit
+def state_deadlines(
+    s: int,
+    node: int,
+    dist: NDArray[np.float64],
+    dl: NDArray[np.float64],
+    fixed: Fixed,
+    scratch: NDArray[np.float64],
+) -> int:
+    """The first part of :func:`state_bounds`, all that the bound on misses needs: rows 0
+    to 2 (deadline s, direct flight time s, least time s, for the unvisited waypoints by
+    deadline). Returns how many unvisited."""
+    by_deadline, vtop = fixed[0], fixed[1]
+    u_dl, u_direct, u_step, in_s = scratch[0], scratch[1], scratch[2], scratch[6]
     n = dist.shape[0] - 1
-    keep = 1.0 - BOUND_SLACK
     nu = 0
-    home_m = INF
-    first_m = INF
     for a in range(n):
         q = by_deadline[a]
         if (s >> q) & 1:
@@ -265,17 +343,50 @@ def state_bounds(
         u_dl[nu] = dl[q + 1]
         u_direct[nu] = dist[node, q + 1] / vtop
         u_step[nu] = min(in_s[q + 1], u_direct[nu])
+        nu += 1
+    return nu
+
+
+@jit
+def state_energy(
+    s: int,
+    node: int,
+    dist: NDArray[np.float64],
+    pay: NDArray[np.float64],
+    sv: NDArray[np.float64],
+    fixed: Fixed,
+    light: tuple[float, float, float],
+    scratch: NDArray[np.float64],
+    nu: int,
+) -> None:
+    """The second part of :func:`state_bounds`: ``cum_wh`` (row 3) for the ``nu``
+    unvisited waypoints, from the group's rows 5, 7, 13 and 17 (:func:`group_legs`,
+    :func:`group_trees`)."""
+    by_deadline, _, _, _, _, epm_q, stop_j, grid, grid_at, pi = fixed
+    lb_epm, lb_hover, light_kg = light
+    cum_wh, extra = scratch[3], scratch[4]
+    in_m, tree, hovers, inner = scratch[5], scratch[7], scratch[9], scratch[17]
+    detour, far, lp, direct_m = scratch[18], scratch[19], scratch[20], scratch[21]
+    n = dist.shape[0] - 1
+    keep = 1.0 - BOUND_SLACK
+    home_m = INF
+    first_m = INF
+    x = 0
+    for a in range(n):
+        q = by_deadline[a]
+        if (s >> q) & 1:
+            continue
         epm = max(lb_epm, epm_q[q + 1])
         stop = max(stop_j[q + 1], lb_hover * sv[q + 1])
-        cum_wh[nu + 1] = (in_m[q + 1] * epm + stop) / 3600.0 * keep
-        extra[nu + 1] = (in_m[q + 1] * (epm - lb_epm) + stop) / 3600.0 * keep
-        hovers[nu + 1] = stop / 3600.0 * keep
+        cum_wh[x + 1] = (in_m[q + 1] * epm + stop) / 3600.0 * keep
+        extra[x + 1] = (in_m[q + 1] * (epm - lb_epm) + stop) / 3600.0 * keep
+        hovers[x + 1] = stop / 3600.0 * keep
         home_m = min(home_m, dist[q + 1, 0])
         first_m = min(first_m, dist[node, q + 1])
-        detour[nu] = dist[node, q + 1] + dist[q + 1, 0]
-        direct_m[nu] = dist[node, q + 1]
-        lp[nu + 1] = max(pay[q + 1], 0.0)
-        nu += 1
+        detour[x] = dist[node, q + 1] + dist[q + 1, 0]
+        direct_m[x] = dist[node, q + 1]
+        lp[x + 1] = max(pay[q + 1], 0.0)
+        x += 1
     sort_prefix_sums(cum_wh, nu)
     sort_prefix_sums(extra, nu)
     sort_prefix_sums(hovers, nu)
@@ -301,7 +412,6 @@ def state_bounds(
             length * lb_epm / 3600.0 * keep + extra[a],
             legs_j / 3600.0 * keep + hovers[a],
         )
-    return nu
 
 
 @jit
@@ -364,22 +474,19 @@ def on_time_most(
 @jit
 def cannot_win(
     m: int,
-    t: float,
+    reach: int,
     e: float,
     lbhome: float,
     budget: float,
     nu: int,
-    u_dl: NDArray[np.float64],
-    u_direct: NDArray[np.float64],
-    u_step: NDArray[np.float64],
     cum_wh: NDArray[np.float64],
-    heap: NDArray[np.float64],
     best_m: int,
     best_s: int,
     best_e: float,
 ) -> bool:
-    """Whether no completion of a label (misses ``m``, time ``t`` s, energy ``e`` Wh) can
-    be strictly better than the best plan (``best_m``, ``best_s``, ``best_e``);
+    """Whether no completion of a label (misses ``m``, energy ``e`` Wh; at most ``reach``
+    of the ``nu`` unvisited waypoints reachable by their deadlines, :func:`on_time_most`)
+    can be strictly better than the best plan (``best_m``, ``best_s``, ``best_e``);
     ``cum_wh[K]`` (K >= 1) is the least energy (Wh) of K further stops and the way home
     (:func:`state_bounds`), ``lbhome`` that of flying home at once."""
     if m + nu < best_m:  # fewer misses even if every remaining waypoint is missed
@@ -387,7 +494,7 @@ def cannot_win(
     visits = 0  # most further stops the energy pays for
     while visits < nu and e + cum_wh[visits + 1] <= budget + ENERGY_TOL_WH:
         visits += 1
-    on_time = min(on_time_most(t, nu, u_dl, u_direct, u_step, heap), visits)
+    on_time = min(reach, visits)
     mlb = m + nu - on_time
     if mlb != best_m:
         return mlb > best_m
@@ -413,29 +520,28 @@ def keep_promising(
     best_e: float,
 ) -> int:
     """Move to the front of ``cand[:nc]``, in order, the candidates that may still beat the
-    best plan; ``scratch`` holds the state's rows from :func:`state_bounds` (deadlines,
-    direct times, step times, cumulative energies) and a heap. Returns how many."""
+    best plan; each candidate's column :data:`~.labels.NODE` holds how many unvisited
+    waypoints it can reach by their deadlines (:func:`bounded_candidates`), ``scratch``
+    row 3 the state's cumulative energies (:func:`state_energy`). Returns how many."""
+    cum_wh = scratch[3]
     w = 0
     for c in range(nc):
         if cannot_win(
             int(cand[c, M]),
-            cand[c, T],
+            int(cand[c, NODE]),
             cand[c, E],
             lbhome,
             budget,
             nu,
-            scratch[0],
-            scratch[1],
-            scratch[2],
-            scratch[3],
-            scratch[4],
+            cum_wh,
             best_m,
             best_s,
             best_e,
         ):
             continue
         if w != c:
-            cand[w, :] = cand[c, :]
+            for col in range(cand.shape[1]):
+                cand[w, col] = cand[c, col]
         w += 1
     return w
 
@@ -462,13 +568,51 @@ def bounded_candidates(
     """:func:`keep_promising` for the candidates at state (``s``, ``node``), with the
     state's completion data (:func:`state_bounds`, from the group's rows of ``scratch``);
     ``light`` is the least energy per metre (J/m) and the hover power (W) at the lightest
-    reachable mass. Returns how many."""
-    nu = state_bounds(s, node, dist, pay, dl, sv, fixed, light, scratch)
-    return keep_promising(cand, nc, nu, lbhome, budget, scratch, best_m, best_s, best_e)
+    reachable mass. Returns how many.
+
+    The energy bounds cost far more than the bound on misses, and a candidate that loses on
+    misses alone loses whatever its energy (:func:`cannot_win` counts at most as many
+    stops on time): those are dropped first, the others keep their count of reachable
+    waypoints in column :data:`~.labels.NODE`, and the energy bounds (and the group's
+    trees, :func:`group_trees`) are computed only when some candidate is left. The
+    survivors are those of :func:`cannot_win` alone, in the same order."""
+    nu = state_deadlines(s, node, dist, dl, fixed, scratch)
+    u_dl, u_direct, u_step, heap = scratch[0], scratch[1], scratch[2], scratch[4]
+    w = 0
+    for c in range(nc):
+        m = int(cand[c, M])
+        reach = nu  # not needed when every remaining waypoint may be missed
+        if m + nu >= best_m:
+            reach = on_time_most(cand[c, T], nu, u_dl, u_direct, u_step, heap)
+            if m + nu - reach > best_m:
+                continue
+        if w != c:
+            for col in range(cand.shape[1]):
+                cand[w, col] = cand[c, col]
+        cand[w, NODE] = reach
+        w += 1
+    if w == 0:
+        return 0
+    if scratch[13, 1] == 0.0:
+        group_trees(s & ~(1 << (node - 1)), dist, fixed[9], scratch)
+    state_energy(s, node, dist, pay, sv, fixed, light, scratch, nu)
+    return keep_promising(cand, w, nu, lbhome, budget, scratch, best_m, best_s, best_e)
 
 
 @jit
-def cached_tables(
+def table_slot(seen: dict[int, int], tab: NDArray[np.float64], s: int) -> int:
+    """The row of ``tab`` that holds the visited set ``s``'s tables, taken when ``s`` is
+    first met in the layer (its column 6 then 0: the way home not yet filled)."""
+    if s in seen:
+        return seen[s]
+    slot = len(seen)
+    seen[s] = slot
+    tab[slot, 6] = 0.0
+    return slot
+
+
+@jit
+def cached_light(
     seen: dict[int, int],
     tab: NDArray[np.float64],
     s: int,
@@ -481,19 +625,42 @@ def cached_tables(
     fixed: Fixed,
     acc: NDArray[np.float64],
     row: NDArray[np.float64],
-) -> tuple[float, float, float, float, float, float]:
-    """:func:`set_tables` of the visited set ``s``, computed once per layer: ``seen`` maps
-    the sets met so far to their row of ``tab``."""
-    if s in seen:
-        slot = seen[s]
-    else:
-        slot = len(seen)
-        seen[s] = slot
-        _, _, drops, have_pickups, lb_epm_all, _, _, _, grid_at, _ = fixed
-        got = set_tables(
-            kind, p, pay, levels, mtom, m0, s, drops, have_pickups, lb_epm_all, grid_at[0],
-            acc, row,
-        )  # fmt: skip
-        for c in range(6):
-            tab[slot, c] = got[c]
-    return tab[slot, 0], tab[slot, 1], tab[slot, 2], tab[slot, 3], tab[slot, 4], tab[slot, 5]
+) -> tuple[float, float, float]:
+    """The lightest reachable mass's figures of :func:`set_tables` for the visited set
+    ``s`` (energy per metre J/m, hover power W, mass kg): the problem's own when there are
+    no pickups, else computed once per layer (``seen`` maps the sets met so far to their
+    row of ``tab``, columns 3 to 5)."""
+    _, _, drops, have_pickups, lb_epm_all, _, _, _, grid_at, _ = fixed
+    if not have_pickups:
+        return lb_epm_all, 0.0, grid_at[0]
+    new = s not in seen
+    slot = table_slot(seen, tab, s)
+    if new:
+        lb_epm, lb_hover, light = set_light(kind, p, pay, levels, mtom, m0, s, drops, acc, row)
+        tab[slot, 3], tab[slot, 4], tab[slot, 5] = lb_epm, lb_hover, light
+    return tab[slot, 3], tab[slot, 4], tab[slot, 5]
+
+
+@jit
+def cached_home(
+    seen: dict[int, int],
+    tab: NDArray[np.float64],
+    s: int,
+    kind: int,
+    p: NDArray[np.float64],
+    pay: NDArray[np.float64],
+    levels: NDArray[np.float64],
+    mtom: float,
+    m0: float,
+    acc: NDArray[np.float64],
+    row: NDArray[np.float64],
+) -> tuple[float, float, float]:
+    """The carried mass (kg) and the way home's power (W) and speed (m/s) of
+    :func:`set_tables` for the visited set ``s``, computed once per layer, only for the
+    sets that store labels (columns 0 to 2 of its row of ``tab``, column 6 = 1 once
+    filled)."""
+    slot = table_slot(seen, tab, s)
+    if tab[slot, 6] == 0.0:
+        mass, ret_p, ret_v = set_home(kind, p, pay, levels, mtom, m0, s, acc, row)
+        tab[slot, 0], tab[slot, 1], tab[slot, 2], tab[slot, 6] = mass, ret_p, ret_v, 1.0
+    return tab[slot, 0], tab[slot, 1], tab[slot, 2]
