@@ -135,3 +135,20 @@ def test_bounded_kernel_runs_as_pure_python() -> None:
     assert numba is False
     assert bounded == layered
     assert layered[3] is True
+
+
+def test_incumbent_budget_is_a_fifth_up_to_twenty_waypoints() -> None:
+    """exact's default incumbent past n = 15 is ils on a fifth of its default budget up to
+    n = 20 and on all of it past; the DP proves the same optimum, bit for bit, as from ils's
+    plan on the full budget."""
+    for n in (16, 20):
+        assert exact.incumbent_evaluations(n) == ils.default_evaluations(n) // 5
+    for n in (21, 30, 40):
+        assert exact.incumbent_evaluations(n) == ils.default_evaluations(n)
+    problem = problem_from_dict(random_instance(17, 1017))
+    plan = exact.solve(problem, time_limit_s=120.0)
+    assert plan.optimal
+    assert plan.stats["incumbent"] == "ils"
+    assert plan.stats["kernel"] == "bounded"
+    full = exact.solve(problem, incumbent=ils.solve(problem), time_limit_s=120.0)
+    assert fingerprint(plan) == fingerprint(full)

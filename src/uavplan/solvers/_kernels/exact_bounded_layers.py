@@ -387,8 +387,8 @@ def grow_layer(
            np.empty(cap, dtype=np.int64), np.empty(cap, dtype=np.int64), np.empty(cap))  # fmt: skip
     bufs = (np.empty(levels.size), np.empty(levels.size), np.zeros(TERMS),
             np.empty((25, 2 * n + 4)), np.empty(SMALL, dtype=np.int64), np.empty(n + 2),
-            np.empty((cap, 7)))  # fmt: skip
-    seen = int_dict()  # visited set -> row of bufs[6] (mass, way home, the lightest mass)
+            np.empty((2 * cap, 7)))  # fmt: skip
+    seen = int_dict()  # visited set (and pickups visited) -> row of bufs[6]: mass, way home, light
     cand = np.empty((4 * levels.size, NCOL))
     problem = (kind, p, dist, pay, dl, sv, levels, mtom, m0, budget)
     counts = (0, 0, 0, 0)  # status, labels created, work, states

@@ -390,8 +390,8 @@ def state_energy(
     sort_prefix_sums(cum_wh, nu)
     sort_prefix_sums(extra, nu)
     sort_prefix_sums(hovers, nu)
-    detour[:nu].sort()
-    direct_m[:nu].sort()
+    sort_first(detour, nu)
+    sort_first(direct_m, nu)
     sort_prefix_sums(lp, nu)
     for a in range(1, nu + 1):  # the a-th further stop is at least this far along (m)
         far[a] = max(inner[a], first_m + inner[a - 1], direct_m[a - 1])
@@ -412,6 +412,19 @@ def state_energy(
             length * lb_epm / 3600.0 * keep + extra[a],
             legs_j / 3600.0 * keep + hovers[a],
         )
+
+
+@jit
+def sort_first(x: NDArray[np.float64], count: int) -> None:
+    """Sort ``x[:count]`` increasing, in place (insertion sort: a few dozen values, where a
+    library sort's call and its scratch allocation cost more than the sorting)."""
+    for a in range(1, count):
+        v = x[a]
+        b = a - 1
+        while b >= 0 and x[b] > v:
+            x[b + 1] = x[b]
+            b -= 1
+        x[b + 1] = v
 
 
 @jit
@@ -628,13 +641,17 @@ def cached_light(
 ) -> tuple[float, float, float]:
     """The lightest reachable mass's figures of :func:`set_tables` for the visited set
     ``s`` (energy per metre J/m, hover power W, mass kg): the problem's own when there are
-    no pickups, else computed once per layer (``seen`` maps the sets met so far to their
-    row of ``tab``, columns 3 to 5)."""
+    no pickups, else computed once per layer for each set of pickups visited, on which
+    alone they depend (the lightest mass is that of ``s | drops``, the same bitmask for
+    every ``s`` with the same waypoints outside ``drops``); ``seen`` maps the key
+    ``-1 - (s & ~drops)`` (negative: apart from the sets' own keys) to its row of ``tab``,
+    columns 3 to 5."""
     _, _, drops, have_pickups, lb_epm_all, _, _, _, grid_at, _ = fixed
     if not have_pickups:
         return lb_epm_all, 0.0, grid_at[0]
-    new = s not in seen
-    slot = table_slot(seen, tab, s)
+    key = -1 - (s & ~drops)
+    new = key not in seen
+    slot = table_slot(seen, tab, key)
     if new:
         lb_epm, lb_hover, light = set_light(kind, p, pay, levels, mtom, m0, s, drops, acc, row)
         tab[slot, 3], tab[slot, 4], tab[slot, 5] = lb_epm, lb_hover, light
