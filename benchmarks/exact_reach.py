@@ -41,6 +41,7 @@ def one_size(suite: str, n: int, kernel: str, limit: float, incumbent: str) -> d
     exact.solve(warm, kernel="bounded")  # exact's default past 15 waypoints
     uavplan.solve(warm, "greedy")
     uavplan.solve(warm, "ils")  # exact's incumbent past 15 waypoints
+    uavplan.solve(warm, "anneal")  # what exact returns when greedy's plan is optimal
     if incumbent != "default":
         uavplan.solve(warm, incumbent)
     walls, greedy, labels, proven = [], [], [], 0

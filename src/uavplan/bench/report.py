@@ -90,23 +90,39 @@ def _markdown(rows: Rows, meta: dict[str, Any], h: dict[str, Any], figures: list
         "## Deadlines met per n",
         "",
     ]
+    proven = h.get("exact_proven", {})
+    unproven = {n for n in ns if n in proven and proven[n][0] < proven[n][1]}
+
+    def mark(m: str, n: int) -> str:
+        return "*" if m == "exact" and n in unproven else ""
+
     body: list[list[Any]] = []
     for m in methods:
         body.append(
             [LABELS[m]]
-            + [f"{h['met_pct'][m][n]:.0f}%" if n in h["met_pct"][m] else "-" for n in ns]
+            + [
+                f"{h['met_pct'][m][n]:.0f}%{mark(m, n)}" if n in h["met_pct"][m] else "-"
+                for n in ns
+            ]
         )
     if set(ns) <= set(PAPER_MET_PCT):
         body.append(["paper's method, as published"] + [f"{PAPER_MET_PCT[n]}%" for n in ns])
     lines += _table(["method"] + [f"n = {n}" for n in ns], body)
     body = [
         [LABELS[m]]
-        + [str(h["missed"][m].get(n, "-")) for n in ns]
+        + [f"{h['missed'][m].get(n, '-')}{mark(m, n) if n in h['missed'][m] else ''}" for n in ns]
         + [str(sum(h["missed"][m].values()))]
         for m in methods
     ]
     lines += ["Missed deadlines (skipped waypoints count as missed), summed over instances:", ""]
     lines += _table(["method"] + [f"n = {n}" for n in ns] + ["all"], body)
+    if unproven and "exact" in methods:
+        sizes = ", ".join(str(n) for n in sorted(unproven))
+        lines += [
+            f"\\* n = {sizes}: exact did not prove every instance optimal within its time"
+            " limit; there its figure is the best plan it found (see Exact solver below).",
+            "",
+        ]
     classes = sorted({r["class"] for r in rows if r["class"]}, key="LMH".find)
     if "exact" in methods and len(classes) > 1:
         lines += ["Deadlines met by the optimum per payload class:", ""]
@@ -171,7 +187,7 @@ def _markdown(rows: Rows, meta: dict[str, Any], h: dict[str, Any], figures: list
         lines += _table(["n", "mean extra misses", "max extra misses", "instances at best"], body)
         lines += [
             "The best plan known of an instance is the one with fewest misses (then skips)"
-            " over all methods run; up to n = 20 it is exact's proven optimum.",
+            " over all methods run; where exact proves optimality, it is the optimum.",
             "",
         ]
     if figures:
