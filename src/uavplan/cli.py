@@ -189,8 +189,8 @@ def _warn_if_compiling(method: str, n: int) -> None:
 
     if not kernels_compiled(method, n):
         typer.echo(
-            "compiling the solver kernels (first run after an install, about 20 s; later runs"
-            " start in about a second)...",
+            "compiling the solver kernels (first run after an install, about a minute; later"
+            " runs start in about a second)...",
             err=True,
         )
 
