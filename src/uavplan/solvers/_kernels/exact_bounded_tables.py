@@ -15,6 +15,7 @@ from uavplan.carried_mass import set_mass
 from uavplan.power.kernel import power_at
 from uavplan.solvers._kernels.common import (
     INF,
+    jit_inline,
     power_row,
 )
 from uavplan.solvers._kernels.exact_bounded_mass import carried_profile, profile_j
@@ -390,8 +391,8 @@ def state_energy(
     sort_prefix_sums(cum_wh, nu)
     sort_prefix_sums(extra, nu)
     sort_prefix_sums(hovers, nu)
-    sort_first(detour, nu)
-    sort_first(direct_m, nu)
+    sort_span(detour, 0, nu)
+    sort_span(direct_m, 0, nu)
     sort_prefix_sums(lp, nu)
     for a in range(1, nu + 1):  # the a-th further stop is at least this far along (m)
         far[a] = max(inner[a], first_m + inner[a - 1], direct_m[a - 1])
@@ -415,29 +416,30 @@ def state_energy(
 
 
 @jit
-def sort_first(x: NDArray[np.float64], count: int) -> None:
-    """Sort ``x[:count]`` increasing, in place (insertion sort: a few dozen values, where a
+def sort_span(x: NDArray[np.float64], lo: int, hi: int) -> None:
+    """Sort ``x[lo:hi]`` increasing, in place (insertion sort: a few dozen values, where a
     library sort's call and its scratch allocation cost more than the sorting)."""
-    for a in range(1, count):
+    for a in range(lo + 1, hi):
         v = x[a]
         b = a - 1
-        while b >= 0 and x[b] > v:
+        while b >= lo and x[b] > v:
             x[b + 1] = x[b]
             b -= 1
         x[b + 1] = v
+
+
+@jit_inline
+def move_row(cand: NDArray[np.float64], src: int, dst: int) -> None:
+    """Copy candidate row ``src`` of ``cand`` onto row ``dst`` (a loop: no slice views)."""
+    for col in range(cand.shape[1]):
+        cand[dst, col] = cand[src, col]
 
 
 @jit
 def sort_prefix_sums(x: NDArray[np.float64], count: int) -> None:
     """Sort ``x[1 : count + 1]`` increasing (insertion sort, in place), then replace it by
     its prefix sums, with ``x[0] = 0``."""
-    for a in range(2, count + 1):
-        v = x[a]
-        b = a - 1
-        while b >= 1 and x[b] > v:
-            x[b + 1] = x[b]
-            b -= 1
-        x[b + 1] = v
+    sort_span(x, 1, count + 1)
     x[0] = 0.0
     for a in range(count):
         x[a + 1] = x[a] + x[a + 1]
@@ -553,8 +555,7 @@ def keep_promising(
         ):
             continue
         if w != c:
-            for col in range(cand.shape[1]):
-                cand[w, col] = cand[c, col]
+            move_row(cand, c, w)
         w += 1
     return w
 
@@ -600,8 +601,7 @@ def bounded_candidates(
             if m + nu - reach > best_m:
                 continue
         if w != c:
-            for col in range(cand.shape[1]):
-                cand[w, col] = cand[c, col]
+            move_row(cand, c, w)
         cand[w, NODE] = reach
         w += 1
     if w == 0:
