@@ -85,3 +85,37 @@ def test_energy_bound_is_below_every_completion(
             continue
         bound = scratch[3, len(stops)]
         assert bound <= completion_wh(a, s, node, stops) + 1e-12
+
+
+@given(seed=st.integers(0, 10_000), fractions=st.lists(st.floats(-0.1, 1.2), min_size=1))
+@settings(max_examples=30, deadline=None)
+def test_energy_per_metre_table_fills_each_entry_as_read(
+    seed: int, fractions: list[float]
+) -> None:
+    # an entry read (in any order) is the least energy per metre at the grid mass just
+    # below, as a table filled all at once would hold it; nothing unread is filled
+    from uavplan.solvers._kernels.exact_bounded_mass import GRID, epm_grid, grid_epm
+
+    a = arrays(problem_from_dict(instance(6, seed, 0)))
+    kind, p, _, pay, _, _, levels, mtom, m0 = a[:9]
+    light = m0 - float(pay[pay > 0].sum())
+    grid, at = epm_grid(kind, p, levels, mtom, light, m0)
+    base, step = at[0], at[1]
+    row = np.empty(levels.size)
+    assert (grid < 0.0).all()  # nothing filled before it is read
+    walked = 0
+    for f in fractions:
+        mass = base + f * (m0 - base)
+        got = grid_epm(grid, at, mass)
+        t = int(np.floor((mass - base) / step - 1e-6))
+        if t < 0 and mass < base:
+            assert got == 0.0
+            continue
+        t = min(max(t, 0), GRID)
+        while t >= 0 and power_row(kind, p, base + t * step, levels, mtom, row, False) < 0:
+            t -= 1
+            walked += 1
+        k = power_row(kind, p, base + t * step, levels, mtom, row, False) if t >= 0 else -1
+        assert got == (row[k] / levels[k] if k >= 0 else 0.0)
+    # each read fills its entry and, where no level is allowed, those it walked down
+    assert int((grid >= 0.0).sum()) <= len(fractions) * (1 + walked)

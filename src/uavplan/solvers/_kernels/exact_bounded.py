@@ -134,7 +134,7 @@ def problem_bounds(
     m_heavy = m0
     for j in range(1, n + 1):
         m_heavy -= min(pay[j], 0.0)
-    grid, step = epm_grid(kind, p, levels, mtom, m_light, m_heavy, row)
+    grid, grid_at = epm_grid(kind, p, levels, mtom, m_light, m_heavy)
     return (
         by_deadline,
         vtop,
@@ -144,7 +144,7 @@ def problem_bounds(
         epm_q,
         stop_j,
         grid,
-        (m_light, step),
+        grid_at,
         tree_penalties(dist),
     )
 

@@ -380,8 +380,10 @@ def grow_layer(
     g_set, g_first, st_cnt = prev[7], prev[8], prev[6]
     n = dist.shape[0] - 1
     ng = g_set.size
-    pool = (np.empty(max_labels + 1 - used), np.empty(max_labels + 1 - used),
-            np.empty(max_labels + 1 - used, dtype=np.int8), used)  # fmt: skip
+    # room for every label the layer may store: at most one per candidate, and the cap
+    most = sum_counts(st_cnt, 0, st_cnt.size) * (n - k + 1) * levels.size
+    room = min(max_labels + 1 - used, most)
+    pool = (np.empty(room), np.empty(room), np.empty(room, dtype=np.int8), used)
     cap = ng * (n - k + 1)
     new = (np.empty(cap, dtype=np.int64), np.empty(cap, dtype=np.int64),
            np.empty(cap, dtype=np.int64), np.empty(cap, dtype=np.int64), np.empty(cap))  # fmt: skip

@@ -19,10 +19,18 @@ import numpy as np
 from numpy.typing import NDArray
 
 from uavplan._jit import jit
-from uavplan.solvers._kernels.common import power_row
+from uavplan.solvers._kernels.common import jit_inline, power_row
 
-GRID = 1024
+GRID = 256
 """Mass steps of the energy-per-metre table (the table has one more entry)."""
+
+
+GridAt = tuple[
+    float, float, int, NDArray[np.float64], NDArray[np.float64], float, NDArray[np.float64]
+]
+"""Where the energy-per-metre table of :func:`epm_grid` stands and how an entry is filled:
+base mass (kg), step (kg), the power model (family and parameters), the speed levels
+(m/s), the maximum take-off mass (kg) and a scratch row (one entry per level)."""
 
 
 @jit
@@ -33,30 +41,61 @@ def epm_grid(
     mtom: float,
     base: float,
     top: float,
-    row: NDArray[np.float64],
-) -> tuple[NDArray[np.float64], float]:
-    """The least energy per metre (J/m) over the allowed levels at ``GRID + 1`` masses
-    evenly from ``base`` to at least ``top`` (kg), and the step (kg). Where no level is
-    allowed (no flight carries that mass) the entry repeats the one below."""
+) -> tuple[NDArray[np.float64], GridAt]:
+    """The table of the least energy per metre (J/m) over the allowed levels at ``GRID + 1``
+    masses evenly from ``base`` to at least ``top`` (kg), with where it stands
+    (:data:`GridAt`). Entries are filled when first read (:func:`grid_entry`; -1 until
+    then): a solve reads a few of them, and a row of powers per mass for all of them would
+    cost more than a small solve."""
     step = max(top - base, 1e-9) / GRID
-    grid = np.zeros(GRID + 1)
-    for t in range(GRID + 1):
-        k = power_row(kind, p, base + t * step, levels, mtom, row, False)
-        if k >= 0:
-            grid[t] = row[k] / levels[k]
-        elif t > 0:
-            grid[t] = grid[t - 1]
-    return grid, step
+    grid = np.full(GRID + 1, -1.0)
+    return grid, (base, step, kind, p, levels, mtom, np.empty(levels.size))
 
 
 @jit
-def grid_epm(grid: NDArray[np.float64], base: float, step: float, mass: float) -> float:
-    """The table's energy per metre (J/m) at the grid mass just below ``mass`` (kg), a
-    little lower still so that rounding in ``mass`` never reads the step above."""
+def grid_entry(grid: NDArray[np.float64], at: GridAt, t: int) -> float:
+    """Entry ``t`` of the table of :func:`epm_grid`, filled if not yet: the least energy per
+    metre (J/m) at mass ``base + t step`` (kg); where no level is allowed (no flight
+    carries that mass) the entry below's (0 below the first)."""
+    if grid[t] >= 0.0:
+        return grid[t]
+    base, step, kind, p, levels, mtom, row = at
+    u = t
+    value = 0.0
+    while True:
+        if grid[u] >= 0.0:
+            value = grid[u]
+            break
+        k = power_row(kind, p, base + u * step, levels, mtom, row, False)
+        if k >= 0:
+            value = row[k] / levels[k]
+            break
+        if u == 0:
+            break
+        u -= 1
+    for w in range(u, t + 1):  # u is allowed (or the first); those above it are not
+        grid[w] = value
+    return value
+
+
+@jit_inline
+def grid_index(grid: NDArray[np.float64], base: float, step: float, mass: float) -> int:
+    """The table's entry at the grid mass just below ``mass`` (kg), a little lower still so
+    that rounding in ``mass`` never reads the step above; -1 below the table."""
     t = int(np.floor((mass - base) / step - 1e-6))
     if t < 0:
-        return grid[0] if mass >= base else 0.0
-    return grid[min(t, grid.size - 1)]
+        return 0 if mass >= base else -1
+    return min(t, grid.size - 1)
+
+
+@jit
+def grid_epm(grid: NDArray[np.float64], at: GridAt, mass: float) -> float:
+    """The table's energy per metre (J/m) at the grid mass just below ``mass`` (kg)
+    (:func:`grid_index`; 0 below the table), filled if not yet."""
+    t = grid_index(grid, at[0], at[1], mass)
+    if t < 0:
+        return 0.0
+    return grid_entry(grid, at, t)
 
 
 @jit
@@ -67,7 +106,7 @@ def carried_profile(
     pay: NDArray[np.float64],
     light: tuple[float, float],
     grid: NDArray[np.float64],
-    grid_at: tuple[float, float],
+    grid_at: GridAt,
     reach: tuple[int, NDArray[np.float64], NDArray[np.float64]],
     work: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]],
     spare: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]],
@@ -77,7 +116,7 @@ def carried_profile(
     its steps (m), ``rate[i]`` (J/m) the least energy per metre over ``[pos[i], pos[i + 1])``
     (past the last step: that of the lightest reachable mass) and ``area[i]`` (J) the
     integral from 0 to ``pos[i]``. ``light`` is the lightest reachable mass's (energy per
-    metre J/m, mass kg), ``grid_at`` the table's (base mass kg, step kg), ``reach`` = (nu,
+    metre J/m, mass kg), ``grid_at`` where the table stands (:data:`GridAt`), ``reach`` = (nu,
     ``far``, ``lp``): the number of unvisited waypoints, ``far[i]`` (i = 1 .. nu) a lower
     bound on the distance (m) flown to the i-th further stop and ``lp[k]`` the sum of the k
     least unvisited payloads (kg; pickups count 0). At a distance x the mass is at least
@@ -90,7 +129,7 @@ def carried_profile(
     nu, far, lp = reach
     pos, rate, area = work
     n = dist.shape[0] - 1
-    base, step = grid_at
+    base, step = grid_at[0], grid_at[1]
     dpos = area  # the deliveries by distance (m) and payload (kg), for now
     dpay = rate
     nd = 0
@@ -133,7 +172,11 @@ def carried_profile(
     for c in range(count):
         pos[c] = cuts[c]
         m = masses[c]
-        rate[c] = max(lb_epm, grid_epm(grid, base, step, m)) if c < count - 1 else lb_epm
+        rate[c] = lb_epm
+        if c < count - 1:
+            t = grid_index(grid, base, step, m)
+            if t >= 0:
+                rate[c] = max(lb_epm, grid[t] if grid[t] >= 0.0 else grid_entry(grid, grid_at, t))
     area[0] = 0.0
     for c in range(count - 1):
         area[c + 1] = area[c] + rate[c] * (pos[c + 1] - pos[c])

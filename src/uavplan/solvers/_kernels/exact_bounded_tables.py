@@ -18,7 +18,7 @@ from uavplan.solvers._kernels.common import (
     jit_inline,
     power_row,
 )
-from uavplan.solvers._kernels.exact_bounded_mass import carried_profile, profile_j
+from uavplan.solvers._kernels.exact_bounded_mass import GridAt, carried_profile, profile_j
 from uavplan.solvers._kernels.exact_bounded_tree import penalized_tree
 from uavplan.solvers._kernels.labels import (
     NODE,
@@ -53,17 +53,18 @@ Fixed = tuple[
     NDArray[np.float64],
     NDArray[np.float64],
     NDArray[np.float64],
-    tuple[float, float],
+    GridAt,
     NDArray[np.float64],
 ]
 """Per problem: the waypoint indices by increasing deadline, the top speed (m/s), the
 bitmask of the deliveries, whether there are pickups, the least energy per metre with every
 parcel dropped (J/m), per node q the least energy per metre of a leg into q (J/m) and of
 q's service hover (J), at the lightest mass any flight reaches with q's parcel still on
-board (:func:`stop_bounds`), and the least energy per metre on a grid of masses with the
-grid's (lightest mass any flight reaches, step) in kg
-(:func:`~.exact_bounded_mass.epm_grid`), and the node penalties (m) of the spanning-tree
-bound on a completion visiting every waypoint left (:func:`~.exact_bounded_tree.tree_penalties`)."""
+board (:func:`stop_bounds`), the least energy per metre on a grid of masses, filled as
+read, with the grid's place (lightest mass any flight reaches and step, kg) and power model
+(:func:`~.exact_bounded_mass.epm_grid`, :data:`~.exact_bounded_mass.GridAt`), and the node
+penalties (m) of the spanning-tree bound on a completion visiting every waypoint left
+(:func:`~.exact_bounded_tree.tree_penalties`)."""
 
 BOUND_SLACK = 1e-9
 """Relative slack (dimensionless) taken off every energy bound, so that rounding in the

@@ -34,8 +34,13 @@ from uavplan.flight.phases import (
     move_s,
 )
 from uavplan.flight.profile import ramp_distance_m
-from uavplan.power.kernel import power_at
-from uavplan.solvers._kernels.common import INF, KernelProblem, jit_inline, power_row, top_level
+from uavplan.solvers._kernels.common import (
+    INF,
+    KernelProblem,
+    jit_inline,
+    power_grid,
+    top_level,
+)
 from uavplan.solvers._kernels.legs import leg_wh
 
 GRID = 513
@@ -151,10 +156,17 @@ def randint(state: NDArray[np.int64], n: int) -> int:
 @jit
 def mass_grid(
     problem: KernelProblem, m_lo: float, m_hi: float
-) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]]:
+) -> tuple[
+    NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.int64],
+    NDArray[np.bool_],
+]:  # fmt: skip
     """On ``GRID`` masses from ``m_lo`` to ``m_hi`` (kg): energy per metre per level (Wh/m,
     inf where not allowed), the long-leg intercept under flight timing (Wh; zeros under
-    cruise), hover energy per second (Wh/s) and the fastest level allowed."""
+    cruise), hover energy per second (Wh/s), the fastest level allowed and, under cruise
+    timing, the levels no faster level beats on energy per metre (those
+    :func:`~uavplan.solvers._kernels.common.power_row` keeps when it prunes; under flight
+    timing every allowed level). The powers come from
+    :func:`~uavplan.solvers._kernels.common.power_grid` (the same bits as ``power_at``)."""
     kind, pp, levels = problem.power_kind, problem.power_params, problem.levels_ms
     fp = problem.flight_params
     nlev = levels.size
@@ -162,26 +174,40 @@ def mass_grid(
     e0 = np.zeros((GRID, nlev))
     hov = np.empty(GRID)
     top = np.empty(GRID, dtype=np.int64)
+    keep = np.zeros((GRID, nlev), dtype=np.bool_)
     extra = flight_extra_s(problem)
     step = (m_hi - m_lo) / (GRID - 1)
+    masses = np.empty(GRID)
     for g in range(GRID):
-        m = m_lo + g * step
+        masses[g] = m_lo + g * step
+    speeds = np.zeros(nlev + 1)  # the flown speed per level, then hover
+    for k in range(nlev):
+        speeds[k] = flown_speed_ms(fp, levels[k]) if problem.flight else levels[k]
+    power = np.empty((GRID, nlev + 1))
+    power_grid(kind, pp, masses, speeds, power)
+    for g in range(GRID):
+        m = masses[g]
         top[g] = top_level(kind, pp, m, levels, problem.max_takeoff_kg)
-        hover = power_at(kind, pp, m, 0.0)
-        for k in range(nlev):
+        hover = power[g, nlev]
+        best_epm = INF
+        for k in range(nlev - 1, -1, -1):
             if k > top[g]:
                 epm[g, k] = INF
                 e0[g, k] = INF
             elif problem.flight:
-                v = flown_speed_ms(fp, levels[k])
-                pw = power_at(kind, pp, m, v)
+                v = speeds[k]
+                pw = power[g, k]
                 ramp = ramp_energy_j(kind, pp, m, v, fp[ACCEL], fp[JERK])
                 epm[g, k] = pw / v / 3600.0
                 e0[g, k] = (hover * extra[k] + 2.0 * ramp - pw * lmin_of(fp, v) / v) / 3600.0
+                keep[g, k] = True
             else:
-                epm[g, k] = power_at(kind, pp, m, levels[k]) / levels[k] / 3600.0
+                per_m = power[g, k] / levels[k]  # power_row's pruning test
+                epm[g, k] = per_m / 3600.0
+                keep[g, k] = per_m < best_epm
+                best_epm = min(best_epm, per_m)
         hov[g] = hover / 3600.0
-    return epm, e0, hov, top
+    return epm, e0, hov, top, keep
 
 
 @jit_inline
@@ -210,15 +236,13 @@ def cell_levels(
     problem: KernelProblem,
     epm: NDArray[np.float64],
     top: NDArray[np.int64],
-    m_lo: float,
-    m_hi: float,
+    keep: NDArray[np.bool_],
 ) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.bool_]]:
     """Per cell between grid points ``g`` and ``g + 1``: the fastest level allowed at both
     ends (-1 if none), the level of least energy per metre allowed at both ends, and the
-    levels the speed move tries (:attr:`Screen.nd`)."""
+    levels the speed move tries (:attr:`Screen.nd`: those of ``keep`` at the cell's lighter
+    end, :func:`mass_grid`)."""
     nlev = problem.levels_ms.size
-    row = np.empty(nlev)
-    step = (m_hi - m_lo) / (GRID - 1)
     topc = np.empty(GRID - 1, dtype=np.int64)
     retc = np.empty(GRID - 1, dtype=np.int64)
     nd = np.zeros((GRID - 1, nlev), dtype=np.bool_)
@@ -233,19 +257,9 @@ def cell_levels(
                 best_e = e
                 best = k
         retc[c] = best
-        m = m_lo + c * step
-        power_row(
-            problem.power_kind,
-            problem.power_params,
-            m,
-            problem.levels_ms,
-            problem.max_takeoff_kg,
-            row,
-            True,
-        )
         for k in range(tk + 1):
             # energy per metre says nothing of a flight-timed leg's energy: try every level
-            nd[c, k] = problem.flight or row[k] != INF
+            nd[c, k] = keep[c, k]
     return topc, retc, nd
 
 
@@ -314,8 +328,8 @@ def screen_tables(
 ) -> Screen:
     """The screening tables of ``problem`` over carried masses ``m_lo`` to ``m_hi`` (kg), with
     its timing marker ``mode`` (:func:`timing_mode`)."""
-    epm, e0, hov, top = mass_grid(problem, m_lo, m_hi)
-    topc, retc, nd = cell_levels(problem, epm, top, m_lo, m_hi)
+    epm, e0, hov, top, keep = mass_grid(problem, m_lo, m_hi)
+    topc, retc, nd = cell_levels(problem, epm, top, keep)
     inv_v, arr_off, rdy_off, lmin = flight_times(problem)
     short_s, short_wh = short_tables(problem, lmin, m_lo, m_hi)
     stop_s = problem.service_s.copy()
