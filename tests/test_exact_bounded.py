@@ -16,7 +16,7 @@ from tests.conftest import problems
 from uavplan.bench.generate import random_instance
 from uavplan.problem import Problem, problem_from_dict
 from uavplan.schedule import Plan
-from uavplan.solvers import anneal, exact, ils
+from uavplan.solvers import anneal, exact, greedy, ils
 from uavplan.tolerances import ENERGY_TIE_WH
 
 
@@ -152,3 +152,18 @@ def test_incumbent_budget_is_a_fifth_up_to_twenty_waypoints() -> None:
     assert plan.stats["kernel"] == "bounded"
     full = exact.solve(problem, incumbent=ils.solve(problem), time_limit_s=120.0)
     assert fingerprint(plan) == fingerprint(full)
+
+
+def test_small_problems_take_greedy_or_a_short_search_as_incumbent() -> None:
+    """Up to n = 7 exact's incumbent is greedy's plan, up to n = 15 a 20 n^2 ils search from
+    it; the bounded kernel runs under cruise timing at every size, and the plan is the one
+    greedy's and annealing's incumbents lead to, bit for bit."""
+    assert [exact.incumbent_evaluations(n) for n in (1, 7, 8, 10, 15)] == [0, 0, 1280, 2000, 4500]
+    for n, seed, method in ((6, 3, "greedy"), (10, 1010, "ils"), (13, 1013, "ils")):
+        problem = problem_from_dict(random_instance(n, seed))
+        plan = exact.solve(problem, time_limit_s=120.0)
+        assert plan.optimal and plan.stats["kernel"] == "bounded"
+        assert plan.stats["incumbent"] == method
+        for inc in (greedy.solve(problem), anneal.solve(problem)):
+            other = exact.solve(problem, incumbent=inc, time_limit_s=120.0, kernel="layered")
+            assert fingerprint(other) == fingerprint(plan)

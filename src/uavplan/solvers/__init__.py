@@ -58,7 +58,6 @@ _ARGUMENT_NAMES = {
     "time_limit_s": "time_limit_s",
     "seed": "seed",
     "iterations": "iterations",
-    "anneal_iterations": "anneal_iterations",
     "evaluations": "evaluations",
 }
 
@@ -83,7 +82,7 @@ def check_arguments(
             f" {MAX_TIME_LIMIT_S:g}), got {time_limit_s!r}"
         )
     counts: list[tuple[str, object, int]] = [("seed", seed, MAX_SEED)]
-    for key in ("iterations", "anneal_iterations", "evaluations"):
+    for key in ("iterations", "evaluations"):
         if options is not None and key in options and options[key] is not None:
             counts.append((key, options[key], MAX_ITERATIONS))
     for key, value, top in counts:
@@ -101,7 +100,7 @@ def _auto(problem: Problem, *, time_limit_s: float, seed: int, **options: Any) -
     evaluations = options.get("evaluations")
     search_budget = None if evaluations is None else int(evaluations)
     if problem.n <= exact.MAX_N:
-        if problem.n <= exact.GREEDY_INCUMBENT_MAX_N:
+        if problem.n <= exact.SMALL_MAX_N:
             inc = anneal.solve(
                 problem, seed=seed, iterations=iterations, time_limit_s=time_limit_s / 4
             )

@@ -51,14 +51,13 @@ proportional to l, and not even monotone in l by a few mJ near 0 m):
   leg's least arrival, at any level (a completion reaching q is such a path);
 - speed levels: no level is left out by energy per metre (every allowed level is tried).
 
-The incumbent comes from greedy (n <= 15) or ils (n > 15, with a fifth of its evaluation
-budget up to n = 20: :func:`incumbent_evaluations`). When the DP finds nothing
-strictly better, the incumbent is returned; up to n = 15 greedy's plan, when optimal, is
-replaced by the plan annealing returns (annealing starts from it and only keeps a strictly
-better one), and otherwise the DP returns its own first optimum, which equals annealing's
-optimum unless two plans' energies lie within the tie slack: on the 108 paper and the 12
-scaling instances with n <= 15 the plans are the same bit for bit either way. Past n = 15 the
-incumbent is ils's plan (any incumbent gives a proven optimum; a tighter one prunes more).
+The incumbent is greedy's plan (n <= 7), or the plan of an ils search from it
+(:func:`incumbent_evaluations`: 20 n^2 evaluations up to n = 15, a fifth of ils's default
+budget up to n = 20, all of it past); any incumbent gives a proven optimum, a tighter one
+prunes more. When the DP finds nothing strictly better, the incumbent is returned, and
+otherwise the DP's own first optimum; two optima differ only when their energies lie within
+the tie slack (on the paper suite and the scaling suite to n = 20 the plans are the same
+bit for bit as with greedy's or annealing's incumbent).
 Sets are bitmasks handled layer by layer, by size, so
 every subset of S is finished before S, and only two layers are held at a time: the
 predecessors' label index and carried mass, and the current layer's index, mass, way home
@@ -73,8 +72,8 @@ million) caps the labels stored, so at most about 40 + 8.4e6 x 23 B = 235 MB abo
 interpreter's own (measured figures in docs/performance.md). The layered kernel takes
 n <= 20.
 
-Which kernel runs: ``layered`` under flight timing and up to n = 15, ``bounded`` under cruise
-timing from n = 16 on (:func:`default_kernel`), up to n = 40 (:func:`supports`; ``auto``
+Which kernel runs: ``layered`` under flight timing, ``bounded`` under cruise timing
+(:func:`default_kernel`), up to n = 40 (:func:`supports`; ``auto``
 gives exact n <= 20 and runs ils past it). Both return the same plan bit for bit, so the
 choice changes only the time and the memory.
 
@@ -181,10 +180,13 @@ from __future__ import annotations
 import time
 from typing import TypedDict
 
+import numpy as np
+
 from uavplan.errors import OptionError
 from uavplan.problem import Problem
 from uavplan.schedule import Plan
-from uavplan.solvers import anneal, greedy, ils
+from uavplan.solvers import greedy, ils
+from uavplan.solvers._kernels.common import KernelProblem
 from uavplan.solvers._kernels.exact import (
     IMPROVED,
     INCUMBENT_OPTIMAL,
@@ -193,6 +195,7 @@ from uavplan.solvers._kernels.exact import (
     exact_kernel,
 )
 from uavplan.solvers._kernels.exact_bounded import exact_bounded_kernel
+from uavplan.solvers._kernels.greedy import greedy_kernel
 from uavplan.solvers.base import (
     LABEL_LIMIT,
     OPTIMAL,
@@ -212,31 +215,37 @@ under flight timing, and the largest ``auto`` gives exact (past it ``auto`` runs
 MAX_N_BOUNDED = 40
 """Largest n the ``bounded`` kernel takes (its sets are 64-bit bitmasks; its memory follows
 the labels it stores, at most ``max_labels``): the largest under cruise timing."""
-BOUNDED_FROM_N = 16
-"""From this n on, under cruise timing, the default kernel is ``bounded`` (at n = 20 it
-stores a twentieth of the layered kernel's labels and takes half its time; up to n = 15
-the two take about as long, docs/performance.md); ``layered`` below it and under flight
-timing. Both return the same plan bit for bit."""
-GREEDY_INCUMBENT_MAX_N = 15
-"""Up to this n the default incumbent is the greedy plan (well under a millisecond), past it
-ils's plan with :func:`incumbent_evaluations` (reproducible from the seed): at n <= 15 the
-DP proves the optimum faster than a search improves its bound; at n = 20 ils's plan, which
-has the optimum's misses on every scaling instance, halves the DP's time and its labels
-against annealing's (docs/performance.md)."""
+GREEDY_INCUMBENT_MAX_N = 7
+"""Up to this n the default incumbent is greedy's plan (a tenth of a millisecond; the DP
+proves the optimum in about as long as a search would take to improve the bound); past it
+the plan of an ils search from it with :func:`incumbent_evaluations`, reproducible from the
+seed (docs/performance.md)."""
+SMALL_PER_N2 = 20
+"""Up to n = 15 the incumbent's ils search makes ``SMALL_PER_N2 n^2`` evaluations (2,000 at
+n = 10, a quarter of a millisecond of search), :func:`incumbent_evaluations`."""
+SMALL_MAX_N = 15
+"""Largest n of the small search budget (:data:`SMALL_PER_N2`)."""
 INCUMBENT_SHARE = 5
-"""Up to :data:`MAX_N` waypoints the incumbent's ils search gets ``1 / INCUMBENT_SHARE`` of
+"""From n = 16 to :data:`MAX_N` the incumbent's ils search gets ``1 / INCUMBENT_SHARE`` of
 ils's default evaluation budget (:func:`incumbent_evaluations`)."""
 
 
 def incumbent_evaluations(n: int) -> int:
-    """ils's evaluation budget for exact's default incumbent at ``n`` > 15 waypoints: a fifth
-    of ils's default (:func:`uavplan.solvers.ils.default_evaluations`; 300,000 at n = 20,
-    about 0.08 s) up to :data:`MAX_N`, all of it past. At n <= 20 the DP takes well under a
-    second from either plan, and the full search would be a third to a half of exact's time
-    (on the scaling suite and on a second one generated with ``--seed 7``, the fifth gives
-    the same plans and the DP the same or nearly the same labels); past 20 the DP's time
-    grows fast with the incumbent's misses, and the whole budget pays for itself (at n = 25
-    a fifth made one scaling instance three times slower)."""
+    """ils's evaluation budget for exact's default incumbent at ``n`` waypoints (0: greedy's
+    plan itself): none up to :data:`GREEDY_INCUMBENT_MAX_N`; ``20 n^2`` up to n = 15 (the
+    DP's time falls with the incumbent's misses, and on the paper suite 2,000 evaluations at
+    n = 10 give the optimum's misses on 16 of 18 instances, against 5 from greedy alone); a
+    fifth of ils's default (:func:`uavplan.solvers.ils.default_evaluations`; 300,000 at
+    n = 20, about 0.08 s) up to :data:`MAX_N`, all of it past. At n <= 20 the DP takes well
+    under a second from either plan, and the full search would be a third to a half of
+    exact's time (on the scaling suite and on a second one generated with ``--seed 7``, the
+    fifth gives the same plans and the DP the same or nearly the same labels); past 20 the
+    DP's time grows fast with the incumbent's misses, and the whole budget pays for itself
+    (at n = 25 a fifth made one scaling instance three times slower)."""
+    if n <= GREEDY_INCUMBENT_MAX_N:
+        return 0
+    if n <= SMALL_MAX_N:
+        return SMALL_PER_N2 * n * n
     budget = ils.default_evaluations(n)
     return budget // INCUMBENT_SHARE if n <= MAX_N else budget
 
@@ -284,9 +293,36 @@ def supports(problem: Problem) -> bool:
 
 
 def default_kernel(problem: Problem) -> str:
-    """The kernel :func:`solve` runs unless told: ``bounded`` under cruise timing from
-    :data:`BOUNDED_FROM_N` waypoints on, else ``layered``."""
-    return "bounded" if problem.timing == "cruise" and problem.n >= BOUNDED_FROM_N else "layered"
+    """The kernel :func:`solve` runs unless told: ``bounded`` under cruise timing (it stores
+    a tenth to a twentieth of the layered kernel's labels; at n = 10 it takes half the
+    layered kernel's time, at n = 20 a third), ``layered`` under flight timing."""
+    return "bounded" if problem.timing == "cruise" else "layered"
+
+
+def default_incumbent(
+    problem: Problem, a: KernelProblem, *, seed: int, time_limit_s: float
+) -> Plan:
+    """exact's incumbent unless one is given: greedy's plan, improved by an ils search of
+    :func:`incumbent_evaluations` from it (past :data:`GREEDY_INCUMBENT_MAX_N` waypoints),
+    the kernels run directly on ``a`` (no plan is built for the start). ``time_limit_s``
+    (s) guards the search as in :func:`uavplan.solvers.ils.solve`."""
+    t0 = time.perf_counter()
+    order, nv, lvl, m, s, e, _, _ = greedy_kernel(a, time_limit_s / 2)
+    method = greedy.name
+    budget = incumbent_evaluations(problem.n)
+    if budget > 0:
+        remaining = max(time_limit_s - (time.perf_counter() - t0), 1e-3)
+        found = ils.search_from(
+            a, [int(i) for i in order[:nv]], lvl, evaluations=budget, seed=seed,
+            time_limit_s=remaining,
+        )  # fmt: skip
+        if np.isfinite(found[5]):  # the search starts from greedy's plan: never worse
+            order, nv, lvl, m, s, e = found[:6]
+            method = ils.name
+    return plan_from_levels(
+        problem, a, order, nv, lvl, method=method, optimal=False, stats={},
+        claimed=(int(m), int(s), float(e)),
+    )  # fmt: skip
 
 
 def solve(
@@ -296,14 +332,13 @@ def solve(
     seed: int = 0,
     incumbent: Plan | None = None,
     max_labels: int = MAX_LABELS,
-    anneal_iterations: int = 1500,
     kernel: str | None = None,
 ) -> Plan:
     """Proven optimum over the speed levels, or the best found when a limit stops it.
 
-    ``incumbent`` (a feasible plan) bounds the search; by default the greedy plan up to
-    :data:`GREEDY_INCUMBENT_MAX_N` waypoints (and, when the DP proves it optimal, annealing's
-    ``anneal_iterations`` plan is returned), ils's above (:func:`incumbent_evaluations`).
+    ``incumbent`` (a feasible plan) bounds the search; by default :func:`default_incumbent`
+    (greedy's plan, then ils's search from it past :data:`GREEDY_INCUMBENT_MAX_N`
+    waypoints); when the DP finds nothing strictly better the incumbent is returned.
     ``kernel`` picks the DP's kernel (:data:`KERNELS`; both return the same plan; by
     default :func:`default_kernel`).
     """
@@ -324,18 +359,11 @@ def solve(
     if not 1 <= max_labels < 2**31 - 1:
         raise ValueError(f"max_labels: must be in [1, 2^31 - 1), got {max_labels}")
     t0 = time.perf_counter()
+    a = arrays(problem)
     if incumbent is not None:
         inc = incumbent
-    elif problem.n <= GREEDY_INCUMBENT_MAX_N:
-        inc = greedy.solve(problem, time_limit_s=time_limit_s / 4)
     else:
-        inc = ils.solve(
-            problem,
-            seed=seed,
-            evaluations=incumbent_evaluations(problem.n),
-            time_limit_s=time_limit_s / 2,
-        )
-    a = arrays(problem)
+        inc = default_incumbent(problem, a, seed=seed, time_limit_s=time_limit_s / 2)
     remaining = max(time_limit_s - (time.perf_counter() - t0), 1e-3)
     bound = (inc.missed, len(inc.skipped), inc.energy_wh, remaining, max_labels)
     if kernel == "layered":
@@ -354,13 +382,6 @@ def solve(
         "wall_ms": 0.0,
     }
     proven = status in (IMPROVED, INCUMBENT_OPTIMAL)
-    if status == INCUMBENT_OPTIMAL and incumbent is None and problem.n <= GREEDY_INCUMBENT_MAX_N:
-        # greedy's plan is optimal; return annealing's, as with annealing's incumbent (the
-        # two differ at most by an energy within the tie slack)
-        inc = anneal.solve(
-            problem, seed=seed, iterations=anneal_iterations, time_limit_s=time_limit_s / 4
-        )
-        stats["incumbent"] = inc.method
     if status == INCUMBENT_OPTIMAL or (
         status in (STOPPED_BY_TIME, STOPPED_BY_LABELS)
         and m == inc.missed

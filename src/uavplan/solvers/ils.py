@@ -38,10 +38,12 @@ import time
 from typing import TypedDict
 
 import numpy as np
+from numpy.typing import NDArray
 
 from uavplan.problem import Problem, direct_return
 from uavplan.schedule import Plan, evaluate
 from uavplan.solvers import greedy
+from uavplan.solvers._kernels.common import KernelProblem
 from uavplan.solvers._kernels.ils import ils_kernel
 from uavplan.solvers._kernels.ils_tables import timing_mode
 from uavplan.solvers.base import Guarantee, arrays, labelled, plan_from_levels
@@ -94,6 +96,23 @@ def nothing_plan(problem: Problem) -> Plan:
     return evaluate(problem, [], [speed], method=name)
 
 
+def search_from(
+    a: KernelProblem,
+    visited: list[int],
+    lvl0: NDArray[np.int64],
+    *,
+    evaluations: int,
+    seed: int,
+    time_limit_s: float,
+) -> tuple[NDArray[np.int64], int, NDArray[np.int64], int, int, float, int, int, int, bool]:
+    """The search's kernel run (:func:`~uavplan.solvers._kernels.ils.ils_kernel`, whose
+    results it returns) from the start that visits waypoint indices ``visited`` in order,
+    the leg into each at level ``lvl0[pos]``, the others skipped."""
+    seen = set(visited)
+    perm0 = np.array(visited + [i for i in range(a.dist_m.shape[0] - 1) if i not in seen], np.int64)
+    return ils_kernel(a, perm0, len(visited), lvl0, evaluations, seed, time_limit_s, timing_mode(a))
+
+
 def solve(
     problem: Problem,
     *,
@@ -113,14 +132,12 @@ def solve(
     a = arrays(problem)
     ids = {w.id: i for i, w in enumerate(problem.waypoints)}
     visited = [ids[o] for o in start.order]
-    rest = [i for i in range(problem.n) if i not in set(visited)]
-    perm0 = np.array(visited + rest, dtype=np.int64)
     lvl0 = np.zeros(problem.n + 1, dtype=np.int64)
     for pos, v in enumerate(start.speeds_ms):
         lvl0[pos] = int(np.argmin(np.abs(a.levels_ms - v)))
     remaining = max(time_limit_s - (time.perf_counter() - t0), 1e-3)
-    perm, nv, lvl, m, s, e, evals, kicks, bests, stopped = ils_kernel(
-        a, perm0, len(visited), lvl0, budget, seed, remaining, timing_mode(a)
+    perm, nv, lvl, m, s, e, evals, kicks, bests, stopped = search_from(
+        a, visited, lvl0, evaluations=budget, seed=seed, time_limit_s=remaining
     )
     stats: IlsStats = {
         "status": "time_limit" if stopped else "complete",
