@@ -167,3 +167,18 @@ def test_small_problems_take_greedy_or_a_short_search_as_incumbent() -> None:
         for inc in (greedy.solve(problem), anneal.solve(problem)):
             other = exact.solve(problem, incumbent=inc, time_limit_s=120.0, kernel="layered")
             assert fingerprint(other) == fingerprint(plan)
+
+
+def test_auto_starts_from_exacts_incumbent_unless_told_to_anneal() -> None:
+    """``auto`` up to n = 20 is exact from exact's own incumbent; ``iterations`` (up to
+    n = 15) makes an annealing run of that many the incumbent instead: the same plan."""
+    from uavplan.solvers import solve
+
+    problem = problem_from_dict(random_instance(11, 1111))
+    plain = solve(problem, "auto", time_limit_s=120.0)
+    assert plain.method == "auto/exact" and plain.optimal
+    assert plain.stats["incumbent"] == "ils"
+    assert fingerprint(plain) == fingerprint(exact.solve(problem, time_limit_s=120.0))
+    told = solve(problem, "auto", time_limit_s=120.0, iterations=800)
+    assert told.stats["incumbent"] == "anneal" and told.optimal
+    assert fingerprint(told) == fingerprint(plain)

@@ -89,9 +89,7 @@ def test_energy_bound_is_below_every_completion(
 
 @given(seed=st.integers(0, 10_000), fractions=st.lists(st.floats(-0.1, 1.2), min_size=1))
 @settings(max_examples=30, deadline=None)
-def test_energy_per_metre_table_fills_each_entry_as_read(
-    seed: int, fractions: list[float]
-) -> None:
+def test_energy_per_metre_table_fills_each_entry_as_read(seed: int, fractions: list[float]) -> None:
     # an entry read (in any order) is the least energy per metre at the grid mass just
     # below, as a table filled all at once would hold it; nothing unread is filled
     from uavplan.solvers._kernels.exact_bounded_mass import GRID, epm_grid, grid_epm

@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 
 from tests.strategies import problems
 from tests.test_start_state import started
+from uavplan.errors import ProblemError
 from uavplan.flight.planning import solve_judged, with_timing
 from uavplan.problem import Problem, load_problem
 from uavplan.schedule import Plan, evaluate
@@ -51,13 +52,23 @@ def exact_flight(problem: Problem, incumbent: Plan | None = None) -> Plan:
     return plan
 
 
+def flown(problem: Problem, firmware: str) -> Problem:
+    """``problem`` under flight timing; a drawn problem whose battery the take-off and landing
+    alone would empty is rejected (validation refuses it, rightly)."""
+    try:
+        return with_timing(problem, "flight", firmware)
+    except ProblemError:
+        assume(False)
+        raise
+
+
 @settings(max_examples=40, deadline=None)
 @given(problems(max_n=7), st.sampled_from(FIRMWARES))
 def test_exact_equals_brute_under_flight_timing(problem: Problem, firmware: str) -> None:
     """On random small instances (pickups, service hovers, tight deadlines, short charges)
     exact's optimum is brute force's; both plans are feasible under flight timing and
     :func:`~uavplan.solvers.base.plan_from_levels` accepted each kernel's own figures."""
-    p = with_timing(problem, "flight", firmware)
+    p = flown(problem, firmware)
     best = brute.solve(p, time_limit_s=120)
     assert best.stats["completed"] and best.feasible
     got = exact_flight(p)
@@ -92,7 +103,7 @@ def test_exact_under_flight_never_worse_than_a_heuristic(
 ) -> None:
     """Seeded with a heuristic's plan feasible under flight timing (or with nothing), exact
     returns a plan no worse than it, and the same optimum either way."""
-    p = with_timing(problem, "flight", firmware)
+    p = flown(problem, firmware)
     heuristic = solve_judged(p, method, time_limit_s=5.0)
     assume(heuristic.feasible)  # the cruise-then-repair path may find nothing that fits
     seeded = exact_flight(p, incumbent=heuristic)

@@ -23,9 +23,9 @@ from uavplan.cli_mission import export_cmd, import_plan_cmd, write_pictures
 from uavplan.cli_options import (
     AsJson,
     Firmware,
-    Iterations,
     MinHold,
     Output,
+    PlanIterations,
     Png,
     Seed,
     TimeLimit,
@@ -86,7 +86,7 @@ def plan_cmd(
     method: Annotated[str, typer.Option(help=f"One of {', '.join(METHODS)}.")] = "auto",
     time_limit: TimeLimit = 1.0,
     seed: Seed = 0,
-    iterations: Iterations = 5000,
+    iterations: PlanIterations = None,
     evaluations: Annotated[
         int | None,
         typer.Option(help="Local search (ils) evaluation budget; default: grows with n."),
@@ -106,7 +106,7 @@ def plan_cmd(
     if method not in METHODS:
         raise UserError(f"--method: unknown {method!r} (known: {', '.join(METHODS)})")
     options: dict[str, Any] = {}
-    if method in ("anneal", "auto"):
+    if method in ("anneal", "auto") and iterations is not None:
         options["iterations"] = iterations
     if method in ("ils", "auto") and evaluations is not None:
         options["evaluations"] = evaluations

@@ -22,6 +22,16 @@ Seed = Annotated[int, typer.Option("--seed", help="Random seed (annealing, PyVRP
 """``--seed``."""
 Iterations = Annotated[int, typer.Option("--iterations", help="Annealing iterations.")]
 """``--iterations``."""
+PlanIterations = Annotated[
+    int | None,
+    typer.Option(
+        "--iterations",
+        help="Annealing iterations (anneal: 5000 by default; auto: an annealing run of this"
+        " many gives exact its incumbent, up to n = 15).",
+    ),
+]
+"""``--iterations`` of ``uavplan plan``, where leaving it out lets ``auto`` start from
+exact's own incumbent."""
 AsJson = Annotated[bool, typer.Option("--json", help="Print the plan as JSON.")]
 """``--json``."""
 Timing = Annotated[

@@ -10,11 +10,12 @@ Which to pick:
 - ``ils``: iterated local search from greedy with a budget of candidate evaluations that
   grows with n; any size, the best plans past exact's reach, reproducible from the seed.
 - ``greedy``: the paper's nearest-first heuristic per speed level; instant, any size.
-- ``auto`` (default): exact when it proves optimality within the time limit, otherwise the
-  better of exact's best and its incumbent (annealing's plan up to n = 15, ils's past it,
-  on exact's incumbent budget, :func:`uavplan.solvers.exact.incumbent_evaluations`);
-  past exact's size limit, ils with its default evaluation budget (the time limit only
-  stops it on a slow machine), so the plan depends on the seed alone.
+- ``auto`` (default): exact up to n = 20, from exact's own incumbent (greedy's plan, then an
+  ils search on :func:`uavplan.solvers.exact.incumbent_evaluations`; annealing's plan with
+  ``iterations`` up to n = 15, ils's with ``evaluations``): its proven optimum, or when the
+  time limit stops it the better of its best and the incumbent; past exact's size limit,
+  ils with its default evaluation budget (the time limit only stops it on a slow machine),
+  so the plan depends on the seed alone.
 
 ``solve(problem, method="auto", time_limit_s=1.0, seed=0) -> Plan``. Every plan returned is
 evaluated by :func:`uavplan.schedule.evaluate` and feasible.
@@ -95,25 +96,24 @@ def _auto(problem: Problem, *, time_limit_s: float, seed: int, **options: Any) -
         if key not in AUTO_OPTIONS:
             raise OptionError(f"auto: unknown option {key!r} (known: {', '.join(AUTO_OPTIONS)})")
     t0 = time.perf_counter()
-    iterations = int(options.get("iterations", 5000))
-    status = None
+    iterations = options.get("iterations")
     evaluations = options.get("evaluations")
     search_budget = None if evaluations is None else int(evaluations)
+    status = None
     if problem.n <= exact.MAX_N:
-        if problem.n <= exact.SMALL_MAX_N:
+        inc = None  # exact's own incumbent (greedy's plan, then a short ils search)
+        if iterations is not None and problem.n <= exact.SMALL_MAX_N:
             inc = anneal.solve(
-                problem, seed=seed, iterations=iterations, time_limit_s=time_limit_s / 4
+                problem, seed=seed, iterations=int(iterations), time_limit_s=time_limit_s / 4
             )
-        else:  # the incumbent exact is given past n = 15: ils's (see exact)
-            budget = search_budget
-            if budget is None:
-                budget = exact.incumbent_evaluations(problem.n)
-            inc = ils.solve(problem, seed=seed, evaluations=budget, time_limit_s=time_limit_s / 2)
+        elif search_budget is not None:
+            inc = ils.solve(
+                problem, seed=seed, evaluations=search_budget, time_limit_s=time_limit_s / 2
+            )
         remaining = max(time_limit_s - (time.perf_counter() - t0), 1e-3)
         plan = exact.solve(problem, time_limit_s=remaining, seed=seed, incumbent=inc)
         status = plan.stats["status"]
-        if not plan.optimal and inc.objective <= plan.objective:
-            plan = inc
+        # exact returns its incumbent when it stops without a better plan
     else:
         plan = ils.solve(problem, time_limit_s=time_limit_s, seed=seed, evaluations=search_budget)
     stats = dict(plan.stats)
