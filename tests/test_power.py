@@ -164,21 +164,18 @@ def test_the_physics_row_gives_the_formulas_bits(
 def test_the_physics_grid_gives_the_formulas_bits(
     masses: list[float], speeds: list[float], scale: float
 ) -> None:
-    # the grid's one loop over every (mass, speed) must equal physics_power, bit for bit,
-    # and so must power_grid for every family (the others by power_at itself)
+    # power_grid (a physics row per mass) must equal physics_power and power_at, bit for bit
     from uavplan.power.kernel import CODES, power_at
     from uavplan.solvers._kernels.common import power_grid
 
     params = dict(P, rotor_radius_m=P["rotor_radius_m"] * scale)
     vec = physics.pack(params)
     ms, vs = np.array(masses), np.array(speeds)
-    out = np.full((ms.size, vs.size), -1.0)
-    physics.physics_power_grid(vec, ms, vs, out)
     via = np.full((ms.size, vs.size), -1.0)
     power_grid(CODES["physics"], vec, ms, vs, via)
     for g, m in enumerate(masses):
         for k, v in enumerate(speeds):
-            assert out[g, k] == physics.physics_power(vec, m, v)
+            assert via[g, k] == physics.physics_power(vec, m, v)
             assert via[g, k] == power_at(CODES["physics"], vec, m, v)
 
 

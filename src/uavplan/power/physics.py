@@ -184,67 +184,6 @@ def physics_power_row(
 
 
 @jit
-def physics_power_grid(
-    p: NDArray[np.float64],
-    mass_kg: NDArray[np.float64],
-    speed_ms: NDArray[np.float64],
-    out: NDArray[np.float64],
-) -> None:
-    """``out[g, k] = physics_power(p, mass_kg[g], speed_ms[k])`` (W) for every mass and
-    speed, bit for bit: :func:`physics_power_row`'s operations, with the Newton iteration
-    taken over the whole grid in one loop (long enough for the compiler's vector code to
-    pay; a row of a dozen speeds is not)."""
-    nm = mass_kg.size
-    ns = speed_ms.size
-    size = nm * ns
-    disk_area = p[NROT] * math.pi * p[RADIUS] ** 2
-    k = 2.0 * p[RHO] * disk_area
-    rotor_area = math.pi * p[RADIUS] ** 2
-    work = np.empty((5, size))
-    thrust, drag, a, b, w = work[0], work[1], work[2], work[3], work[4]
-    for g in range(nm):
-        weight = mass_kg[g] * p[G]
-        area = drag_area_m2(p, mass_kg[g])
-        for i in range(ns):
-            x = g * ns + i
-            v = speed_ms[i]
-            d = 0.5 * p[RHO] * v * v * area
-            t = math.sqrt(weight * weight + d * d)
-            drag[x] = d
-            thrust[x] = t
-            a[x] = v * (weight / t)
-            b[x] = v * (d / t)
-            w[x] = math.sqrt(t / (2.0 * p[RHO] * disk_area))
-    for _ in range(_NEWTON_STEPS):
-        for x in range(size):
-            wi = w[x]
-            bw = b[x] + wi
-            root = math.sqrt(a[x] * a[x] + bw * bw)
-            f = k * wi * root - thrust[x]
-            df = k * (root + wi * bw / root)
-            w[x] = wi - f / df
-    for g in range(nm):
-        for i in range(ns):
-            x = g * ns + i
-            t = thrust[x]
-            p_induced = p[KAPPA] * t * w[x]
-            p_parasitic = drag[x] * speed_ms[i]
-            tip_speed = math.sqrt(t / (p[NROT] * p[CT] * p[RHO] * rotor_area))
-            mu = a[x] / tip_speed
-            p_profile = (
-                p[NROT]
-                * p[SIGMA]
-                * p[CD0]
-                / 8.0
-                * p[RHO]
-                * rotor_area
-                * tip_speed**3
-                * (1.0 + 4.65 * mu * mu)
-            )
-            out[g, i] = (p_induced + p_parasitic + p_profile) / p[ETA] + p[P_AVIONICS]
-
-
-@jit
 def physics_max_speed(p: NDArray[np.float64], mass_kg: float) -> float:
     """Fastest level speed (m/s) the usable thrust allows at total mass (kg); 0 if none."""
     weight = mass_kg * p[G]

@@ -12,7 +12,7 @@ from numpy.typing import NDArray
 
 from uavplan._jit import HAVE_NUMBA, jit
 from uavplan.power.kernel import PHYSICS, max_speed_at, power_at
-from uavplan.power.physics import physics_power_grid, physics_power_row
+from uavplan.power.physics import physics_power_row
 from uavplan.tolerances import ENERGY_TIE_WH, MASS_TOL_KG, SPEED_TOL_MS
 
 
@@ -170,12 +170,13 @@ def power_grid(
     out: NDArray[np.float64],
 ) -> None:
     """``out[g, k]``: the power (W) at each mass (kg) and speed (m/s), the same bits as
-    ``power_at`` (for the physics family all at once, :func:`physics_power_grid`). No
-    speed is checked against what the mass allows."""
-    if power_kind == PHYSICS:
-        physics_power_grid(power_params, mass_kg, speed_ms, out)
-        return
+    ``power_at`` (for the physics family a row per mass,
+    :func:`~uavplan.power.physics.physics_power_row`). No speed is checked against what the
+    mass allows."""
     for g in range(mass_kg.size):
+        if power_kind == PHYSICS:
+            physics_power_row(power_params, mass_kg[g], speed_ms, speed_ms.size, out[g])
+            continue
         for k in range(speed_ms.size):
             out[g, k] = power_at(power_kind, power_params, mass_kg[g], speed_ms[k])
 
