@@ -38,10 +38,9 @@ def one_size(suite: str, n: int, kernel: str, limit: float, incumbent: str) -> d
     warm = problem_from_dict(json.loads((ROOT / "paper" / "n05" / "M_A1.json").read_text()))
     chosen = None if kernel == "default" else kernel
     exact.solve(warm, kernel=chosen)
-    exact.solve(warm, kernel="bounded")  # exact's default past 15 waypoints
+    exact.solve(warm, kernel="bounded")  # exact's default under cruise timing
     uavplan.solve(warm, "greedy")
-    uavplan.solve(warm, "ils")  # exact's incumbent past 15 waypoints
-    uavplan.solve(warm, "anneal")  # what exact returns when greedy's plan is optimal
+    uavplan.solve(warm, "ils")  # exact's incumbent search past 7 waypoints
     if incumbent != "default":
         uavplan.solve(warm, incumbent)
     walls, greedy, labels, proven = [], [], [], 0
