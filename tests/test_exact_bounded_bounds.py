@@ -4,6 +4,8 @@ than the miss bound allows."""
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -14,7 +16,12 @@ from uavplan.power.kernel import power_at
 from uavplan.problem import problem_from_dict
 from uavplan.solvers._kernels.common import power_row
 from uavplan.solvers._kernels.exact_bounded import problem_bounds
-from uavplan.solvers._kernels.exact_bounded_tables import group_bounds, set_tables, state_bounds
+from uavplan.solvers._kernels.exact_bounded_tables import (
+    group_bounds,
+    on_time_most,
+    set_tables,
+    state_bounds,
+)
 from uavplan.solvers.base import arrays
 
 
@@ -85,6 +92,62 @@ def test_energy_bound_is_below_every_completion(
             continue
         bound = scratch[3, len(stops)]
         assert bound <= completion_wh(a, s, node, stops) + 1e-12
+
+
+def met_at_top_speed(a: tuple, t: float, node: int, stops: list[int], vtop: float) -> int:
+    """Deadlines met by flying from waypoint ``node`` at time ``t`` (s, its service done)
+    through the waypoint nodes ``stops`` at the top speed ``vtop`` (m/s), the soonest any
+    level arrives, hovering each stop's service."""
+    dist, dl, sv = a[2], a[4], a[5]
+    met = 0
+    here = node
+    for q in stops:
+        t += dist[here, q] / vtop
+        met += t <= dl[q]
+        t += sv[q]
+        here = q
+    return met
+
+
+@given(
+    n=st.integers(3, 9),
+    seed=st.integers(0, 10_000),
+    variant=st.integers(0, 2),
+    data=st.data(),
+)
+@settings(max_examples=60, deadline=None)
+def test_miss_bound_counts_at_least_the_deadlines_any_completion_meets(
+    n: int, seed: int, variant: int, data: st.DataObject
+) -> None:
+    # Moore and Hodgson's count over the state's least times between arrivals is at least
+    # the deadlines any completion meets, from any label time
+    a = arrays(problem_from_dict(instance(n, seed, variant)))
+    kind, p, dist, pay, dl, sv, levels, mtom, m0, _ = a[:10]
+    fixed = problem_bounds(kind, p, dist, pay, dl, sv, levels, mtom, m0)
+    visited = data.draw(st.lists(st.integers(1, n), min_size=1, max_size=n - 1, unique=True))
+    sp = 0
+    for q in visited[:-1]:
+        sp |= 1 << (q - 1)
+    node = visited[-1]
+    s = sp | (1 << (node - 1))
+    scratch = np.zeros((25, 2 * n + 4))
+    group_bounds(sp, dist, sv, fixed[1], fixed[9], scratch)
+    light = (fixed[4], 0.0, fixed[8][0])
+    nu = state_bounds(s, node, dist, pay, dl, sv, fixed, light, scratch)
+    left = [q for q in range(1, n + 1) if not (s >> (q - 1)) & 1]
+    t = data.draw(st.floats(0.0, float(dl[1:].max()), allow_nan=False))
+    reach = on_time_most(t, nu, scratch[0], scratch[1], scratch[2], scratch[4])
+    assert 0 <= reach <= nu
+    # the most met by any completion: every order of every subset when few are left
+    if nu <= 6:
+        best = 0
+        for order in itertools.permutations(left):
+            for k in range(1, nu + 1):
+                best = max(best, met_at_top_speed(a, t, node, list(order[:k]), fixed[1]))
+        assert best <= reach
+    for _ in range(4):
+        stops = data.draw(st.permutations(left))[: data.draw(st.integers(1, max(nu, 1)))]
+        assert met_at_top_speed(a, t, node, stops, fixed[1]) <= reach
 
 
 @given(seed=st.integers(0, 10_000), fractions=st.lists(st.floats(-0.1, 1.2), min_size=1))
