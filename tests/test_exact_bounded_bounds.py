@@ -14,7 +14,7 @@ from uavplan.bench.generate import random_instance
 from uavplan.carried_mass import TERMS, set_mass
 from uavplan.power.kernel import power_at
 from uavplan.problem import problem_from_dict
-from uavplan.solvers._kernels.common import power_row
+from uavplan.solvers._kernels.common import KernelProblem, power_row
 from uavplan.solvers._kernels.exact_bounded import problem_bounds
 from uavplan.solvers._kernels.exact_bounded_tables import (
     group_bounds,
@@ -37,7 +37,7 @@ def instance(n: int, seed: int, variant: int) -> dict[str, object]:
     return doc
 
 
-def completion_wh(a: tuple, s: int, node: int, stops: list[int]) -> float:
+def completion_wh(a: KernelProblem, s: int, node: int, stops: list[int]) -> float:
     """Least energy (Wh) of flying from waypoint ``node`` with ``s`` visited through the
     waypoint nodes ``stops`` and home: each leg at its cheapest level at the mass it is
     flown with, each service hovered with the parcel still on board."""
@@ -94,7 +94,7 @@ def test_energy_bound_is_below_every_completion(
         assert bound <= completion_wh(a, s, node, stops) + 1e-12
 
 
-def met_at_top_speed(a: tuple, t: float, node: int, stops: list[int], vtop: float) -> int:
+def met_at_top_speed(a: KernelProblem, t: float, node: int, stops: list[int], vtop: float) -> int:
     """Deadlines met by flying from waypoint ``node`` at time ``t`` (s, its service done)
     through the waypoint nodes ``stops`` at the top speed ``vtop`` (m/s), the soonest any
     level arrives, hovering each stop's service."""
