@@ -5,10 +5,12 @@ than the miss bound allows."""
 from __future__ import annotations
 
 import itertools
+from collections.abc import Callable
 
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from numpy.typing import NDArray
 
 from uavplan.bench.generate import random_instance
 from uavplan.carried_mass import TERMS, set_mass
@@ -57,16 +59,23 @@ def completion_wh(a: KernelProblem, s: int, node: int, stops: list[int]) -> floa
     return total
 
 
-@given(
-    n=st.integers(3, 9),
-    seed=st.integers(0, 10_000),
-    variant=st.integers(0, 2),
-    data=st.data(),
-)
-@settings(max_examples=60, deadline=None)
-def test_energy_bound_is_below_every_completion(
+def drawn_states(test: Callable[..., None]) -> Callable[..., None]:
+    """The draws of a test over :func:`drawn_state`: 60 instances of 3 to 9 waypoints."""
+    return given(
+        n=st.integers(3, 9),
+        seed=st.integers(0, 10_000),
+        variant=st.integers(0, 2),
+        data=st.data(),
+    )(settings(max_examples=60, deadline=None)(test))
+
+
+def drawn_state(
     n: int, seed: int, variant: int, data: st.DataObject
-) -> None:
+) -> tuple[KernelProblem, float, int, int, NDArray[np.float64], int, list[int]]:
+    """A random instance and a drawn state of it (visited set ``s``, at waypoint ``node``)
+    with the kernel's completion data for it (``scratch``, :func:`state_bounds`): the kernel
+    arrays, the top speed (m/s), ``s``, ``node``, ``scratch``, the number of unvisited
+    waypoints and their nodes."""
     a = arrays(problem_from_dict(instance(n, seed, variant)))
     kind, p, dist, pay, dl, sv, levels, mtom, m0, _ = a[:10]
     fixed = problem_bounds(kind, p, dist, pay, dl, sv, levels, mtom, m0)
@@ -85,6 +94,14 @@ def test_energy_bound_is_below_every_completion(
     )  # fmt: skip
     nu = state_bounds(s, node, dist, pay, dl, sv, fixed, (tab[3], tab[4], tab[5]), scratch)
     left = [q for q in range(1, n + 1) if not (s >> (q - 1)) & 1]
+    return a, fixed[1], s, node, scratch, nu, left
+
+
+@drawn_states
+def test_energy_bound_is_below_every_completion(
+    n: int, seed: int, variant: int, data: st.DataObject
+) -> None:
+    a, _, s, node, scratch, nu, left = drawn_state(n, seed, variant, data)
     assert nu == len(left)
     for _ in range(4):
         stops = data.draw(st.permutations(left))[: data.draw(st.integers(1, max(nu, 1)))]
@@ -109,33 +126,14 @@ def met_at_top_speed(a: KernelProblem, t: float, node: int, stops: list[int], vt
     return met
 
 
-@given(
-    n=st.integers(3, 9),
-    seed=st.integers(0, 10_000),
-    variant=st.integers(0, 2),
-    data=st.data(),
-)
-@settings(max_examples=60, deadline=None)
+@drawn_states
 def test_miss_bound_counts_at_least_the_deadlines_any_completion_meets(
     n: int, seed: int, variant: int, data: st.DataObject
 ) -> None:
     # Moore and Hodgson's count over the state's least times between arrivals is at least
     # the deadlines any completion meets, from any label time
-    a = arrays(problem_from_dict(instance(n, seed, variant)))
-    kind, p, dist, pay, dl, sv, levels, mtom, m0, _ = a[:10]
-    fixed = problem_bounds(kind, p, dist, pay, dl, sv, levels, mtom, m0)
-    visited = data.draw(st.lists(st.integers(1, n), min_size=1, max_size=n - 1, unique=True))
-    sp = 0
-    for q in visited[:-1]:
-        sp |= 1 << (q - 1)
-    node = visited[-1]
-    s = sp | (1 << (node - 1))
-    scratch = np.zeros((25, 2 * n + 4))
-    group_bounds(sp, dist, sv, fixed[1], fixed[9], scratch)
-    light = (fixed[4], 0.0, fixed[8][0])
-    nu = state_bounds(s, node, dist, pay, dl, sv, fixed, light, scratch)
-    left = [q for q in range(1, n + 1) if not (s >> (q - 1)) & 1]
-    t = data.draw(st.floats(0.0, float(dl[1:].max()), allow_nan=False))
+    a, vtop, _, node, scratch, nu, left = drawn_state(n, seed, variant, data)
+    t = data.draw(st.floats(0.0, float(a.deadline_s[1:].max()), allow_nan=False))
     reach = on_time_most(t, nu, scratch[0], scratch[1], scratch[2], scratch[4])
     assert 0 <= reach <= nu
     # the most met by any completion: every order of every subset when few are left
@@ -143,11 +141,11 @@ def test_miss_bound_counts_at_least_the_deadlines_any_completion_meets(
         best = 0
         for order in itertools.permutations(left):
             for k in range(1, nu + 1):
-                best = max(best, met_at_top_speed(a, t, node, list(order[:k]), fixed[1]))
+                best = max(best, met_at_top_speed(a, t, node, list(order[:k]), vtop))
         assert best <= reach
     for _ in range(4):
         stops = data.draw(st.permutations(left))[: data.draw(st.integers(1, max(nu, 1)))]
-        assert met_at_top_speed(a, t, node, stops, fixed[1]) <= reach
+        assert met_at_top_speed(a, t, node, stops, vtop) <= reach
 
 
 @given(seed=st.integers(0, 10_000), fractions=st.lists(st.floats(-0.1, 1.2), min_size=1))
