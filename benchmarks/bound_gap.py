@@ -42,6 +42,7 @@ def walk(path: Path, limit: float, steps: bool) -> str | None:
     from uavplan.solvers import exact
     from uavplan.solvers._kernels.exact_bounded import problem_bounds
     from uavplan.solvers._kernels.exact_bounded_tables import (
+        SCRATCH_ROWS,
         cached_light,
         group_bounds,
         int_dict,
@@ -69,7 +70,7 @@ def walk(path: Path, limit: float, steps: bool) -> str | None:
         spent += leg.energy_wh + leg.hover_energy_wh
         node = index[wid] + 1
         s = sp | (1 << (node - 1))
-        rows = np.zeros((25, 2 * n + 4))
+        rows = np.zeros((SCRATCH_ROWS, 2 * n + 4))
         group_bounds(sp, dist, sv, fixed[1], fixed[9], rows)
         light = cached_light(
             int_dict(), np.zeros((4, 7)), s, kind, p, pay, levels, mtom, m0, fixed,

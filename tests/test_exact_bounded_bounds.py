@@ -19,6 +19,9 @@ from uavplan.problem import problem_from_dict
 from uavplan.solvers._kernels.common import KernelProblem, power_row
 from uavplan.solvers._kernels.exact_bounded import problem_bounds
 from uavplan.solvers._kernels.exact_bounded_tables import (
+    SCRATCH_ROWS,
+    SKIP_BOUNDS,
+    SKIP_ROW,
     group_bounds,
     on_time_most,
     set_tables,
@@ -85,7 +88,7 @@ def drawn_state(
         sp |= 1 << (q - 1)
     node = visited[-1]
     s = sp | (1 << (node - 1))
-    scratch = np.zeros((25, 2 * n + 4))
+    scratch = np.zeros((SCRATCH_ROWS, 2 * n + 4))
     group_bounds(sp, dist, sv, fixed[1], fixed[9], scratch)
     _, drops, have_pickups, lb_epm_all = fixed[1], fixed[2], fixed[3], fixed[4]
     tab = set_tables(
@@ -109,6 +112,43 @@ def test_energy_bound_is_below_every_completion(
             continue
         bound = scratch[3, len(stops)]
         assert bound <= completion_wh(a, s, node, stops) + 1e-12
+
+
+def path_m(a: KernelProblem, node: int, stops: tuple[int, ...]) -> float:
+    """Length (m) of the flight from waypoint ``node`` through the waypoint nodes ``stops``
+    and home."""
+    dist = a[2]
+    total = 0.0
+    here = node
+    for q in [*stops, 0]:
+        total += dist[here, q]
+        here = q
+    return total
+
+
+@drawn_states
+def test_skip_length_bound_is_below_every_completion_that_skips_as_many(
+    n: int, seed: int, variant: int, data: st.DataObject
+) -> None:
+    # the penalized tree's bound less the skipped waypoints' edges is at most the length of
+    # every completion that makes that many stops: all of them when few waypoints are left
+    a, _, s, node, scratch, nu, left = drawn_state(n, seed, variant, data)
+    lengths = scratch[SKIP_ROW + SKIP_BOUNDS]
+    for k in range(1, min(SKIP_BOUNDS, nu - 1) + 1):
+        stops = nu - k
+        if nu <= 7:
+            shortest = min(path_m(a, node, o) for o in itertools.permutations(left, stops))
+        else:
+            shortest = min(
+                path_m(a, node, tuple(data.draw(st.permutations(left))[:stops])) for _ in range(4)
+            )
+        assert lengths[stops] <= shortest * (1 + 1e-12)
+        # and the energy bound of that many stops is at most the cheapest such completion
+        if nu <= 7:
+            cheapest = min(
+                completion_wh(a, s, node, list(o)) for o in itertools.permutations(left, stops)
+            )
+            assert scratch[3, stops] <= cheapest + 1e-12
 
 
 def met_at_top_speed(a: KernelProblem, t: float, node: int, stops: list[int], vtop: float) -> int:

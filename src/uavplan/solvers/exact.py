@@ -112,7 +112,15 @@ completion's objective (misses M, skips K, energy E):
   and D have degree 1 and the rest 2, so with any node penalties pi (Held and Karp; the
   kernel tunes them once, by subgradient steps, for the whole set) it is at least the
   minimum spanning tree under the weights ``w_uv + pi_u + pi_v`` less
-  ``2 sum_{U + j} pi + pi_D - pi_j``. ``L(k)`` is the largest of these lengths.
+  ``2 sum_{U + j} pi + pi_D - pi_j`` (call it ``H``). With s = 1 or 2 of U skipped
+  (k = |U| - s), the path is such a tree over the nodes but the skipped set Q; each q of Q
+  has among its s cheapest penalized edges (to D, j or U) one into that tree (at most s - 1
+  lead to the rest of Q), and adding them spans every node, so the penalized tree over
+  U + {j, D} weighs at most the one without Q plus those edges: the path is at least
+  ``H - sum_{q in Q} (e_s(q) - 2 pi_q)``, e_s(q) the s-th cheapest penalized edge of q,
+  hence at least H less the s largest of these over U; each such bound is taken no larger
+  than the one with a skip fewer (so ``L`` stays non-decreasing in k, as the stop count
+  needs). ``L(k)`` is the largest of these lengths.
 
   Carried mass: a delivery q of U still on board at j is carried at least ``l_jq`` (to its
   stop, by the triangle inequality) or, if skipped, the whole way; and the i-th further

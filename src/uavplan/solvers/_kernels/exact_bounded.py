@@ -14,7 +14,8 @@ what differs is what it keeps (see :mod:`uavplan.solvers.exact` for why each rul
   (or of the stops a completion as good as the best must make). The energy of k further
   stops is bounded by the legs into them at their parcels' masses, by spanning trees and
   forests of the waypoints left (with Held and Karp's node penalties for the path through
-  all of them), and by the mass each parcel still on board must be carried. A label whose
+  all of them, or through all but one or two, less the skipped ones' cheapest edges), and
+  by the mass each parcel still on board must be carried. A label whose
   bound cannot beat the best plan so far is dropped.
 
 The completion bounds are in :mod:`.exact_bounded_tables` (with :mod:`.exact_bounded_tree`

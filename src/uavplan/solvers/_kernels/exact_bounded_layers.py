@@ -21,6 +21,7 @@ from uavplan.solvers._kernels.common import (
     power_row,
 )
 from uavplan.solvers._kernels.exact_bounded_tables import (
+    SCRATCH_ROWS,
     Fixed,
     bounded_candidates,
     cached_home,
@@ -388,7 +389,7 @@ def grow_layer(
     new = (np.empty(cap, dtype=np.int64), np.empty(cap, dtype=np.int64),
            np.empty(cap, dtype=np.int64), np.empty(cap, dtype=np.int64), np.empty(cap))  # fmt: skip
     bufs = (np.empty(levels.size), np.empty(levels.size), np.zeros(TERMS),
-            np.empty((25, 2 * n + 4)), np.empty(SMALL, dtype=np.int64), np.empty(n + 2),
+            np.empty((SCRATCH_ROWS, 2 * n + 4)), np.empty(SMALL, dtype=np.int64), np.empty(n + 2),
             np.empty((2 * cap, 7)))  # fmt: skip
     seen = int_dict()  # visited set (and pickups visited) -> row of bufs[6]: mass, way home, light
     cand = np.empty((4 * levels.size, NCOL))

@@ -19,7 +19,7 @@ from uavplan.solvers._kernels.common import (
     power_row,
 )
 from uavplan.solvers._kernels.exact_bounded_mass import GridAt, carried_profile, profile_j
-from uavplan.solvers._kernels.exact_bounded_tree import penalized_tree
+from uavplan.solvers._kernels.exact_bounded_tree import edge_m, penalized_tree
 from uavplan.solvers._kernels.labels import (
     NODE,
     E,
@@ -65,6 +65,16 @@ read, with the grid's place (lightest mass any flight reaches and step, kg) and 
 (:func:`~.exact_bounded_mass.epm_grid`, :data:`~.exact_bounded_mass.GridAt`), and the node
 penalties (m) of the spanning-tree bound on a completion visiting every waypoint left
 (:func:`~.exact_bounded_tree.tree_penalties`)."""
+
+SKIP_BOUNDS = 2
+"""Completions skipping 1 to this many of the waypoints left get the penalized tree's bound
+less the skipped waypoints' edges (:func:`skip_bounds`). On the scaling suite at n = 25, 2
+stores as few labels as 4 or 8 (``base_M_C2``: 689 839, against 1 041 858 with 1 and
+1 045 935 with none)."""
+SKIP_ROW = 25
+"""First scratch row of :func:`skip_bounds` (one per skip count, then one of lengths)."""
+SCRATCH_ROWS = SKIP_ROW + SKIP_BOUNDS + 1
+"""Rows of the per-group scratch of the bounds (:func:`group_bounds`, :func:`state_bounds`)."""
 
 BOUND_SLACK = 1e-9
 """Relative slack (dimensionless) taken off every energy bound, so that rounding in the
@@ -160,10 +170,10 @@ def group_trees(
     rows: NDArray[np.float64],
 ) -> None:
     """The second part of :func:`group_bounds`: the spanning trees' prefix sums (m; with
-    the depot in ``rows[7]``, without it in ``rows[17]``) and the penalized tree's bound
-    (m, ``rows[13, 0]``); marks ``rows[13, 1]`` = 1, done. Only the energy bounds
-    (:func:`state_energy`) use them, so a group none of whose candidates gets that far never
-    pays for them."""
+    the depot in ``rows[7]``, without it in ``rows[17]``), the penalized tree's bound
+    (m, ``rows[13, 0]``) and the edges of the bounds with skips (:func:`skip_bounds`);
+    marks ``rows[13, 1]`` = 1, done. Only the energy bounds (:func:`state_energy`) use them,
+    so a group none of whose candidates gets that far never pays for them."""
     tree = rows[7]
     rows[13, 1] = 1.0
     n = dist.shape[0] - 1
@@ -174,6 +184,92 @@ def group_trees(
         if q == 0 or not (sp >> (q - 1)) & 1:
             pen -= 2.0 * pi[q] if q > 0 else pi[0]
     rows[13, 0] = pen
+    skip_bounds(sp, dist, pi, rows)
+
+
+@jit
+def skip_bounds(
+    sp: int,
+    dist: NDArray[np.float64],
+    pi: NDArray[np.float64],
+    rows: NDArray[np.float64],
+) -> None:
+    """For the states grown from ``sp``, what the bounds on completions that skip some of
+    the waypoints left need (:func:`skip_lengths`): per skip count k = 1 ..
+    :data:`SKIP_BOUNDS`, the k + 1 largest over the waypoint nodes q unvisited in ``sp`` of
+    ``v_k(q)``, the k-th cheapest penalized edge ``w_qr + pi_q + pi_r`` (m) from q to the
+    depot or another unvisited waypoint less ``2 pi_q``: in ``rows[SKIP_ROW + k - 1]``,
+    decreasing in entries 0 .. k and their nodes in entries k + 1 .. 2 k + 1 (a state
+    leaves out at most one of them, its own waypoint)."""
+    n = dist.shape[0] - 1
+    least = rows[SKIP_ROW + SKIP_BOUNDS]  # scratch: q's cheapest edges so far, increasing
+    for k in range(1, SKIP_BOUNDS + 1):
+        for b in range(k + 1):
+            rows[SKIP_ROW + k - 1, b] = -INF
+            rows[SKIP_ROW + k - 1, k + 1 + b] = -1.0
+    for q in range(1, n + 1):
+        if (sp >> (q - 1)) & 1:
+            continue
+        for b in range(SKIP_BOUNDS):
+            least[b] = INF
+        for r in range(n + 1):
+            if r == q or (r > 0 and (sp >> (r - 1)) & 1):
+                continue
+            x = edge_m(dist, q, r) + pi[q] + pi[r]
+            if x >= least[SKIP_BOUNDS - 1]:
+                continue
+            b = SKIP_BOUNDS - 1
+            while b > 0 and least[b - 1] > x:
+                least[b] = least[b - 1]
+                b -= 1
+            least[b] = x
+        for k in range(1, SKIP_BOUNDS + 1):
+            top = rows[SKIP_ROW + k - 1]
+            x = least[k - 1] - 2.0 * pi[q]
+            if x <= top[k]:
+                continue
+            b = k
+            while b > 0 and top[b - 1] < x:
+                top[b] = top[b - 1]
+                top[k + 1 + b] = top[k + b]
+                b -= 1
+            top[b] = x
+            top[k + 1 + b] = float(q)
+
+
+@jit
+def skip_lengths(node: int, nu: int, pi: NDArray[np.float64], rows: NDArray[np.float64]) -> None:
+    """For state (visited set, ``node``) with ``nu`` waypoints left, into
+    ``rows[SKIP_ROW + SKIP_BOUNDS, nu - k]`` for k = 1 .. :data:`SKIP_BOUNDS` (and
+    ``k < nu``): a lower bound (m) on the length of a completion that skips exactly k of
+    them, from the group's :func:`skip_bounds` and penalized tree bound (``rows[13, 0]``),
+    at most the bound for k - 1 skips (the one with none: the penalized tree's bound).
+
+    A completion skipping the set Q of k waypoints is a path from ``node`` to the depot
+    through the others, a spanning tree of them, the node and the depot in which the node
+    and the depot have degree 1 and the rest 2, so it is at least the penalized tree over
+    those less their degrees' penalties. Each q of Q has among its k cheapest penalized
+    edges one to a node of that tree (at most k - 1 of them lead to the rest of Q), and
+    adding those edges spans Q too: so the tree weighs at least the penalized tree over
+    every node less the sum of those edges, and the path is at least ``rows[13, 0]`` plus
+    ``pi_node`` less the sum of ``v_k(q)`` over Q (Q's penalties are no longer taken back),
+    hence less the k largest ``v_k`` of the waypoints left."""
+    out = rows[SKIP_ROW + SKIP_BOUNDS]
+    whole = rows[13, 0] + pi[node]
+    prev = whole
+    for k in range(1, min(SKIP_BOUNDS, nu - 1) + 1):
+        top = rows[SKIP_ROW + k - 1]
+        total = 0.0
+        taken = 0
+        for b in range(k + 1):
+            if taken == k:
+                break
+            if top[k + 1 + b] == node:
+                continue
+            total += top[b]
+            taken += 1
+        prev = min(prev, whole - total)
+        out[nu - k] = prev
 
 
 @jit
@@ -403,11 +499,15 @@ def state_energy(
         (scratch[22], scratch[23], scratch[24]),
     )  # fmt: skip
     home_wh = home_m * lb_epm / 3600.0 * keep
+    skip_lengths(node, nu, pi, scratch)
+    skips = scratch[SKIP_ROW + SKIP_BOUNDS]
     at = 0
     for a in range(1, nu + 1):
         length = max(tree[a + 1], first_m + home_m + inner[a - 1], detour[a - 1])
         if a == nu:  # every waypoint left: the penalized tree's bound too
             length = max(length, scratch[13, 0] + pi[node])
+        elif a >= nu - SKIP_BOUNDS:  # a few skipped: the penalized tree less their edges
+            length = max(length, skips[a])
         legs_j, at = profile_j(length, nd, pos, rate, area, at)
         cum_wh[a] = max(
             cum_wh[a] + home_wh,
