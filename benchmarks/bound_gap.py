@@ -71,7 +71,7 @@ def walk(path: Path, limit: float, steps: bool) -> str | None:
         node = index[wid] + 1
         s = sp | (1 << (node - 1))
         rows = np.zeros((SCRATCH_ROWS, 2 * n + 4))
-        group_bounds(sp, dist, sv, fixed[1], fixed[9], rows)
+        group_bounds(sp, dist, sv, fixed[1], fixed[9], fixed[10], rows)
         light = cached_light(
             int_dict(), np.zeros((4, 7)), s, kind, p, pay, levels, mtom, m0, fixed,
             np.zeros(8), np.empty(levels.size),

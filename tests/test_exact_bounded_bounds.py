@@ -89,7 +89,7 @@ def drawn_state(
     node = visited[-1]
     s = sp | (1 << (node - 1))
     scratch = np.zeros((SCRATCH_ROWS, 2 * n + 4))
-    group_bounds(sp, dist, sv, fixed[1], fixed[9], scratch)
+    group_bounds(sp, dist, sv, fixed[1], fixed[9], fixed[10], scratch)
     _, drops, have_pickups, lb_epm_all = fixed[1], fixed[2], fixed[3], fixed[4]
     tab = set_tables(
         kind, p, pay, levels, mtom, m0, s, drops, have_pickups, lb_epm_all, fixed[8][0],

@@ -39,7 +39,7 @@ from uavplan.solvers._kernels.common import (
 from uavplan.solvers._kernels.exact_bounded_layers import Trail, grow_layer, regroup
 from uavplan.solvers._kernels.exact_bounded_mass import epm_grid
 from uavplan.solvers._kernels.exact_bounded_tables import Fixed, stop_bounds
-from uavplan.solvers._kernels.exact_bounded_tree import tree_penalties
+from uavplan.solvers._kernels.exact_bounded_tree import penalized_order, tree_penalties
 from uavplan.solvers._kernels.exact_sets import trail_back
 
 
@@ -136,6 +136,7 @@ def problem_bounds(
     for j in range(1, n + 1):
         m_heavy -= min(pay[j], 0.0)
     grid, grid_at = epm_grid(kind, p, levels, mtom, m_light, m_heavy)
+    pi = tree_penalties(dist)
     return (
         by_deadline,
         vtop,
@@ -146,7 +147,8 @@ def problem_bounds(
         stop_j,
         grid,
         grid_at,
-        tree_penalties(dist),
+        pi,
+        penalized_order(dist, pi),
     )
 
 

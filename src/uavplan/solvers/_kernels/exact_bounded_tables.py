@@ -55,6 +55,7 @@ Fixed = tuple[
     NDArray[np.float64],
     GridAt,
     NDArray[np.float64],
+    NDArray[np.int64],
 ]
 """Per problem: the waypoint indices by increasing deadline, the top speed (m/s), the
 bitmask of the deliveries, whether there are pickups, the least energy per metre with every
@@ -64,7 +65,8 @@ board (:func:`stop_bounds`), the least energy per metre on a grid of masses, fil
 read, with the grid's place (lightest mass any flight reaches and step, kg) and power model
 (:func:`~.exact_bounded_mass.epm_grid`, :data:`~.exact_bounded_mass.GridAt`), and the node
 penalties (m) of the spanning-tree bound on a completion visiting every waypoint left
-(:func:`~.exact_bounded_tree.tree_penalties`)."""
+(:func:`~.exact_bounded_tree.tree_penalties`), and per waypoint the other nodes by
+increasing penalized edge weight (:func:`~.exact_bounded_tree.penalized_order`)."""
 
 SKIP_BOUNDS = 2
 """Completions skipping 1 to this many of the waypoints left get the penalized tree's bound
@@ -118,6 +120,7 @@ def group_bounds(
     sv: NDArray[np.float64],
     vtop: float,
     pi: NDArray[np.float64],
+    order: NDArray[np.int64],
     rows: NDArray[np.float64],
 ) -> None:
     """For the states grown from the visited set ``sp`` (state (``sp`` + j, j) for each
@@ -131,7 +134,7 @@ def group_bounds(
     of that tree's graph: the figures do not depend on j (from j, the time is that of the
     direct leg, which the caller takes as well)."""
     group_legs(sp, dist, sv, vtop, rows)
-    group_trees(sp, dist, pi, rows)
+    group_trees(sp, dist, pi, order, rows)
 
 
 @jit
@@ -167,6 +170,7 @@ def group_trees(
     sp: int,
     dist: NDArray[np.float64],
     pi: NDArray[np.float64],
+    order: NDArray[np.int64],
     rows: NDArray[np.float64],
 ) -> None:
     """The second part of :func:`group_bounds`: the spanning trees' prefix sums (m; with
@@ -184,7 +188,7 @@ def group_trees(
         if q == 0 or not (sp >> (q - 1)) & 1:
             pen -= 2.0 * pi[q] if q > 0 else pi[0]
     rows[13, 0] = pen
-    skip_bounds(sp, dist, pi, rows)
+    skip_bounds(sp, dist, pi, order, rows)
 
 
 @jit
@@ -192,6 +196,7 @@ def skip_bounds(
     sp: int,
     dist: NDArray[np.float64],
     pi: NDArray[np.float64],
+    order: NDArray[np.int64],
     rows: NDArray[np.float64],
 ) -> None:
     """For the states grown from ``sp``, what the bounds on completions that skip some of
@@ -200,9 +205,11 @@ def skip_bounds(
     ``v_k(q)``, the k-th cheapest penalized edge ``w_qr + pi_q + pi_r`` (m) from q to the
     depot or another unvisited waypoint less ``2 pi_q``: in ``rows[SKIP_ROW + k - 1]``,
     decreasing in entries 0 .. k and their nodes in entries k + 1 .. 2 k + 1 (a state
-    leaves out at most one of them, its own waypoint)."""
+    leaves out at most one of them, its own waypoint). ``order`` is
+    :func:`~.exact_bounded_tree.penalized_order`: q's cheapest edges are those to the first
+    nodes of its row not in ``sp``."""
     n = dist.shape[0] - 1
-    least = rows[SKIP_ROW + SKIP_BOUNDS]  # scratch: q's cheapest edges so far, increasing
+    least = rows[SKIP_ROW + SKIP_BOUNDS]  # scratch: q's cheapest edges, increasing
     for k in range(1, SKIP_BOUNDS + 1):
         for b in range(k + 1):
             rows[SKIP_ROW + k - 1, b] = -INF
@@ -210,19 +217,17 @@ def skip_bounds(
     for q in range(1, n + 1):
         if (sp >> (q - 1)) & 1:
             continue
-        for b in range(SKIP_BOUNDS):
+        taken = 0
+        for b in range(n):
+            r = order[q, b]
+            if taken == SKIP_BOUNDS:
+                break
+            if r > 0 and (sp >> (r - 1)) & 1:
+                continue
+            least[taken] = edge_m(dist, q, r) + pi[q] + pi[r]
+            taken += 1
+        for b in range(taken, SKIP_BOUNDS):
             least[b] = INF
-        for r in range(n + 1):
-            if r == q or (r > 0 and (sp >> (r - 1)) & 1):
-                continue
-            x = edge_m(dist, q, r) + pi[q] + pi[r]
-            if x >= least[SKIP_BOUNDS - 1]:
-                continue
-            b = SKIP_BOUNDS - 1
-            while b > 0 and least[b - 1] > x:
-                least[b] = least[b - 1]
-                b -= 1
-            least[b] = x
         for k in range(1, SKIP_BOUNDS + 1):
             top = rows[SKIP_ROW + k - 1]
             x = least[k - 1] - 2.0 * pi[q]
@@ -460,7 +465,7 @@ def state_energy(
     """The second part of :func:`state_bounds`: ``cum_wh`` (row 3) for the ``nu``
     unvisited waypoints, from the group's rows 5, 7, 13 and 17 (:func:`group_legs`,
     :func:`group_trees`)."""
-    by_deadline, _, _, _, _, epm_q, stop_j, grid, grid_at, pi = fixed
+    by_deadline, _, _, _, _, epm_q, stop_j, grid, grid_at, pi, _ = fixed
     lb_epm, lb_hover, light_kg = light
     cum_wh, extra = scratch[3], scratch[4]
     in_m, tree, hovers, inner = scratch[5], scratch[7], scratch[9], scratch[17]
@@ -708,7 +713,7 @@ def bounded_candidates(
     if w == 0:
         return 0
     if scratch[13, 1] == 0.0:
-        group_trees(s & ~(1 << (node - 1)), dist, fixed[9], scratch)
+        group_trees(s & ~(1 << (node - 1)), dist, fixed[9], fixed[10], scratch)
     state_energy(s, node, dist, pay, sv, fixed, light, scratch, nu)
     return keep_promising(cand, w, nu, lbhome, budget, scratch, best_m, best_s, best_e)
 
@@ -747,7 +752,7 @@ def cached_light(
     every ``s`` with the same waypoints outside ``drops``); ``seen`` maps the key
     ``-1 - (s & ~drops)`` (negative: apart from the sets' own keys) to its row of ``tab``,
     columns 3 to 5."""
-    _, _, drops, have_pickups, lb_epm_all, _, _, _, grid_at, _ = fixed
+    _, _, drops, have_pickups, lb_epm_all, _, _, _, grid_at, _, _ = fixed
     if not have_pickups:
         return lb_epm_all, 0.0, grid_at[0]
     key = -1 - (s & ~drops)

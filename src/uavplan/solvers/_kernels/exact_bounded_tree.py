@@ -108,3 +108,25 @@ def tree_penalties(dist: NDArray[np.float64]) -> NDArray[np.float64]:
             pi[q] += step * (deg[q] - 2.0)
         step *= 0.97
     return best_pi
+
+
+@jit
+def penalized_order(dist: NDArray[np.float64], pi: NDArray[np.float64]) -> NDArray[np.int64]:
+    """Per waypoint node q (row q; row 0 unused), the other nodes (the depot 0 and the other
+    waypoints) by increasing penalized edge weight :func:`edge_m` ``+ pi_q + pi_r`` (m), so
+    that a set's cheapest edges of q are the first entries not in the set."""
+    n = dist.shape[0] - 1
+    order = np.zeros((n + 1, max(n, 1)), dtype=np.int64)
+    w = np.empty(n)
+    nodes = np.empty(n, dtype=np.int64)
+    for q in range(1, n + 1):
+        c = 0
+        for r in range(n + 1):
+            if r != q:
+                w[c] = edge_m(dist, q, r) + pi[q] + pi[r]
+                nodes[c] = r
+                c += 1
+        by = np.argsort(w[:c], kind="mergesort")
+        for b in range(c):
+            order[q, b] = nodes[by[b]]
+    return order
