@@ -461,7 +461,7 @@ def test_the_way_home_is_checked_under_the_problems_timing() -> None:
     from uavplan.problem import direct_return, problem_from_dict
     from uavplan.schedule import evaluate
 
-    doc = {
+    doc: dict[str, Any] = {
         "name": "home",
         "depot": {"x_m": 0, "y_m": 0},
         "waypoints": [
