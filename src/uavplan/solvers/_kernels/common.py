@@ -69,8 +69,9 @@ F = TypeVar("F", bound=Callable[..., Any])
 
 def jit_inline(func: F) -> F:
     """:func:`uavplan._jit.jit`, and inlined into its callers by numba: the candidate
-    judgement and the annealing moves run millions of times, and a call would pay for the
-    reference counts of every array it is passed."""
+    judgement, the annealing moves and the bounded exact kernel's per-state bounds run
+    thousands to millions of times, and a call would pay for the reference counts of every
+    array it is passed."""
     if not HAVE_NUMBA:
         return func
     import numba

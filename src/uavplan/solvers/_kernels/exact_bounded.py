@@ -5,8 +5,9 @@ Same recurrence, same order of work and same tie rule as the layered DP
 what differs is what it keeps (see :mod:`uavplan.solvers.exact` for why each rule is safe):
 
 - only the visited sets that hold a label are kept, layer by layer (by size), as a sorted
-  list of states (set, last waypoint) with their label ranges: memory follows the labels,
-  not ``C(n, n/2)``;
+  list of states (set, last waypoint) with their label ranges and, per set, its row of
+  powers per speed level (computed once, with its way home, and read again when the set's
+  labels are extended): memory follows the labels, not ``C(n, n/2)``;
 - each candidate label is bounded from below before it is kept: its misses by the waypoints
   it can no longer reach in time plus those a one-machine schedule relaxation (Moore and
   Hodgson's rule over the least time into each waypoint) cannot fit, its skips by how many
@@ -80,8 +81,11 @@ def exact_bounded_kernel(
     if better(n, n, 0.0, ub_m, ub_s, ub_e):
         best = (n, n, 0.0, -1)
     one = np.zeros(1, dtype=np.int64)
+    power = np.empty((1, levels.size))  # the depot's power row
+    power_row(kind, p, m0, levels, mtom, power[0], True)
     prev = (np.zeros(1), np.zeros(1), np.zeros(1, dtype=np.int8), 0, one - 1, one.copy(),
-            one + 1, one.copy(), np.array([0, 1], dtype=np.int64), np.full(1, m0))  # fmt: skip
+            one + 1, one.copy(), np.array([0, 1], dtype=np.int64), np.full(1, m0), one.copy(),
+            power)  # fmt: skip
     used = 1
     created = 0
     status = 0
@@ -95,10 +99,10 @@ def exact_bounded_kernel(
         created += made
         if status != 0:
             break
-        pool_t, pool_e, pool_m, base, last, start, cnt, sets, mass, nst = layer
-        order, g_set, g_first, g_mass = regroup(sets, last, mass, nst)
+        pool_t, pool_e, pool_m, base, last, start, cnt, sets, mass, nst, rows, power = layer
+        order, g_set, g_first, g_mass, g_row = regroup(sets, last, mass, rows, nst)
         prev = (pool_t, pool_e, pool_m, base, last[order], start[order], cnt[order],
-                g_set, g_first, g_mass)  # fmt: skip
+                g_set, g_first, g_mass, g_row, power)  # fmt: skip
     return finish(kind, p, pay, levels, mtom, m0, trail, best, status, used, created)
 
 

@@ -17,17 +17,18 @@ from uavplan.solvers._kernels.common import (
     CHECK_EVERY,
     INF,
     better,
+    jit_inline,
     out_of_time,
-    power_row,
 )
 from uavplan.solvers._kernels.exact_bounded_tables import (
     SCRATCH_ROWS,
     Fixed,
     bounded_candidates,
-    cached_home,
     cached_light,
     group_legs,
     int_dict,
+    set_home,
+    table_slot,
 )
 from uavplan.solvers._kernels.labels import (
     LVL,
@@ -53,11 +54,16 @@ Prev = tuple[
     NDArray[np.int64],
     NDArray[np.int64],
     NDArray[np.float64],
+    NDArray[np.int64],
+    NDArray[np.float64],
 ]
 """A finished layer: its labels' times (s), energies (Wh) and misses, the trail entry of its
 first label, per state (by set, then last waypoint) the last waypoint, first label and
 label count, and per visited set its bitmask, first state (one more entry closes the last
-set) and carried mass (kg)."""
+set), carried mass (kg) and row of the power table; then that table: per row the power (W)
+at each speed level at the set's mass, inf where not allowed or dominated (the row of
+:func:`~.common.power_row` with dominated levels pruned, computed once per set when its
+way home is, :func:`grow_group`; 8 bytes per level and set, for the two live layers)."""
 Layer = tuple[
     NDArray[np.float64],
     NDArray[np.float64],
@@ -69,10 +75,13 @@ Layer = tuple[
     NDArray[np.int64],
     NDArray[np.float64],
     int,
+    NDArray[np.int64],
+    NDArray[np.float64],
 ]
 """A layer as it is built: label columns and first trail entry as in :data:`Prev`, then per
 state in creation order its last waypoint, first label, label count, visited set and carried
-mass, and the number of states."""
+mass, the number of states, per state the row of its set in the power table and that table
+(as in :data:`Prev`)."""
 Trail = tuple[NDArray[np.int32], NDArray[np.int8], NDArray[np.int8]]
 """Per label stored: the parent's trail entry, the leg's speed level and the waypoint."""
 
@@ -95,12 +104,16 @@ Pool = tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int8], int]
 """A layer's label columns being written (times s, energies Wh, misses) and the trail entry
 of its first row."""
 NewStates = tuple[
-    NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]
+    NDArray[np.int64],
+    NDArray[np.int64],
+    NDArray[np.int64],
+    NDArray[np.int64],
+    NDArray[np.float64],
+    NDArray[np.int64],
 ]
 """Per state of a layer being built, in creation order: last waypoint, first pool row, label
-count, visited set and carried mass (kg)."""
+count, visited set, carried mass (kg) and row of the set in the power table."""
 Buffers = tuple[
-    NDArray[np.float64],
     NDArray[np.float64],
     NDArray[np.float64],
     NDArray[np.float64],
@@ -108,9 +121,10 @@ Buffers = tuple[
     NDArray[np.float64],
     NDArray[np.float64],
 ]
-"""Scratch of a layer: two power rows, a carried-mass accumulator, the completion bounds'
-rows, the small Pareto filter's two buffers and the per-set table of
-:func:`~.exact_bounded_tables.cached_light` and :func:`~.exact_bounded_tables.cached_home`."""
+"""Scratch of a layer: a power row, a carried-mass accumulator, the completion bounds'
+rows, the small Pareto filter's two buffers and the per-set table (:func:`grow_group`:
+columns 0 to 2 the set's mass, way home's power and speed, 6 whether filled, 7 its row of
+the power table; 3 to 5 :func:`~.exact_bounded_tables.cached_light`'s)."""
 
 SMALL = 48
 """Candidate counts up to which the Pareto filter sorts in place (insertion sort)."""
@@ -164,14 +178,17 @@ def regroup(
     sets: NDArray[np.int64],
     last: NDArray[np.int64],
     mass: NDArray[np.float64],
+    rows: NDArray[np.int64],
     nst: int,
-) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]:
+) -> tuple[
+    NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], NDArray[np.float64], NDArray[np.int64]
+]:
     """The order of the ``nst`` new states by (set, last waypoint), and their groups by
     set in that order: the set of each group, where its states start (one more entry
-    closes the last group) and its carried mass (kg)."""
+    closes the last group), its carried mass (kg) and its row of the power table."""
     order = np.argsort(sets[:nst] * 64 + last[:nst], kind="mergesort")
-    g_set, g_first, g_mass = order_groups(order, sets, mass, nst)
-    return order, g_set, g_first, g_mass
+    g_set, g_first, g_mass, g_row = order_groups(order, sets, mass, rows, nst)
+    return order, g_set, g_first, g_mass, g_row
 
 
 @jit
@@ -179,12 +196,14 @@ def order_groups(
     order: NDArray[np.int64],
     sets: NDArray[np.int64],
     mass: NDArray[np.float64],
+    rows: NDArray[np.int64],
     nst: int,
-) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]:
+) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64], NDArray[np.int64]]:
     """The groups of :func:`regroup` once ``order`` (the states' sorted positions) is known."""
     g_set = np.empty(nst, dtype=np.int64)
     g_first = np.empty(nst + 1, dtype=np.int64)
     g_mass = np.empty(nst)
+    g_row = np.empty(nst, dtype=np.int64)
     ng = 0
     for a in range(nst):
         x = order[a]
@@ -192,9 +211,10 @@ def order_groups(
             g_set[ng] = sets[x]
             g_first[ng] = a
             g_mass[ng] = mass[x]
+            g_row[ng] = rows[x]
             ng += 1
     g_first[ng] = nst
-    return g_set[:ng], g_first[: ng + 1], g_mass[:ng]
+    return g_set[:ng], g_first[: ng + 1], g_mass[:ng], g_row[:ng]
 
 
 @jit
@@ -301,7 +321,7 @@ def close_labels(
     return best_m, best_s, best_e, best_label
 
 
-@jit
+@jit_inline
 def survivors(
     cand: NDArray[np.float64],
     nc: int,
@@ -377,7 +397,8 @@ def grow_layer(
     Returns (status: 0 done, 2 time limit, 3 label limit; trail length; labels created;
     best (misses, skipped, energy, trail entry); the new layer: pool columns, trail entry of
     its first row, and per state (in creation order) last waypoint, first pool row, label
-    count, visited set and carried mass, and the number of states)."""
+    count, visited set and carried mass, the number of states, per state its set's row of
+    the power table, and that table, :data:`Layer`)."""
     g_set, g_first, st_cnt = prev[7], prev[8], prev[6]
     n = dist.shape[0] - 1
     ng = g_set.size
@@ -387,32 +408,34 @@ def grow_layer(
     pool = (np.empty(room), np.empty(room), np.empty(room, dtype=np.int8), used)
     cap = ng * (n - k + 1)
     new = (np.empty(cap, dtype=np.int64), np.empty(cap, dtype=np.int64),
-           np.empty(cap, dtype=np.int64), np.empty(cap, dtype=np.int64), np.empty(cap))  # fmt: skip
-    bufs = (np.empty(levels.size), np.empty(levels.size), np.zeros(TERMS),
-            np.empty((SCRATCH_ROWS, 2 * n + 4)), np.empty(SMALL, dtype=np.int64), np.empty(n + 2),
-            np.empty((2 * cap, 7)))  # fmt: skip
-    seen = int_dict()  # visited set (and pickups visited) -> row of bufs[6]: mass, way home, light
+           np.empty(cap, dtype=np.int64), np.empty(cap, dtype=np.int64), np.empty(cap),
+           np.empty(cap, dtype=np.int64))  # fmt: skip
+    power = np.empty((min(cap, 64), levels.size))  # the new sets' power rows, grown as needed
+    bufs = (np.empty(levels.size), np.zeros(TERMS), np.empty((SCRATCH_ROWS, 2 * n + 4)),
+            np.empty(SMALL, dtype=np.int64), np.empty(n + 2), np.empty((2 * cap, 8)))  # fmt: skip
+    seen = int_dict()  # visited set (and pickups visited) -> row of bufs[5]: mass, way home, light
     cand = np.empty((4 * levels.size, NCOL))
     problem = (kind, p, dist, pay, dl, sv, levels, mtom, m0, budget)
-    counts = (0, 0, 0, 0)  # status, labels created, work, states
+    counts = (0, 0, 0, 0, 0)  # status, labels created, work, states, power rows
     next_check = CHECK_EVERY
     for g in range(ng):
         work = counts[2]
         for x in range(g_first[g], g_first[g + 1]):
             work += st_cnt[x]
-        counts = (counts[0], counts[1], work + 1, counts[3])
+        counts = (counts[0], counts[1], work + 1, counts[3], counts[4])
         if counts[2] >= next_check:
             next_check = counts[2] + CHECK_EVERY
             if out_of_time(t0, time_limit):
-                counts = (2, counts[1], counts[2], counts[3])
+                counts = (2, counts[1], counts[2], counts[3], counts[4])
                 break
-        cand, used, counts, best = grow_group(
+        cand, power, used, counts, best = grow_group(
             problem, k, fixed, prev, g, trail, used, max_labels, best, pool, new, bufs, seen,
-            cand, counts,
+            cand, power, counts,
         )  # fmt: skip
         if counts[0] != 0:
             break
-    layer = (pool[0], pool[1], pool[2], pool[3], new[0], new[1], new[2], new[3], new[4], counts[3])
+    layer = (pool[0], pool[1], pool[2], pool[3], new[0], new[1], new[2], new[3], new[4], counts[3],
+             new[5], power[: counts[4]])  # fmt: skip
     return counts[0], used, counts[1], best, layer
 
 
@@ -432,22 +455,31 @@ def grow_group(
     bufs: Buffers,
     seen: dict[int, int],
     cand: NDArray[np.float64],
-    counts: tuple[int, int, int, int],
-) -> tuple[NDArray[np.float64], int, tuple[int, int, int, int], tuple[int, int, float, int]]:
+    power: NDArray[np.float64],
+    counts: tuple[int, int, int, int, int],
+) -> tuple[
+    NDArray[np.float64],
+    NDArray[np.float64],
+    int,
+    tuple[int, int, int, int, int],
+    tuple[int, int, float, int],
+]:
     """Extend the labels of the visited set ``g`` of ``prev`` to every waypoint it has not
     visited into layer ``k`` (:func:`grow_layer`): its new states go to ``new``, their
-    labels to ``pool`` and the trail. Returns the candidate buffer (grown if needed), the
-    trail length, (status, labels created, work, states) and the best plan."""
+    labels to ``pool`` and the trail, their sets' power rows to ``power``. Returns the
+    candidate buffer and the power table (grown if needed), the trail length, (status,
+    labels created, work, states, power rows) and the best plan."""
     kind, p, dist, pay, dl, sv, levels, mtom, m0, budget = problem
-    prev_t, prev_e, prev_m, prev_base, st_last, st_start, st_cnt, g_set, g_first, g_mass = prev
+    prev_t, prev_e, prev_m, prev_base, st_last, st_start, st_cnt = prev[:7]
+    g_set, g_first, g_mass, g_row, prev_power = prev[7:]
     pool_t, pool_e, pool_m, base = pool
-    new_last, new_start, new_cnt, new_set, new_mass = new
-    row, row_s, acc, scratch, small_keep, small_e, tab = bufs
-    status, created, work, nst = counts
+    new_last, new_start, new_cnt, new_set, new_mass, new_row = new
+    row_s, acc, scratch, small_keep, small_e, tab = bufs
+    status, created, work, nst, nrow = counts
     best_m, best_s, best_e, best_label = best
     n = dist.shape[0] - 1
     sp, x0, x1 = g_set[g], g_first[g], g_first[g + 1]
-    power_row(kind, p, g_mass[g], levels, mtom, row, True)
+    row = prev_power[g_row[g]]  # power_row at the set's mass, dominated levels pruned
     ph = power_at(kind, p, g_mass[g], 0.0)
     cand = grow(cand, 0, sum_counts(st_cnt, x0, x1) * levels.size)
     group_legs(sp, dist, sv, fixed[1], scratch)  # the trees: when first needed
@@ -477,21 +509,31 @@ def grow_group(
         if used + keep.size > max_labels:
             status = 3
             break
-        mass_s, ret_p, ret_v = cached_home(seen, tab, s, kind, p, pay, levels, mtom, m0, acc, row_s)
+        slot = table_slot(seen, tab, s)
+        if tab[slot, 6] == 0.0:  # the set's way home and power row, once per layer
+            mass, ret_p, ret_v = set_home(kind, p, pay, levels, mtom, m0, s, acc, row_s)
+            tab[slot, 0], tab[slot, 1], tab[slot, 2], tab[slot, 6] = mass, ret_p, ret_v, 1.0
+            power = grow(power, nrow, 1)
+            for v in range(levels.size):
+                power[nrow, v] = row_s[v]
+            tab[slot, 7] = nrow
+            nrow += 1
+        mass_s, ret_p, ret_v = tab[slot, 0], tab[slot, 1], tab[slot, 2]
         first = used - base
         used = store_labels(
             cand, keep, pool_t, pool_e, pool_m, base, used, prev_base, trail[0], trail[1],
             trail[2], j,
         )  # fmt: skip
         new_last[nst], new_start[nst], new_cnt[nst] = j, first, keep.size
-        new_set[nst], new_mass[nst] = s, mass_s
+        new_set[nst], new_mass[nst], new_row[nst] = s, mass_s, int(tab[slot, 7])
         nst += 1
         e_home = ret_p * dist[node, 0] / ret_v / 3600.0
         best_m, best_s, best_e, best_label = close_labels(
             pool_e, pool_m, first, used - base, base, e_home, n - k, budget,
             best_m, best_s, best_e, best_label,
         )  # fmt: skip
-    return cand, used, (status, created, work, nst), (best_m, best_s, best_e, best_label)
+    counts = (status, created, work, nst, nrow)
+    return cand, power, used, counts, (best_m, best_s, best_e, best_label)
 
 
 @jit

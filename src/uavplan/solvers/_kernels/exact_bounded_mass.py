@@ -88,7 +88,7 @@ def grid_index(grid: NDArray[np.float64], base: float, step: float, mass: float)
     return min(t, grid.size - 1)
 
 
-@jit
+@jit_inline
 def grid_epm(grid: NDArray[np.float64], at: GridAt, mass: float) -> float:
     """The table's energy per metre (J/m) at the grid mass just below ``mass`` (kg)
     (:func:`grid_index`; 0 below the table), filled if not yet."""
@@ -183,7 +183,7 @@ def carried_profile(
     return count - 1
 
 
-@jit
+@jit_inline
 def profile_j(
     length: float,
     nd: int,

@@ -242,7 +242,7 @@ def skip_bounds(
             top[k + 1 + b] = float(q)
 
 
-@jit
+@jit_inline
 def skip_lengths(node: int, nu: int, pi: NDArray[np.float64], rows: NDArray[np.float64]) -> None:
     """For state (visited set, ``node``) with ``nu`` waypoints left, into
     ``rows[SKIP_ROW + SKIP_BOUNDS, nu - k]`` for k = 1 .. :data:`SKIP_BOUNDS` (and
@@ -423,7 +423,7 @@ def state_bounds(
     return nu
 
 
-@jit
+@jit_inline
 def state_deadlines(
     s: int,
     node: int,
@@ -450,7 +450,7 @@ def state_deadlines(
     return nu
 
 
-@jit
+@jit_inline
 def state_energy(
     s: int,
     node: int,
@@ -521,7 +521,7 @@ def state_energy(
         )
 
 
-@jit
+@jit_inline
 def sort_span(x: NDArray[np.float64], lo: int, hi: int) -> None:
     """Sort ``x[lo:hi]`` increasing, in place (insertion sort: a few dozen values, where a
     library sort's call and its scratch allocation cost more than the sorting)."""
@@ -541,7 +541,7 @@ def move_row(cand: NDArray[np.float64], src: int, dst: int) -> None:
         cand[dst, col] = cand[src, col]
 
 
-@jit
+@jit_inline
 def sort_prefix_sums(x: NDArray[np.float64], count: int) -> None:
     """Sort ``x[1 : count + 1]`` increasing (insertion sort, in place), then replace it by
     its prefix sums, with ``x[0] = 0``."""
@@ -592,7 +592,7 @@ def on_time_most(
     return size
 
 
-@jit
+@jit_inline
 def cannot_win(
     m: int,
     reach: int,
@@ -628,7 +628,7 @@ def cannot_win(
     return e_lb >= best_e - ENERGY_TIE_WH
 
 
-@jit
+@jit_inline
 def keep_promising(
     cand: NDArray[np.float64],
     nc: int,
@@ -666,7 +666,7 @@ def keep_promising(
     return w
 
 
-@jit
+@jit_inline
 def bounded_candidates(
     cand: NDArray[np.float64],
     nc: int,
@@ -718,10 +718,11 @@ def bounded_candidates(
     return keep_promising(cand, w, nu, lbhome, budget, scratch, best_m, best_s, best_e)
 
 
-@jit
+@jit_inline
 def table_slot(seen: dict[int, int], tab: NDArray[np.float64], s: int) -> int:
     """The row of ``tab`` that holds the visited set ``s``'s tables, taken when ``s`` is
-    first met in the layer (its column 6 then 0: the way home not yet filled)."""
+    first met in the layer (its column 6 then 0: the way home and power row not yet
+    filled, :func:`~.exact_bounded_layers.grow_group`)."""
     if s in seen:
         return seen[s]
     slot = len(seen)
@@ -730,7 +731,7 @@ def table_slot(seen: dict[int, int], tab: NDArray[np.float64], s: int) -> int:
     return slot
 
 
-@jit
+@jit_inline
 def cached_light(
     seen: dict[int, int],
     tab: NDArray[np.float64],
@@ -762,28 +763,3 @@ def cached_light(
         lb_epm, lb_hover, light = set_light(kind, p, pay, levels, mtom, m0, s, drops, acc, row)
         tab[slot, 3], tab[slot, 4], tab[slot, 5] = lb_epm, lb_hover, light
     return tab[slot, 3], tab[slot, 4], tab[slot, 5]
-
-
-@jit
-def cached_home(
-    seen: dict[int, int],
-    tab: NDArray[np.float64],
-    s: int,
-    kind: int,
-    p: NDArray[np.float64],
-    pay: NDArray[np.float64],
-    levels: NDArray[np.float64],
-    mtom: float,
-    m0: float,
-    acc: NDArray[np.float64],
-    row: NDArray[np.float64],
-) -> tuple[float, float, float]:
-    """The carried mass (kg) and the way home's power (W) and speed (m/s) of
-    :func:`set_tables` for the visited set ``s``, computed once per layer, only for the
-    sets that store labels (columns 0 to 2 of its row of ``tab``, column 6 = 1 once
-    filled)."""
-    slot = table_slot(seen, tab, s)
-    if tab[slot, 6] == 0.0:
-        mass, ret_p, ret_v = set_home(kind, p, pay, levels, mtom, m0, s, acc, row)
-        tab[slot, 0], tab[slot, 1], tab[slot, 2], tab[slot, 6] = mass, ret_p, ret_v, 1.0
-    return tab[slot, 0], tab[slot, 1], tab[slot, 2]
