@@ -410,7 +410,9 @@ def grow_layer(
     new = (np.empty(cap, dtype=np.int64), np.empty(cap, dtype=np.int64),
            np.empty(cap, dtype=np.int64), np.empty(cap, dtype=np.int64), np.empty(cap),
            np.empty(cap, dtype=np.int64))  # fmt: skip
-    power = np.empty((min(cap, 64), levels.size))  # the new sets' power rows, grown as needed
+    # the new sets' power rows: each stores a label, so at most min(cap, room) of them; the
+    # pages are only taken up as rows are written (growing it instead would copy it)
+    power = np.empty((max(min(cap, room), 1), levels.size))
     bufs = (np.empty(levels.size), np.zeros(TERMS), np.empty((SCRATCH_ROWS, 2 * n + 4)),
             np.empty(SMALL, dtype=np.int64), np.empty(n + 2), np.empty((2 * cap, 8)))  # fmt: skip
     seen = int_dict()  # visited set (and pickups visited) -> row of bufs[5]: mass, way home, light
@@ -428,7 +430,7 @@ def grow_layer(
             if out_of_time(t0, time_limit):
                 counts = (2, counts[1], counts[2], counts[3], counts[4])
                 break
-        cand, power, used, counts, best = grow_group(
+        cand, used, counts, best = grow_group(
             problem, k, fixed, prev, g, trail, used, max_labels, best, pool, new, bufs, seen,
             cand, power, counts,
         )  # fmt: skip
@@ -457,18 +459,13 @@ def grow_group(
     cand: NDArray[np.float64],
     power: NDArray[np.float64],
     counts: tuple[int, int, int, int, int],
-) -> tuple[
-    NDArray[np.float64],
-    NDArray[np.float64],
-    int,
-    tuple[int, int, int, int, int],
-    tuple[int, int, float, int],
-]:
+) -> tuple[NDArray[np.float64], int, tuple[int, int, int, int, int], tuple[int, int, float, int]]:
     """Extend the labels of the visited set ``g`` of ``prev`` to every waypoint it has not
     visited into layer ``k`` (:func:`grow_layer`): its new states go to ``new``, their
-    labels to ``pool`` and the trail, their sets' power rows to ``power``. Returns the
-    candidate buffer and the power table (grown if needed), the trail length, (status,
-    labels created, work, states, power rows) and the best plan."""
+    labels to ``pool`` and the trail, their sets' power rows to ``power`` (which has a row
+    for every set that can store a label). Returns the candidate buffer (grown if needed),
+    the trail length, (status, labels created, work, states, power rows) and the best
+    plan."""
     kind, p, dist, pay, dl, sv, levels, mtom, m0, budget = problem
     prev_t, prev_e, prev_m, prev_base, st_last, st_start, st_cnt = prev[:7]
     g_set, g_first, g_mass, g_row, prev_power = prev[7:]
@@ -513,7 +510,6 @@ def grow_group(
         if tab[slot, 6] == 0.0:  # the set's way home and power row, once per layer
             mass, ret_p, ret_v = set_home(kind, p, pay, levels, mtom, m0, s, acc, row_s)
             tab[slot, 0], tab[slot, 1], tab[slot, 2], tab[slot, 6] = mass, ret_p, ret_v, 1.0
-            power = grow(power, nrow, 1)
             for v in range(levels.size):
                 power[nrow, v] = row_s[v]
             tab[slot, 7] = nrow
@@ -533,7 +529,7 @@ def grow_group(
             best_m, best_s, best_e, best_label,
         )  # fmt: skip
     counts = (status, created, work, nst, nrow)
-    return cand, power, used, counts, (best_m, best_s, best_e, best_label)
+    return cand, used, counts, (best_m, best_s, best_e, best_label)
 
 
 @jit
