@@ -19,11 +19,15 @@ from uavplan.problem import problem_from_dict
 from uavplan.solvers._kernels.common import KernelProblem, power_row
 from uavplan.solvers._kernels.exact_bounded import problem_bounds
 from uavplan.solvers._kernels.exact_bounded_tables import (
+    IDS_ROW,
+    PAIR_SLACK_S,
     SCRATCH_ROWS,
     SKIP_BOUNDS,
     SKIP_ROW,
     group_bounds,
     on_time_most,
+    pair_reach,
+    pair_times,
     set_tables,
     state_bounds,
 )
@@ -186,6 +190,74 @@ def test_miss_bound_counts_at_least_the_deadlines_any_completion_meets(
     for _ in range(4):
         stops = data.draw(st.permutations(left))[: data.draw(st.integers(1, max(nu, 1)))]
         assert met_at_top_speed(a, t, node, stops, vtop) <= reach
+
+
+@drawn_states
+def test_pair_bound_counts_at_least_the_deadlines_any_completion_meets(
+    n: int, seed: int, variant: int, data: st.DataObject
+) -> None:
+    # the waypoints still directly on time less a matching of pairs that no order meets both
+    # is at least the deadlines any completion meets, from any label time
+    a, vtop, _, node, scratch, nu, left = drawn_state(n, seed, variant, data)
+    tau = pair_times(a.dist_m, a.deadline_s, a.service_s, vtop)
+    t = data.draw(st.floats(0.0, float(a.deadline_s[1:].max()), allow_nan=False))
+    reach = pair_reach(t, node, nu, scratch[IDS_ROW], scratch[0], scratch[1], tau)
+    assert 0 <= reach <= nu
+    assert sorted(int(q) for q in scratch[IDS_ROW, :nu]) == left
+    if nu <= 6:
+        best = 0
+        for order in itertools.permutations(left):
+            for k in range(1, nu + 1):
+                best = max(best, met_at_top_speed(a, t, node, list(order[:k]), vtop))
+        assert best <= reach
+    for _ in range(4):
+        stops = data.draw(st.permutations(left))[: data.draw(st.integers(1, max(nu, 1)))]
+        assert met_at_top_speed(a, t, node, stops, vtop) <= reach
+
+
+@given(n=st.integers(2, 9), seed=st.integers(0, 10_000), variant=st.integers(0, 2))
+@settings(max_examples=30, deadline=None)
+def test_pair_times_are_the_latest_departures_that_meet_both(
+    n: int, seed: int, variant: int
+) -> None:
+    # leaving at tau[j, a, b] one of the two orders still meets both deadlines; leaving a
+    # little later (past the slack) neither does
+    a = arrays(problem_from_dict(instance(n, seed, variant)))
+    vtop = float(a.levels_ms[-1])
+    tau = pair_times(a.dist_m, a.deadline_s, a.service_s, vtop)
+    for j, p, q in itertools.product(range(n + 1), range(1, n + 1), range(1, n + 1)):
+        if p == q:
+            assert np.isinf(tau[j, p, q])
+            continue
+        assert tau[j, p, q] == tau[j, q, p]
+        t = float(tau[j, p, q])
+        both = max(met_at_top_speed(a, t - 1e-9, j, [p, q], vtop),
+                   met_at_top_speed(a, t - 1e-9, j, [q, p], vtop))  # fmt: skip
+        assert both == 2
+        if not np.isfinite(t):
+            continue
+        late = t + 2 * PAIR_SLACK_S + 1e-6 * abs(t)
+        assert met_at_top_speed(a, late, j, [p, q], vtop) < 2
+        assert met_at_top_speed(a, late, j, [q, p], vtop) < 2
+
+
+def test_pair_bound_is_tighter_than_moore_hodgson_somewhere() -> None:
+    # not vacuous: on random instances some states' pair bound is below Moore and Hodgson's
+    tighter = 0
+    for seed in range(40):
+        a = arrays(problem_from_dict(instance(8, seed, seed % 3)))
+        kind, p, dist, pay, dl, sv, levels, mtom, m0, _ = a[:10]
+        fixed = problem_bounds(kind, p, dist, pay, dl, sv, levels, mtom, m0)
+        scratch = np.zeros((SCRATCH_ROWS, 2 * 8 + 4))
+        for node in range(1, 9):
+            s = 1 << (node - 1)
+            group_bounds(0, dist, sv, fixed[1], fixed[9], fixed[10], scratch)
+            nu = state_bounds(s, node, dist, pay, dl, sv, fixed, (fixed[4], 0.0, m0), scratch)
+            for t in np.linspace(0.0, float(dl[1:].max()), 25):
+                mh = on_time_most(t, nu, scratch[0], scratch[1], scratch[2], scratch[4])
+                pr = pair_reach(t, node, nu, scratch[IDS_ROW], scratch[0], scratch[1], fixed[11])
+                tighter += pr < mh
+    assert tighter > 0
 
 
 @given(seed=st.integers(0, 10_000), fractions=st.lists(st.floats(-0.1, 1.2), min_size=1))

@@ -145,7 +145,15 @@ completion's objective (misses M, skips K, energy E):
   between the previous arrival, or the label's time t, and the arrival at q: triangle
   inequality, no speed above the top level), starting at t; a waypoint whose direct flight
   from j at the top speed is already late is never met. Moore and Hodgson's rule gives the
-  most jobs such a schedule can meet, so ``M >= m + |U| - min(V, that)``;
+  most jobs such a schedule can meet. And by pairs: two waypoints a, b of U met by one
+  completion are met in some order, say a first, so it leaves j at t, reaches a no sooner
+  than ``t + l_ja / v_top`` and b no sooner than that plus ``s_a + l_ab / v_top`` (stops
+  between them or slower legs only arrive later: triangle inequality, services >= 0). When
+  t is past the latest departure from j that meets both in either order (computed once per
+  problem for every j, a, b; 1e-6 s of slack against rounding), a and b conflict, and of a
+  set of disjoint conflicting pairs (a matching, taken greedily by deadline) each holds a
+  miss: at most the waypoints whose direct flight is still on time, less the pairs, are
+  met. So ``M >= m + |U| - min(V, Moore and Hodgson's count, the pair count)``;
 - energy: ``E >= e + l_j0 epm_min`` (flying home at once is the shortest completion); and
   when the bounds leave M and K no larger than the best's (M = the best's misses, K = the
   best's skips), a completion as good skips exactly the best's skips, so it makes

@@ -56,6 +56,7 @@ Fixed = tuple[
     GridAt,
     NDArray[np.float64],
     NDArray[np.int64],
+    NDArray[np.float64],
 ]
 """Per problem: the waypoint indices by increasing deadline, the top speed (m/s), the
 bitmask of the deliveries, whether there are pickups, the least energy per metre with every
@@ -66,7 +67,9 @@ read, with the grid's place (lightest mass any flight reaches and step, kg) and 
 (:func:`~.exact_bounded_mass.epm_grid`, :data:`~.exact_bounded_mass.GridAt`), and the node
 penalties (m) of the spanning-tree bound on a completion visiting every waypoint left
 (:func:`~.exact_bounded_tree.tree_penalties`), and per waypoint the other nodes by
-increasing penalized edge weight (:func:`~.exact_bounded_tree.penalized_order`)."""
+increasing penalized edge weight (:func:`~.exact_bounded_tree.penalized_order`), and per
+node and pair of waypoints the latest departure (s) from the node from which both can still
+be reached by their deadlines (:func:`pair_times`)."""
 
 SKIP_BOUNDS = 2
 """Completions skipping 1 to this many of the waypoints left get the penalized tree's bound
@@ -75,7 +78,9 @@ stores as few labels as 4 or 8 (``base_M_C2``: 689 839, against 1 041 858 with 1
 1 045 935 with none)."""
 SKIP_ROW = 25
 """First scratch row of :func:`skip_bounds` (one per skip count, then one of lengths)."""
-SCRATCH_ROWS = SKIP_ROW + SKIP_BOUNDS + 1
+IDS_ROW = SKIP_ROW + SKIP_BOUNDS + 1
+"""Scratch row of the unvisited waypoints' nodes by deadline (:func:`state_deadlines`)."""
+SCRATCH_ROWS = IDS_ROW + 1
 """Rows of the per-group scratch of the bounds (:func:`group_bounds`, :func:`state_bounds`)."""
 
 BOUND_SLACK = 1e-9
@@ -437,12 +442,14 @@ def state_deadlines(
     deadline). Returns how many unvisited."""
     by_deadline, vtop = fixed[0], fixed[1]
     u_dl, u_direct, u_step, in_s = scratch[0], scratch[1], scratch[2], scratch[6]
+    ids = scratch[IDS_ROW]
     n = dist.shape[0] - 1
     nu = 0
     for a in range(n):
         q = by_deadline[a]
         if (s >> q) & 1:
             continue
+        ids[nu] = q + 1
         u_dl[nu] = dl[q + 1]
         u_direct[nu] = dist[node, q + 1] / vtop
         u_step[nu] = min(in_s[q + 1], u_direct[nu])
@@ -465,7 +472,7 @@ def state_energy(
     """The second part of :func:`state_bounds`: ``cum_wh`` (row 3) for the ``nu``
     unvisited waypoints, from the group's rows 5, 7, 13 and 17 (:func:`group_legs`,
     :func:`group_trees`)."""
-    by_deadline, _, _, _, _, epm_q, stop_j, grid, grid_at, pi, _ = fixed
+    by_deadline, _, _, _, _, epm_q, stop_j, grid, grid_at, pi, _, _ = fixed
     lb_epm, lb_hover, light_kg = light
     cum_wh, extra = scratch[3], scratch[4]
     in_m, tree, hovers, inner = scratch[5], scratch[7], scratch[9], scratch[17]
@@ -592,6 +599,74 @@ def on_time_most(
     return size
 
 
+PAIR_SLACK_S = 1e-6
+"""Seconds added to every pair's latest departure (:func:`pair_times`) before a label is
+said to be past it, so that rounding in the table's own differences never drops a pair the
+kernel's sums would still meet."""
+
+
+@jit
+def pair_times(
+    dist: NDArray[np.float64], dl: NDArray[np.float64], sv: NDArray[np.float64], vtop: float
+) -> NDArray[np.float64]:
+    """``tau[j, a, b]``: the latest departure (s) from node ``j`` from which waypoint nodes
+    ``a`` and ``b`` can both be reached by their deadlines, over both orders, at the top
+    speed ``vtop`` (m/s): ``a`` first needs the departure by ``dl_a - T_ja`` and by
+    ``dl_b - T_ja - s_a - T_ab`` (``T`` the direct flight times, ``s`` the service). A
+    completion that meets both flies one of the orders with other stops or slower legs
+    between them, which (triangle inequality, services >= 0) only arrives later. inf where
+    ``a == b`` or either is the depot."""
+    n = dist.shape[0] - 1
+    tau = np.full((n + 1, n + 1, n + 1), INF)
+    for j in range(n + 1):
+        for a in range(1, n + 1):
+            ta = dist[j, a] / vtop
+            for b in range(a + 1, n + 1):
+                tb = dist[j, b] / vtop
+                first_a = min(dl[a] - ta, dl[b] - ta - sv[a] - dist[a, b] / vtop)
+                first_b = min(dl[b] - tb, dl[a] - tb - sv[b] - dist[b, a] / vtop)
+                latest = max(first_a, first_b)
+                tau[j, a, b] = latest
+                tau[j, b, a] = latest
+    return tau
+
+
+@jit_inline
+def pair_reach(
+    t: float,
+    node: int,
+    nu: int,
+    ids: NDArray[np.float64],
+    u_dl: NDArray[np.float64],
+    u_direct: NDArray[np.float64],
+    tau: NDArray[np.float64],
+) -> int:
+    """Most unvisited waypoints any completion leaving ``node`` at ``t`` (s) can reach by
+    their deadlines, by pairs: of the ``nu`` unvisited (nodes ``ids``, by deadline) those
+    whose direct flight is still on time, less a matching of pairs no order of which meets
+    both (:func:`pair_times`): each matched pair holds a miss. The matching is greedy, in
+    deadline order (any matching is a lower bound on the misses among them)."""
+    ok = 0
+    pairs = 0
+    matched = 0
+    for x in range(nu):
+        if t + u_direct[x] > u_dl[x]:
+            continue
+        ok += 1
+        a = int(ids[x])
+        if (matched >> a) & 1:
+            continue
+        for y in range(x + 1, nu):
+            b = int(ids[y])
+            if (matched >> b) & 1 or t + u_direct[y] > u_dl[y]:
+                continue
+            if t > tau[node, a, b] + PAIR_SLACK_S:
+                matched |= (1 << a) | (1 << b)
+                pairs += 1
+                break
+    return ok - pairs
+
+
 @jit_inline
 def cannot_win(
     m: int,
@@ -698,12 +773,16 @@ def bounded_candidates(
     survivors are those of :func:`cannot_win` alone, in the same order."""
     nu = state_deadlines(s, node, dist, dl, fixed, scratch)
     u_dl, u_direct, u_step, heap = scratch[0], scratch[1], scratch[2], scratch[4]
+    ids, tau = scratch[IDS_ROW], fixed[11]
     w = 0
     for c in range(nc):
         m = int(cand[c, M])
         reach = nu  # not needed when every remaining waypoint may be missed
         if m + nu >= best_m:
             reach = on_time_most(cand[c, T], nu, u_dl, u_direct, u_step, heap)
+            if m + nu - reach > best_m:
+                continue
+            reach = min(reach, pair_reach(cand[c, T], node, nu, ids, u_dl, u_direct, tau))
             if m + nu - reach > best_m:
                 continue
         if w != c:
@@ -753,7 +832,7 @@ def cached_light(
     every ``s`` with the same waypoints outside ``drops``); ``seen`` maps the key
     ``-1 - (s & ~drops)`` (negative: apart from the sets' own keys) to its row of ``tab``,
     columns 3 to 5."""
-    _, _, drops, have_pickups, lb_epm_all, _, _, _, grid_at, _, _ = fixed
+    _, _, drops, have_pickups, lb_epm_all, _, _, _, grid_at, _, _, _ = fixed
     if not have_pickups:
         return lb_epm_all, 0.0, grid_at[0]
     key = -1 - (s & ~drops)
