@@ -11,9 +11,9 @@ kernel composes:
   home (``cum_wh[k]``), against the energy (Wh) the plan really spends after the stop;
 - misses: the most unvisited waypoints a completion can still reach by their deadlines
   (the smaller of Moore and Hodgson's rule,
-  :func:`~uavplan.solvers._kernels.exact_bounded_tables.on_time_most`, and the pair bound,
-  :func:`~uavplan.solvers._kernels.exact_bounded_tables.pair_reach`), against how many the
-  plan meets after the stop.
+  :func:`~uavplan.solvers._kernels.exact_bounded_tables.on_time_most`, and the conflict
+  bound, :func:`~uavplan.solvers._kernels.exact_bounded_tables.conflict_reach`), against how
+  many the plan meets after the stop.
 
 A label is dropped only when these bounds show it cannot beat the best plan, so the ratio of
 the energy bound to the real figure (1 = exact) and the surplus of reachable deadlines over
@@ -44,13 +44,12 @@ def walk(path: Path, limit: float, steps: bool) -> str | None:
     from uavplan.solvers import exact
     from uavplan.solvers._kernels.exact_bounded import problem_bounds
     from uavplan.solvers._kernels.exact_bounded_tables import (
-        IDS_ROW,
         SCRATCH_ROWS,
         cached_light,
+        conflict_reach,
         group_bounds,
         int_dict,
         on_time_most,
-        pair_reach,
         state_bounds,
     )
     from uavplan.solvers.base import arrays
@@ -83,7 +82,7 @@ def walk(path: Path, limit: float, steps: bool) -> str | None:
         nu = state_bounds(s, node, dist, pay, dl, sv, fixed, light, rows)
         t = plan.legs[i + 1].depart_s  # the label's time: the next departure
         reach = on_time_most(t, nu, rows[0], rows[1], rows[2], rows[4])
-        reach = min(reach, pair_reach(t, node, nu, rows[IDS_ROW], rows[0], rows[1], fixed[11]))
+        reach = min(reach, conflict_reach(t, s, node, nu, dist, dl, fixed, rows))
         met_after = sum(st.met for st in plan.stops[i + 1 :])
         k = visited - i - 1
         real = plan.energy_wh - spent

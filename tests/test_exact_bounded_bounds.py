@@ -24,12 +24,14 @@ from uavplan.solvers._kernels.exact_bounded_tables import (
     SCRATCH_ROWS,
     SKIP_BOUNDS,
     SKIP_ROW,
+    TRIPLE_WINDOW,
+    conflict_reach,
     group_bounds,
     on_time_most,
-    pair_reach,
     pair_times,
     set_tables,
     state_bounds,
+    triple_times,
 )
 from uavplan.solvers.base import arrays
 
@@ -193,15 +195,15 @@ def test_miss_bound_counts_at_least_the_deadlines_any_completion_meets(
 
 
 @drawn_states
-def test_pair_bound_counts_at_least_the_deadlines_any_completion_meets(
+def test_conflict_bound_counts_at_least_the_deadlines_any_completion_meets(
     n: int, seed: int, variant: int, data: st.DataObject
 ) -> None:
-    # the waypoints still directly on time less a matching of pairs that no order meets both
-    # is at least the deadlines any completion meets, from any label time
-    a, vtop, _, node, scratch, nu, left = drawn_state(n, seed, variant, data)
-    tau = pair_times(a.dist_m, a.deadline_s, a.service_s, vtop)
+    # the waypoints still directly on time less the pairs and triples no order of which
+    # meets them all is at least the deadlines any completion meets, from any label time
+    a, vtop, s, node, scratch, nu, left = drawn_state(n, seed, variant, data)
+    fixed = problem_bounds(*a[:9])
     t = data.draw(st.floats(0.0, float(a.deadline_s[1:].max()), allow_nan=False))
-    reach = pair_reach(t, node, nu, scratch[IDS_ROW], scratch[0], scratch[1], tau)
+    reach = conflict_reach(t, s, node, nu, a.dist_m, a.deadline_s, fixed, scratch)
     assert 0 <= reach <= nu
     assert sorted(int(q) for q in scratch[IDS_ROW, :nu]) == left
     if nu <= 6:
@@ -215,39 +217,62 @@ def test_pair_bound_counts_at_least_the_deadlines_any_completion_meets(
         assert met_at_top_speed(a, t, node, stops, vtop) <= reach
 
 
-@given(n=st.integers(2, 9), seed=st.integers(0, 10_000), variant=st.integers(0, 2))
-@settings(max_examples=30, deadline=None)
-def test_pair_times_are_the_latest_departures_that_meet_both(
+def latest_to_meet(a: KernelProblem, j: int, nodes: tuple[int, ...], vtop: float) -> float:
+    """The latest departure (s) from node ``j`` at which some order of ``nodes`` flown
+    directly at ``vtop`` (m/s) meets every deadline, by bisection on
+    :func:`met_at_top_speed`."""
+    lo, hi = -1e7, 1e7
+    if not any(met_at_top_speed(a, lo, j, list(o), vtop) == len(nodes)
+               for o in itertools.permutations(nodes)):  # fmt: skip
+        return -np.inf
+    for _ in range(80):
+        mid = 0.5 * (lo + hi)
+        ok = any(met_at_top_speed(a, mid, j, list(o), vtop) == len(nodes)
+                 for o in itertools.permutations(nodes))  # fmt: skip
+        lo, hi = (mid, hi) if ok else (lo, mid)
+    return lo
+
+
+@given(n=st.integers(3, 8), seed=st.integers(0, 10_000), variant=st.integers(0, 2))
+@settings(max_examples=20, deadline=None)
+def test_pair_and_triple_times_are_the_latest_departures_that_meet_them_all(
     n: int, seed: int, variant: int
 ) -> None:
-    # leaving at tau[j, a, b] one of the two orders still meets both deadlines; leaving a
-    # little later (past the slack) neither does
+    # each table entry is the latest departure at which some order still meets every
+    # deadline of its pair or triple (found by bisection on the flights themselves)
     a = arrays(problem_from_dict(instance(n, seed, variant)))
     vtop = float(a.levels_ms[-1])
     tau = pair_times(a.dist_m, a.deadline_s, a.service_s, vtop)
-    for j, p, q in itertools.product(range(n + 1), range(1, n + 1), range(1, n + 1)):
-        if p == q:
-            assert np.isinf(tau[j, p, q])
-            continue
-        assert tau[j, p, q] == tau[j, q, p]
-        t = float(tau[j, p, q])
-        both = max(met_at_top_speed(a, t - 1e-9, j, [p, q], vtop),
-                   met_at_top_speed(a, t - 1e-9, j, [q, p], vtop))  # fmt: skip
-        assert both == 2
-        if not np.isfinite(t):
-            continue
-        late = t + 2 * PAIR_SLACK_S + 1e-6 * abs(t)
-        assert met_at_top_speed(a, late, j, [p, q], vtop) < 2
-        assert met_at_top_speed(a, late, j, [q, p], vtop) < 2
+    by_deadline = np.argsort(a.deadline_s[1:], kind="mergesort")
+    tau3 = triple_times(a.dist_m, a.deadline_s, a.service_s, vtop, by_deadline)
+    for j in range(n + 1):
+        for p, q in itertools.combinations(range(1, n + 1), 2):
+            assert tau[j, p, q] == tau[j, q, p]
+            want = latest_to_meet(a, j, (p, q), vtop)
+            assert abs(tau[j, p, q] - want) <= PAIR_SLACK_S
+        for r in range(n):
+            for d1, d2 in itertools.combinations(range(1, TRIPLE_WINDOW + 1), 2):
+                if r + d2 >= n:
+                    assert np.isinf(tau3[j, r, d1, d2])
+                    continue
+                nodes = tuple(int(by_deadline[r + d]) + 1 for d in (0, d1, d2))
+                want = latest_to_meet(a, j, nodes, vtop)
+                assert abs(tau3[j, r, d1, d2] - want) <= PAIR_SLACK_S
+        for p in range(1, n + 1):  # the diagonal: the least of each waypoint's pairs
+            assert tau[j, p, p] == min(tau[j, p, q] for q in range(1, n + 1) if q != p)
+        for r in range(n):  # entry (0, 0): the least of each place's triples
+            assert tau3[j, r, 0, 0] == tau3[j, r, 1:, 1:].min()
 
 
-def test_pair_bound_is_tighter_than_moore_hodgson_somewhere() -> None:
-    # not vacuous: on random instances some states' pair bound is below Moore and Hodgson's
-    tighter = 0
+def test_conflict_bound_is_tighter_than_moore_hodgson_somewhere() -> None:
+    # not vacuous: on random instances some states' conflict bound is below Moore and
+    # Hodgson's, and some only by the triples
+    tighter = by_triples = 0
     for seed in range(40):
         a = arrays(problem_from_dict(instance(8, seed, seed % 3)))
         kind, p, dist, pay, dl, sv, levels, mtom, m0, _ = a[:10]
         fixed = problem_bounds(kind, p, dist, pay, dl, sv, levels, mtom, m0)
+        pairs_only = (*fixed[:12], np.full_like(fixed[12], np.inf), fixed[13])
         scratch = np.zeros((SCRATCH_ROWS, 2 * 8 + 4))
         for node in range(1, 9):
             s = 1 << (node - 1)
@@ -255,9 +280,12 @@ def test_pair_bound_is_tighter_than_moore_hodgson_somewhere() -> None:
             nu = state_bounds(s, node, dist, pay, dl, sv, fixed, (fixed[4], 0.0, m0), scratch)
             for t in np.linspace(0.0, float(dl[1:].max()), 25):
                 mh = on_time_most(t, nu, scratch[0], scratch[1], scratch[2], scratch[4])
-                pr = pair_reach(t, node, nu, scratch[IDS_ROW], scratch[0], scratch[1], fixed[11])
-                tighter += pr < mh
+                cr = conflict_reach(t, s, node, nu, dist, dl, fixed, scratch)
+                pr = conflict_reach(t, s, node, nu, dist, dl, pairs_only, scratch)
+                tighter += cr < mh
+                by_triples += cr < min(mh, pr)
     assert tighter > 0
+    assert by_triples > 0
 
 
 @given(seed=st.integers(0, 10_000), fractions=st.lists(st.floats(-0.1, 1.2), min_size=1))

@@ -150,10 +150,13 @@ completion's objective (misses M, skips K, energy E):
   than ``t + l_ja / v_top`` and b no sooner than that plus ``s_a + l_ab / v_top`` (stops
   between them or slower legs only arrive later: triangle inequality, services >= 0). When
   t is past the latest departure from j that meets both in either order (computed once per
-  problem for every j, a, b; 1e-6 s of slack against rounding), a and b conflict, and of a
-  set of disjoint conflicting pairs (a matching, taken greedily by deadline) each holds a
-  miss: at most the waypoints whose direct flight is still on time, less the pairs, are
-  met. So ``M >= m + |U| - min(V, Moore and Hodgson's count, the pair count)``;
+  problem for every j, a, b; 1e-6 s of slack against rounding), a and b conflict; likewise
+  three waypoints at most 8 places apart in the order by deadline conflict when t is past
+  the latest departure meeting all three in any of the six orders. Of a set of disjoint
+  conflicting pairs and triples (pairs first, then triples of the others, each taken
+  greedily by deadline) each holds a miss, so at most the waypoints whose direct flight is
+  still on time, less the pairs and triples, are met. So
+  ``M >= m + |U| - min(V, Moore and Hodgson's count, that count)``;
 - energy: ``E >= e + l_j0 epm_min`` (flying home at once is the shortest completion); and
   when the bounds leave M and K no larger than the best's (M = the best's misses, K = the
   best's skips), a completion as good skips exactly the best's skips, so it makes

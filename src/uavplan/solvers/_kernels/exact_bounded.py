@@ -10,8 +10,8 @@ what differs is what it keeps (see :mod:`uavplan.solvers.exact` for why each rul
   labels are extended): memory follows the labels, not ``C(n, n/2)``;
 - each candidate label is bounded from below before it is kept: its misses by the waypoints
   it can no longer reach in time plus those a one-machine schedule relaxation (Moore and
-  Hodgson's rule over the least time into each waypoint) cannot fit, or one per pair of a
-  matching of waypoints no order of which meets both, its skips by how many
+  Hodgson's rule over the least time into each waypoint) cannot fit, or one per pair and
+  per triple of disjoint waypoints no order of which meets them all, its skips by how many
   further stops its energy can pay for, and its energy by the least energy of the way home
   (or of the stops a completion as good as the best must make). The energy of k further
   stops is bounded by the legs into them at their parcels' masses, by spanning trees and
@@ -40,7 +40,12 @@ from uavplan.solvers._kernels.common import (
 )
 from uavplan.solvers._kernels.exact_bounded_layers import Trail, grow_layer, regroup
 from uavplan.solvers._kernels.exact_bounded_mass import epm_grid
-from uavplan.solvers._kernels.exact_bounded_tables import Fixed, pair_times, stop_bounds
+from uavplan.solvers._kernels.exact_bounded_tables import (
+    Fixed,
+    pair_times,
+    stop_bounds,
+    triple_times,
+)
 from uavplan.solvers._kernels.exact_bounded_tree import penalized_order, tree_penalties
 from uavplan.solvers._kernels.exact_sets import trail_back
 
@@ -155,6 +160,8 @@ def problem_bounds(
         pi,
         penalized_order(dist, pi),
         pair_times(dist, dl, sv, vtop),
+        triple_times(dist, dl, sv, vtop, by_deadline),
+        np.argsort(by_deadline, kind="mergesort"),
     )
 
 

@@ -57,6 +57,8 @@ Fixed = tuple[
     NDArray[np.float64],
     NDArray[np.int64],
     NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.int64],
 ]
 """Per problem: the waypoint indices by increasing deadline, the top speed (m/s), the
 bitmask of the deliveries, whether there are pickups, the least energy per metre with every
@@ -67,9 +69,10 @@ read, with the grid's place (lightest mass any flight reaches and step, kg) and 
 (:func:`~.exact_bounded_mass.epm_grid`, :data:`~.exact_bounded_mass.GridAt`), and the node
 penalties (m) of the spanning-tree bound on a completion visiting every waypoint left
 (:func:`~.exact_bounded_tree.tree_penalties`), and per waypoint the other nodes by
-increasing penalized edge weight (:func:`~.exact_bounded_tree.penalized_order`), and per
-node and pair of waypoints the latest departure (s) from the node from which both can still
-be reached by their deadlines (:func:`pair_times`)."""
+increasing penalized edge weight (:func:`~.exact_bounded_tree.penalized_order`); per node
+and pair of waypoints the latest departure (s) from the node from which both can still be
+reached by their deadlines (:func:`pair_times`), the same for triples of waypoints close in
+the order by deadline (:func:`triple_times`), and each waypoint's place in that order."""
 
 SKIP_BOUNDS = 2
 """Completions skipping 1 to this many of the waypoints left get the penalized tree's bound
@@ -472,7 +475,7 @@ def state_energy(
     """The second part of :func:`state_bounds`: ``cum_wh`` (row 3) for the ``nu``
     unvisited waypoints, from the group's rows 5, 7, 13 and 17 (:func:`group_legs`,
     :func:`group_trees`)."""
-    by_deadline, _, _, _, _, epm_q, stop_j, grid, grid_at, pi, _, _ = fixed
+    by_deadline, _, _, _, _, epm_q, stop_j, grid, grid_at, pi, _, _, _, _ = fixed
     lb_epm, lb_hover, light_kg = light
     cum_wh, extra = scratch[3], scratch[4]
     in_m, tree, hovers, inner = scratch[5], scratch[7], scratch[9], scratch[17]
@@ -600,9 +603,14 @@ def on_time_most(
 
 
 PAIR_SLACK_S = 1e-6
-"""Seconds added to every pair's latest departure (:func:`pair_times`) before a label is
-said to be past it, so that rounding in the table's own differences never drops a pair the
-kernel's sums would still meet."""
+"""Seconds added to every latest departure of :func:`pair_times` and :func:`triple_times`
+before a label is said to be past it, so that rounding in the tables' own sums never drops
+a pair or triple the kernel's sums would still meet."""
+TRIPLE_WINDOW = 8
+"""The triples of :func:`triple_times` are of waypoints at most this many places apart in
+the order by deadline (the waypoints whose deadlines crowd each other). On the scaling
+suite at n = 25, 8 stores 0-4 % fewer labels than 6 in the same time (``base_M_C2``:
+250 557 against 262 164; 389 405 with pairs alone)."""
 
 
 @jit
@@ -614,8 +622,9 @@ def pair_times(
     speed ``vtop`` (m/s): ``a`` first needs the departure by ``dl_a - T_ja`` and by
     ``dl_b - T_ja - s_a - T_ab`` (``T`` the direct flight times, ``s`` the service). A
     completion that meets both flies one of the orders with other stops or slower legs
-    between them, which (triangle inequality, services >= 0) only arrives later. inf where
-    ``a == b`` or either is the depot."""
+    between them, which (triangle inequality, services >= 0) only arrives later.
+    ``tau[j, a, a]`` is the least of ``a``'s (no pair with ``a`` can be missed before it),
+    inf where either is the depot."""
     n = dist.shape[0] - 1
     tau = np.full((n + 1, n + 1, n + 1), INF)
     for j in range(n + 1):
@@ -628,43 +637,148 @@ def pair_times(
                 latest = max(first_a, first_b)
                 tau[j, a, b] = latest
                 tau[j, b, a] = latest
+                tau[j, a, a] = min(tau[j, a, a], latest)
+                tau[j, b, b] = min(tau[j, b, b], latest)
     return tau
+
+
+@jit
+def triple_times(
+    dist: NDArray[np.float64],
+    dl: NDArray[np.float64],
+    sv: NDArray[np.float64],
+    vtop: float,
+    by_deadline: NDArray[np.int64],
+) -> NDArray[np.float64]:
+    """``tau3[j, r, d1, d2]``: the latest departure (s) from node ``j`` from which the
+    waypoints of places ``r``, ``r + d1`` and ``r + d2`` in the order by deadline
+    (``0 < d1 < d2 <= TRIPLE_WINDOW``) can all three be reached by their deadlines, over the
+    six orders, at the top speed ``vtop`` (m/s), as in :func:`pair_times`; inf elsewhere,
+    but ``tau3[j, r, 0, 0]``, the least of place ``r``'s (none led by ``r`` can be missed
+    before it)."""
+    n = dist.shape[0] - 1
+    w = TRIPLE_WINDOW
+    tau3 = np.full((n + 1, max(n, 1), w + 1, w + 1), INF)
+    tri = np.empty(3, dtype=np.int64)
+    for j in range(n + 1):
+        for r in range(n):
+            for d1 in range(1, w + 1):
+                for d2 in range(d1 + 1, w + 1):
+                    if r + d2 >= n:
+                        continue
+                    tri[0] = by_deadline[r] + 1
+                    tri[1] = by_deadline[r + d1] + 1
+                    tri[2] = by_deadline[r + d2] + 1
+                    latest = -INF
+                    for o in range(6):  # first tri[o // 2], then the other two either way
+                        x = tri[o // 2]
+                        y = tri[(o // 2 + 1 + o % 2) % 3]
+                        z = tri[(o // 2 + 2 - o % 2) % 3]
+                        tx = dist[j, x] / vtop
+                        ty = tx + sv[x] + dist[x, y] / vtop
+                        tz = ty + sv[y] + dist[y, z] / vtop
+                        latest = max(latest, min(dl[x] - tx, dl[y] - ty, dl[z] - tz))
+                    tau3[j, r, d1, d2] = latest
+                    tau3[j, r, 0, 0] = min(tau3[j, r, 0, 0], latest)
+    return tau3
 
 
 @jit_inline
 def pair_reach(
-    t: float,
-    node: int,
-    nu: int,
-    ids: NDArray[np.float64],
-    u_dl: NDArray[np.float64],
-    u_direct: NDArray[np.float64],
-    tau: NDArray[np.float64],
-) -> int:
+    t: float, node: int, nu: int, fixed: Fixed, scratch: NDArray[np.float64]
+) -> tuple[int, int]:
     """Most unvisited waypoints any completion leaving ``node`` at ``t`` (s) can reach by
-    their deadlines, by pairs: of the ``nu`` unvisited (nodes ``ids``, by deadline) those
-    whose direct flight is still on time, less a matching of pairs no order of which meets
-    both (:func:`pair_times`): each matched pair holds a miss. The matching is greedy, in
-    deadline order (any matching is a lower bound on the misses among them)."""
+    their deadlines, by pairs: of the ``nu`` unvisited (rows 0, 1 and :data:`IDS_ROW` of
+    ``scratch``: deadline, direct flight time at the top speed and node, by deadline,
+    :func:`state_deadlines`) those whose direct flight is still on time, less one for each
+    of a set of disjoint pairs no order of which meets both (:func:`pair_times`), chosen
+    greedily by deadline (each holds a miss); and the pairs' nodes, as a bitmask."""
+    tau = fixed[11]
+    u_dl, u_direct, ids = scratch[0], scratch[1], scratch[IDS_ROW]
     ok = 0
     pairs = 0
-    matched = 0
+    taken = 0
     for x in range(nu):
         if t + u_direct[x] > u_dl[x]:
             continue
         ok += 1
         a = int(ids[x])
-        if (matched >> a) & 1:
-            continue
+        if (taken >> a) & 1 or not t > tau[node, a, a] + PAIR_SLACK_S:
+            continue  # (or every pair with a is still met in some order)
         for y in range(x + 1, nu):
             b = int(ids[y])
-            if (matched >> b) & 1 or t + u_direct[y] > u_dl[y]:
+            if (taken >> b) & 1 or t + u_direct[y] > u_dl[y]:
                 continue
             if t > tau[node, a, b] + PAIR_SLACK_S:
-                matched |= (1 << a) | (1 << b)
+                taken |= (1 << a) | (1 << b)
                 pairs += 1
                 break
-    return ok - pairs
+    return ok - pairs, taken
+
+
+@jit_inline
+def triple_reach(
+    t: float,
+    s: int,
+    node: int,
+    nu: int,
+    dist: NDArray[np.float64],
+    dl: NDArray[np.float64],
+    fixed: Fixed,
+    scratch: NDArray[np.float64],
+    reach: int,
+    taken: int,
+) -> int:
+    """:func:`pair_reach`'s count ``reach`` (its pairs' nodes ``taken``) less one for each of
+    a set of disjoint triples of the other waypoints still directly on time, at most
+    :data:`TRIPLE_WINDOW` places apart by deadline, no order of which meets all three
+    (:func:`triple_times`), chosen greedily by deadline (each holds a miss)."""
+    by_deadline, vtop, tau3, place = fixed[0], fixed[1], fixed[12], fixed[13]
+    u_dl, u_direct, ids = scratch[0], scratch[1], scratch[IDS_ROW]
+    n = dist.shape[0] - 1
+    for x in range(nu):
+        a = int(ids[x])
+        if (taken >> a) & 1 or t + u_direct[x] > u_dl[x]:
+            continue
+        r = place[a - 1]
+        if not t > tau3[node, r, 0, 0] + PAIR_SLACK_S:
+            continue  # every triple led by a is still met in some order
+        top = min(TRIPLE_WINDOW, n - 1 - r)
+        found = False
+        for d1 in range(1, top + 1):
+            b = by_deadline[r + d1] + 1
+            if (s >> (b - 1)) & 1 or (taken >> b) & 1 or t + dist[node, b] / vtop > dl[b]:
+                continue
+            for d2 in range(d1 + 1, top + 1):
+                c = by_deadline[r + d2] + 1
+                if (s >> (c - 1)) & 1 or (taken >> c) & 1 or t + dist[node, c] / vtop > dl[c]:
+                    continue
+                if t > tau3[node, r, d1, d2] + PAIR_SLACK_S:
+                    taken |= (1 << a) | (1 << b) | (1 << c)
+                    reach -= 1
+                    found = True
+                    break
+            if found:
+                break
+    return reach
+
+
+@jit_inline
+def conflict_reach(
+    t: float,
+    s: int,
+    node: int,
+    nu: int,
+    dist: NDArray[np.float64],
+    dl: NDArray[np.float64],
+    fixed: Fixed,
+    scratch: NDArray[np.float64],
+) -> int:
+    """The bound on the deadlines still reachable by conflicts of state (``s``, ``node``)
+    at time ``t`` (s): :func:`pair_reach`, then :func:`triple_reach` (as
+    :func:`bounded_candidates` applies them)."""
+    by_pairs, taken = pair_reach(t, node, nu, fixed, scratch)
+    return triple_reach(t, s, node, nu, dist, dl, fixed, scratch, by_pairs, taken)
 
 
 @jit_inline
@@ -773,7 +887,6 @@ def bounded_candidates(
     survivors are those of :func:`cannot_win` alone, in the same order."""
     nu = state_deadlines(s, node, dist, dl, fixed, scratch)
     u_dl, u_direct, u_step, heap = scratch[0], scratch[1], scratch[2], scratch[4]
-    ids, tau = scratch[IDS_ROW], fixed[11]
     w = 0
     for c in range(nc):
         m = int(cand[c, M])
@@ -782,7 +895,14 @@ def bounded_candidates(
             reach = on_time_most(cand[c, T], nu, u_dl, u_direct, u_step, heap)
             if m + nu - reach > best_m:
                 continue
-            reach = min(reach, pair_reach(cand[c, T], node, nu, ids, u_dl, u_direct, tau))
+            by_pairs, taken = pair_reach(cand[c, T], node, nu, fixed, scratch)
+            reach = min(reach, by_pairs)
+            if m + nu - reach > best_m:
+                continue
+            by_triples = triple_reach(
+                cand[c, T], s, node, nu, dist, dl, fixed, scratch, by_pairs, taken
+            )
+            reach = min(reach, by_triples)
             if m + nu - reach > best_m:
                 continue
         if w != c:
@@ -832,7 +952,7 @@ def cached_light(
     every ``s`` with the same waypoints outside ``drops``); ``seen`` maps the key
     ``-1 - (s & ~drops)`` (negative: apart from the sets' own keys) to its row of ``tab``,
     columns 3 to 5."""
-    _, _, drops, have_pickups, lb_epm_all, _, _, _, grid_at, _, _, _ = fixed
+    _, _, drops, have_pickups, lb_epm_all, _, _, _, grid_at, _, _, _, _, _ = fixed
     if not have_pickups:
         return lb_epm_all, 0.0, grid_at[0]
     key = -1 - (s & ~drops)
