@@ -25,6 +25,7 @@ from uavplan.solvers._kernels.exact_bounded_tables import (
     SKIP_BOUNDS,
     SKIP_ROW,
     TRIPLE_WINDOW,
+    bounded_candidates,
     conflict_reach,
     group_bounds,
     on_time_most,
@@ -33,6 +34,7 @@ from uavplan.solvers._kernels.exact_bounded_tables import (
     state_bounds,
     triple_times,
 )
+from uavplan.solvers._kernels.labels import NCOL, NODE, E, M, T
 from uavplan.solvers.base import arrays
 
 
@@ -215,6 +217,37 @@ def test_conflict_bound_counts_at_least_the_deadlines_any_completion_meets(
     for _ in range(4):
         stops = data.draw(st.permutations(left))[: data.draw(st.integers(1, max(nu, 1)))]
         assert met_at_top_speed(a, t, node, stops, vtop) <= reach
+
+
+@drawn_states
+def test_a_candidates_miss_bound_never_falls_as_its_time_grows(
+    n: int, seed: int, variant: int, data: st.DataObject
+) -> None:
+    # within a state, a later candidate is counted no more reachable deadlines than an
+    # earlier one (so a candidate dominated by a dropped one is dropped too)
+    a, _, s, node, scratch, nu, _ = drawn_state(n, seed, variant, data)
+    kind, p, dist, pay, dl, sv, levels, mtom, m0, _ = a[:10]
+    fixed = problem_bounds(kind, p, dist, pay, dl, sv, levels, mtom, m0)
+    times = data.draw(
+        st.lists(st.floats(0.0, float(dl[1:].max()), allow_nan=False), min_size=2, max_size=8)
+    )
+    cand = np.zeros((len(times), NCOL))
+    cand[:, T] = times
+    cand[:, M] = 0.0
+    cand[:, E] = 0.0
+    kept = bounded_candidates(
+        cand, len(times), s, node, dist, pay, dl, sv, fixed, (fixed[4], 0.0, m0), 0.0,
+        1e9, scratch, nu, nu, np.inf,
+    )  # fmt: skip
+    assert kept == len(times)  # nothing can beat a best that misses everything but ties
+    reach = cand[:kept, NODE].copy()
+    for i in range(kept):
+        t = cand[i, T]
+        # at most the conflict count at its own time, and no more than an earlier one's
+        assert reach[i] <= conflict_reach(t, s, node, nu, dist, dl, fixed, scratch)
+        for j in range(kept):
+            if cand[j, T] <= t:
+                assert reach[i] <= reach[j]
 
 
 def latest_to_meet(a: KernelProblem, j: int, nodes: tuple[int, ...], vtop: float) -> float:

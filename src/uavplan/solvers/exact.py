@@ -155,7 +155,10 @@ completion's objective (misses M, skips K, energy E):
   the latest departure meeting all three in any of the six orders. Of a set of disjoint
   conflicting pairs and triples (pairs first, then triples of the others, each taken
   greedily by deadline) each holds a miss, so at most the waypoints whose direct flight is
-  still on time, less the pairs and triples, are met. So
+  still on time, less the pairs and triples, are met. A label no later than another of the
+  same state meets every deadline the later one meets by flying the same route, so each
+  label's count is also taken no larger than that of every label of its state with no
+  later time (which makes it non-decreasing in t, whatever the greedy choices). So
   ``M >= m + |U| - min(V, Moore and Hodgson's count, that count)``;
 - energy: ``E >= e + l_j0 epm_min`` (flying home at once is the shortest completion); and
   when the bounds leave M and K no larger than the best's (M = the best's misses, K = the

@@ -879,6 +879,10 @@ def bounded_candidates(
     ``light`` is the least energy per metre (J/m) and the hover power (W) at the lightest
     reachable mass. Returns how many.
 
+    The bound on misses is the least of Moore and Hodgson's count (:func:`on_time_most`)
+    and the conflicts' (:func:`pair_reach`, :func:`triple_reach`), each taken no larger
+    than that of any candidate of the state with no later time (flying its route from
+    that time meets as many deadlines), so that it never falls as a candidate's time grows.
     The energy bounds cost far more than the bound on misses, and a candidate that loses on
     misses alone loses whatever its energy (:func:`cannot_win` counts at most as many
     stops on time): those are dropped first, the others keep their count of reachable
@@ -887,24 +891,33 @@ def bounded_candidates(
     survivors are those of :func:`cannot_win` alone, in the same order."""
     nu = state_deadlines(s, node, dist, dl, fixed, scratch)
     u_dl, u_direct, u_step, heap = scratch[0], scratch[1], scratch[2], scratch[4]
-    w = 0
+    bounded = 0  # how many candidates have their bound on misses computed
     for c in range(nc):
         m = int(cand[c, M])
-        reach = nu  # not needed when every remaining waypoint may be missed
+        cand[c, NODE] = -1.0  # not needed when every remaining waypoint may be missed
         if m + nu >= best_m:
+            bounded += 1
             reach = on_time_most(cand[c, T], nu, u_dl, u_direct, u_step, heap)
-            if m + nu - reach > best_m:
-                continue
-            by_pairs, taken = pair_reach(cand[c, T], node, nu, fixed, scratch)
-            reach = min(reach, by_pairs)
-            if m + nu - reach > best_m:
-                continue
-            by_triples = triple_reach(
-                cand[c, T], s, node, nu, dist, dl, fixed, scratch, by_pairs, taken
-            )
-            reach = min(reach, by_triples)
-            if m + nu - reach > best_m:
-                continue
+            if m + nu - reach <= best_m:
+                by_pairs, taken = pair_reach(cand[c, T], node, nu, fixed, scratch)
+                reach = min(reach, by_pairs)
+                if m + nu - reach <= best_m:
+                    by_triples = triple_reach(
+                        cand[c, T], s, node, nu, dist, dl, fixed, scratch, by_pairs, taken
+                    )
+                    reach = min(reach, by_triples)
+            cand[c, NODE] = reach
+    if bounded > 1:  # a label no later than another reaches as many on time (same route)
+        for c in range(nc):
+            if cand[c, NODE] >= 0.0:
+                for d in range(nc):
+                    if cand[d, NODE] >= 0.0 and cand[d, T] <= cand[c, T]:
+                        cand[c, NODE] = min(cand[c, NODE], cand[d, NODE])
+    w = 0
+    for c in range(nc):
+        reach = nu if cand[c, NODE] < 0.0 else int(cand[c, NODE])
+        if cand[c, NODE] >= 0.0 and int(cand[c, M]) + nu - reach > best_m:
+            continue
         if w != c:
             move_row(cand, c, w)
         cand[w, NODE] = reach
