@@ -174,6 +174,30 @@ def met_at_top_speed(a: KernelProblem, t: float, node: int, stops: list[int], vt
     return met
 
 
+def assert_no_completion_meets_more(
+    a: KernelProblem,
+    t: float,
+    node: int,
+    left: list[int],
+    vtop: float,
+    reach: int,
+    data: st.DataObject,
+) -> None:
+    """No completion from waypoint ``node`` at time ``t`` (s) through the unvisited ``left``
+    meets more than ``reach`` deadlines: every order of every subset when few are left,
+    and a few drawn ones."""
+    nu = len(left)
+    if nu <= 6:
+        best = 0
+        for order in itertools.permutations(left):
+            for k in range(1, nu + 1):
+                best = max(best, met_at_top_speed(a, t, node, list(order[:k]), vtop))
+        assert best <= reach
+    for _ in range(4):
+        stops = data.draw(st.permutations(left))[: data.draw(st.integers(1, max(nu, 1)))]
+        assert met_at_top_speed(a, t, node, stops, vtop) <= reach
+
+
 @drawn_states
 def test_miss_bound_counts_at_least_the_deadlines_any_completion_meets(
     n: int, seed: int, variant: int, data: st.DataObject
@@ -184,16 +208,7 @@ def test_miss_bound_counts_at_least_the_deadlines_any_completion_meets(
     t = data.draw(st.floats(0.0, float(a.deadline_s[1:].max()), allow_nan=False))
     reach = on_time_most(t, nu, scratch[0], scratch[1], scratch[2], scratch[4])
     assert 0 <= reach <= nu
-    # the most met by any completion: every order of every subset when few are left
-    if nu <= 6:
-        best = 0
-        for order in itertools.permutations(left):
-            for k in range(1, nu + 1):
-                best = max(best, met_at_top_speed(a, t, node, list(order[:k]), vtop))
-        assert best <= reach
-    for _ in range(4):
-        stops = data.draw(st.permutations(left))[: data.draw(st.integers(1, max(nu, 1)))]
-        assert met_at_top_speed(a, t, node, stops, vtop) <= reach
+    assert_no_completion_meets_more(a, t, node, left, vtop, reach, data)
 
 
 @drawn_states
@@ -208,15 +223,7 @@ def test_conflict_bound_counts_at_least_the_deadlines_any_completion_meets(
     reach = conflict_reach(t, s, node, nu, a.dist_m, a.deadline_s, fixed, scratch)
     assert 0 <= reach <= nu
     assert sorted(int(q) for q in scratch[IDS_ROW, :nu]) == left
-    if nu <= 6:
-        best = 0
-        for order in itertools.permutations(left):
-            for k in range(1, nu + 1):
-                best = max(best, met_at_top_speed(a, t, node, list(order[:k]), vtop))
-        assert best <= reach
-    for _ in range(4):
-        stops = data.draw(st.permutations(left))[: data.draw(st.integers(1, max(nu, 1)))]
-        assert met_at_top_speed(a, t, node, stops, vtop) <= reach
+    assert_no_completion_meets_more(a, t, node, left, vtop, reach, data)
 
 
 @drawn_states
