@@ -3,7 +3,6 @@ as JSON lines, and a second run compared with a first, plan for plan."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import sys
 from pathlib import Path
@@ -11,18 +10,14 @@ from types import ModuleType
 
 import pytest
 
+from tests.helpers import benchmark_script
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def script() -> ModuleType:
     """The benchmark script, loaded as a module."""
-    spec = importlib.util.spec_from_file_location(
-        "exact_labels", ROOT / "benchmarks" / "exact_labels.py"
-    )
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return benchmark_script("exact_labels")
 
 
 def run(

@@ -3,13 +3,13 @@ and they give exact's plan (the script stops when they do not)."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
 from pathlib import Path
 from types import ModuleType
 
 import pytest
 
+from tests.helpers import benchmark_script
 from uavplan.problem import problem_from_dict
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -17,13 +17,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def script() -> ModuleType:
     """The benchmark script, loaded as a module."""
-    spec = importlib.util.spec_from_file_location(
-        "exact_phases", ROOT / "benchmarks" / "exact_phases.py"
-    )
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return benchmark_script("exact_phases")
 
 
 @pytest.mark.parametrize("name", ["n05/M_A1", "n08/H_C1", "n10/M_A1"])
