@@ -106,7 +106,10 @@ class KernelPowerModel:
 
     def energy_per_m_j(self, mass_kg: ArrayLike, speed_ms: ArrayLike) -> FloatOrArray:
         """Energy per metre flown (J/m) = power / speed."""
-        return np.asarray(self.power_w(mass_kg, speed_ms)) / np.asarray(speed_ms, np.float64)
+        epm: FloatOrArray = np.asarray(self.power_w(mass_kg, speed_ms)) / np.asarray(
+            speed_ms, np.float64
+        )
+        return epm
 
     def best_range_speed_ms(
         self, mass_kg: float, v_lo: float = 0.5, v_hi: float | None = None
