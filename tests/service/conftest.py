@@ -21,7 +21,11 @@ pytest.importorskip("uvicorn")
 pytest.importorskip("httpx")
 
 SRC = Path(__file__).resolve().parents[2] / "src"
-START_TIMEOUT_S = 180.0
+START_TIMEOUT_S = 600.0
+"""Seconds a started service has to print its address. The first start after an install
+compiles the solver kernels before it listens: over five minutes on some 2-core machines
+(docs/performance.md, "Start-up"); later starts load them from numba's cache in about a
+second."""
 
 
 def write_config(
