@@ -5,11 +5,11 @@ in less time; the medians of ``exact_reach.py`` hide which instances gain and wh
 This script solves each chosen instance with ``exact.solve`` (default kernel and incumbent,
 ``--time-limit`` s; every kernel is compiled on a small instance first, so no instance pays
 for compilation) and prints one row per instance: the status, the labels stored and
-created, the wall time (s), the objective (misses, skips, energy Wh) and the order. With
-``--save FILE`` the rows are also written as JSON lines; with ``--against FILE`` (such a
-file from an earlier run, of another commit or another build of the kernel) each row also
-gives the ratios of labels stored and time to that run's, and whether the plan is the same
-(same order, speeds and objective).
+created, the wall time (s) and the objective (misses, skips, energy Wh). With ``--save
+FILE`` the rows, with each plan's order and speeds, are also written as JSON lines; with
+``--against FILE`` (such a file from an earlier run, of another commit or another build of
+the kernel) each row also gives the ratios of labels stored and time to that run's, and
+whether the plan is the same (same order, speeds and objective).
 
 Run: ``python3 benchmarks/exact_labels.py --sizes 25 --save before.jsonl``, then, with
 the kernel changed, ``python3 benchmarks/exact_labels.py --sizes 25 --against
