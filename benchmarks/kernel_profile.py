@@ -177,7 +177,8 @@ def profile(args: argparse.Namespace, files: list[Path]) -> Counter[str]:
                 check=False, capture_output=True, text=True,
             )  # fmt: skip
             if rec.returncode != 0 or not data.exists():
-                raise SystemExit(f"perf record failed: {rec.stderr.strip().splitlines()[-1:]}")
+                last = (rec.stderr.strip().splitlines() or ["no message"])[-1]
+                raise SystemExit(f"perf record failed: {last}")
         finally:
             child.stdin.close()
             solved = child.stdout.read().strip()
@@ -210,10 +211,10 @@ def main(argv: list[str] | None = None) -> None:
         return
     if min(args.seconds, args.frequency, args.top, args.time_limit) <= 0:
         raise SystemExit("--seconds, --frequency, --top and --time-limit: must be positive")
-    from uavplan.solvers import SOLVERS
+    from uavplan.solvers import METHODS
 
-    if args.method not in SOLVERS:
-        raise SystemExit(f"--method: unknown {args.method!r} (known: {', '.join(SOLVERS)})")
+    if args.method not in METHODS:
+        raise SystemExit(f"--method: unknown {args.method!r} (known: {', '.join(METHODS)})")
     try:
         sizes = [int(x) for x in args.sizes.split(",")]
     except ValueError:
