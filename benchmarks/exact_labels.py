@@ -28,6 +28,14 @@ from typing import Any
 ROOT = Path(__file__).resolve().parent
 
 
+def size_list(text: str) -> list[int]:
+    """The sizes n of a ``--sizes`` value such as ``"25,30"`` (else one line, exit 2)."""
+    try:
+        return [int(x) for x in text.split(",")]
+    except ValueError:
+        raise SystemExit(f"--sizes: not a comma-separated list of integers: {text!r}") from None
+
+
 def instances(suite: str, sizes: list[int], only: set[str]) -> list[Path]:
     """The instance files of ``suite`` at ``sizes`` (all, or those named in ``only``)."""
     files: list[Path] = []
@@ -92,11 +100,7 @@ def main() -> None:
     args = ap.parse_args()
     if args.time_limit <= 0:
         raise SystemExit("--time-limit: must be > 0")
-    try:
-        sizes = [int(s) for s in args.sizes.split(",")]
-    except ValueError:
-        raise SystemExit(f"--sizes: not a list of integers: {args.sizes!r}") from None
-    files = instances(args.suite, sizes, {s for s in args.only.split(",") if s})
+    files = instances(args.suite, size_list(args.sizes), {s for s in args.only.split(",") if s})
     earlier: dict[str, dict[str, Any]] = {}
     if args.against is not None:
         if not args.against.is_file():

@@ -28,12 +28,13 @@ import argparse
 import json
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 ROOT = Path(__file__).resolve().parent
 sys.path.insert(0, str(ROOT))  # the instances of a suite, chosen as exact_labels.py does
-from exact_labels import instances  # noqa: E402
+from exact_labels import instances, size_list  # noqa: E402
 
 HEADER = (
     f"{'k':>3} {'created':>10} {'stored':>9} {'states':>9} {'sets':>8} {'per state':>9}"
@@ -51,11 +52,15 @@ def layer_row(row: dict[str, Any]) -> str:
     )
 
 
-def census(problem: Any, limit: float) -> dict[str, Any]:
+def census(
+    problem: Any, limit: float, on_layer: Callable[[int, Any, Any], None] | None = None
+) -> dict[str, Any]:
     """The bounded kernel's layers on ``problem`` from exact's default incumbent, within
     ``limit`` s: per layer its counts (:func:`layer_row`'s keys), the incumbent, the best
     (misses, skips, energy Wh), the status (0 done, 2 time limit, 3 label limit) and the
-    totals, beside those of ``exact_bounded_kernel`` itself."""
+    totals, beside those of ``exact_bounded_kernel`` itself. ``on_layer(k, layer, best)``,
+    if given, sees each finished layer as the next one is grown from it (the kernel's
+    ``Prev`` tuple) and the best plan then (misses, skips, Wh, trail entry)."""
     import numpy as np
 
     from uavplan.solvers import exact
@@ -111,6 +116,8 @@ def census(problem: Any, limit: float) -> dict[str, Any]:
             break
         prev = (pool_t, pool_e, pool_m, base, last[order], start[order], cnt[order],
                 g_set, g_first, g_mass, g_row, power)  # fmt: skip
+        if on_layer is not None:
+            on_layer(k, prev, best)
     bound = (inc.missed, len(inc.skipped), inc.energy_wh, limit, cap)
     ref = exact_bounded_kernel(*a[:10], *bound)
     return {
@@ -173,7 +180,7 @@ def plot(censuses: list[dict[str, Any]], path: Path) -> None:
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(7, 4))
-    colours = plt.get_cmap("tab20").colors
+    colours = [plt.get_cmap("tab20")(i) for i in range(20)]
     for i, c in enumerate(censuses):
         ks = [r["k"] for r in c["layers"]]
         ax.plot(
@@ -199,12 +206,7 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
     ap.add_argument("--time-limit", type=float, default=60.0, help="Seconds per instance.")
     ap.add_argument("--png", type=Path, default=None, help="Plot the labels per layer here.")
     args = ap.parse_args(argv)
-    try:
-        args.size_list = [int(x) for x in args.sizes.split(",")]
-    except ValueError:
-        raise SystemExit(
-            f"--sizes: not a comma-separated list of integers: {args.sizes!r}"
-        ) from None
+    args.size_list = size_list(args.sizes)
     if not args.time_limit > 0:
         raise SystemExit(f"--time-limit: must be > 0 s, got {args.time_limit:g}")
     return args

@@ -41,7 +41,7 @@ ROOT = Path(__file__).resolve().parent
 READY = "profile: ready"
 
 sys.path.insert(0, str(ROOT))  # the instances of a suite, chosen as exact_labels.py does
-from exact_labels import instances  # noqa: E402
+from exact_labels import instances, size_list  # noqa: E402
 
 
 def demangle(name: str) -> str:
@@ -215,12 +215,7 @@ def main(argv: list[str] | None = None) -> None:
 
     if args.method not in METHODS:
         raise SystemExit(f"--method: unknown {args.method!r} (known: {', '.join(METHODS)})")
-    try:
-        sizes = [int(x) for x in args.sizes.split(",")]
-    except ValueError:
-        raise SystemExit(
-            f"--sizes: not a comma-separated list of integers: {args.sizes!r}"
-        ) from None
+    sizes = size_list(args.sizes)
     if shutil.which("perf") is None:
         raise SystemExit("perf: not found (Linux perf, e.g. Debian's linux-perf)")
     files = instances(args.suite, sizes, {x for x in args.only.split(",") if x})

@@ -10,7 +10,7 @@ import shutil
 import struct
 import subprocess
 import sys
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import redirect_stderr, redirect_stdout
 from dataclasses import dataclass
 from pathlib import Path
@@ -35,6 +35,13 @@ def benchmark_script(name: str) -> ModuleType:
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
+
+
+def assert_stops_with_one_line(main: Callable[[], object], message: str) -> None:
+    """``main()`` stops with a one-line message that starts with ``message``."""
+    with pytest.raises(SystemExit) as stop:
+        main()
+    assert str(stop.value).startswith(message) and "\n" not in str(stop.value)
 
 
 def local_problem(waypoints: list[dict[str, Any]], **drone: Any) -> Problem:

@@ -10,7 +10,7 @@ from types import ModuleType
 
 import pytest
 
-from tests.helpers import benchmark_script
+from tests.helpers import assert_stops_with_one_line, benchmark_script
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -70,7 +70,7 @@ def test_a_different_plan_is_reported() -> None:
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (("--sizes", "x"), "--sizes: not a list of integers"),
+        (("--sizes", "x"), "--sizes: not a comma-separated list of integers"),
         (("--sizes", "7", "--suite", "scaling"), "--sizes: no instances in"),
         (("--suite", "paper", "--sizes", "8", "--only", "nope"), "--only: no instance"),
         (("--time-limit", "0"), "--time-limit: must be > 0"),
@@ -81,6 +81,4 @@ def test_bad_arguments_stop_with_one_line(
 ) -> None:
     mod = script()
     monkeypatch.setattr(sys, "argv", ["exact_labels.py", *args])
-    with pytest.raises(SystemExit) as stop:
-        mod.main()
-    assert str(stop.value).startswith(message)
+    assert_stops_with_one_line(mod.main, message)

@@ -10,7 +10,7 @@ from typing import Any
 
 import pytest
 
-from tests.helpers import benchmark_script
+from tests.helpers import assert_stops_with_one_line, benchmark_script
 from uavplan.problem import problem_from_dict
 from uavplan.solvers import exact
 
@@ -93,9 +93,7 @@ def test_the_plot_is_written(tmp_path: Path) -> None:
 )
 def test_bad_arguments_stop_with_one_line(args: list[str], message: str) -> None:
     mod = script()
-    with pytest.raises(SystemExit) as stop:
-        mod.main(args)
-    assert str(stop.value).startswith(message) and "\n" not in str(stop.value)
+    assert_stops_with_one_line(lambda: mod.main(args), message)
 
 
 def test_flight_timing_is_refused_with_one_line() -> None:

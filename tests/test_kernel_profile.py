@@ -12,7 +12,7 @@ from types import ModuleType
 import numba
 import pytest
 
-from tests.helpers import benchmark_script
+from tests.helpers import assert_stops_with_one_line, benchmark_script
 
 
 def script() -> ModuleType:
@@ -113,6 +113,4 @@ def test_bad_arguments_stop_with_one_line(
 ) -> None:
     mod = script()
     monkeypatch.setattr(mod.shutil, "which", lambda _: "perf")
-    with pytest.raises(SystemExit) as stop:
-        mod.main(args)
-    assert str(stop.value).startswith(message) and "\n" not in str(stop.value)
+    assert_stops_with_one_line(lambda: mod.main(args), message)
