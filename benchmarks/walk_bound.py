@@ -36,9 +36,13 @@ Two measurements per instance, both against the kernel's own bound (the same
 - at layer ``--layer`` of the kernel's own run (``exact_layers.census``): over every state
   it stores, the larger of the two bounds over the kernel's, for completions that skip as
   many as the best plan found by then (quantiles, and the share raised by 5 % or more);
-  with ``--per-state N`` also for N of its states, evenly spread, a table of the state's
-  own (its waypoints left only, started from its waypoint at its mass, the penalties tuned
-  for it): what penalties tuned per state would give.
+  the share kept on the miss bound alone (the kernel's energy bound already above what
+  the state's lightest label may still spend, the best plan's energy less the label's),
+  and of the others the share the walk bound lifts above it (those it would cut unless
+  they can miss fewer than the best plan); with ``--per-state N`` the same for N of its
+  states, evenly spread, each with a table of its own (its waypoints left only, started
+  from its waypoint at its mass, the penalties tuned for it; its time too): what
+  penalties tuned per state would give.
 
 Run: ``python3 benchmarks/walk_bound.py --sizes 25 --only service_M_C2`` (``--suite
 paper``; ``--layer 7``, ``--steps 40``, ``--unit 0.002``, ``--time-limit 120``). Figures in
@@ -273,11 +277,18 @@ def along_optimum(
     return rows
 
 
-def at_layer(a: Any, fixed: Any, walks: Walks, layer: Any, skips: int) -> NDArray[np.float64]:
-    """Over the states of a finished layer (the kernel's ``Prev``): the larger bound over the
-    kernel's, for completions skipping ``skips`` waypoints (states with fewer left: none)."""
-    g_set, g_first, last = layer[7], layer[8], layer[4]
-    out = []
+def at_layer(
+    a: Any, fixed: Any, walks: Walks, layer: Any, best: Any
+) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """Over the states of a finished layer (the kernel's ``Prev``) with completions skipping
+    as many waypoints as the best plan ``best`` (misses, skips, Wh): the larger bound over
+    the kernel's, and per state -1 where the kernel's bound is already above the energy the
+    state's lightest label may still spend (the best plan's less the label's: the state is
+    kept only as it may miss fewer than the best plan), else 1 where the walk bound is above
+    it (the walks would cut it unless it can miss fewer), else 0."""
+    pool_e, last, start, cnt, g_set, g_first = (layer[i] for i in (1, 4, 5, 6, 7, 8))
+    skips = int(best[1])
+    out, over = [], []
     for g in range(g_set.size):
         s = int(g_set[g])
         for x in range(g_first[g], g_first[g + 1]):
@@ -285,8 +296,11 @@ def at_layer(a: Any, fixed: Any, walks: Walks, layer: Any, skips: int) -> NDArra
             nu, cum = kernel_bounds(a, fixed, s, node)
             k = nu - skips
             if k >= 1 and cum[k] > 0:
-                out.append(max(cum[k], walk_bounds(walks, s, node, nu)[k]) / cum[k])
-    return np.array(out)
+                walk = walk_bounds(walks, s, node, nu)[k]
+                out.append(max(cum[k], walk) / cum[k])
+                need = float(best[2]) - float(pool_e[start[x] : start[x] + cnt[x]].min())
+                over.append(-1 if cum[k] > need else int(walk > need))
+    return np.array(out), np.array(over, dtype=np.int64)
 
 
 def state_table(
@@ -372,7 +386,7 @@ def study(path: Path, args: argparse.Namespace) -> str:
 
     def keep(k: int, layer: Any, best: Any) -> None:
         if k == args.layer:
-            seen["ratios"] = at_layer(a, fixed, walks, layer, int(best[1]))
+            seen["ratios"], seen["over"] = at_layer(a, fixed, walks, layer, best)
             if args.per_state > 0:
                 seen["own"], seen["cut"], seen["table_s"] = per_state(
                     a, fixed, layer, layer[1], best, args
@@ -380,12 +394,16 @@ def study(path: Path, args: argparse.Namespace) -> str:
 
     census(problem, args.time_limit, keep)
     r = seen.get("ratios", np.zeros(0))
+    over = seen.get("over", np.zeros(0, dtype=np.int64))
     if r.size:
         q = np.quantile(r, [0.1, 0.25, 0.5, 0.75, 0.9])
         lines.append(
             f"  layer {args.layer}: {r.size} states, larger bound / kernel's, quantiles 0.1-0.9:"
             f" {' '.join(f'{x:.3f}' for x in q)}; raised 5 % or more:"
-            f" {100 * (r >= 1.05).mean():.0f} %"
+            f" {100 * (r >= 1.05).mean():.0f} %; kept on their miss bound alone (the kernel's"
+            f" energy bound above what they may spend): {100 * (over < 0).mean():.0f} %; of"
+            f" the others {100 * (over == 1).sum() / max(int((over >= 0).sum()), 1):.0f} %"
+            " above it by the walks"
         )
     else:
         lines.append(f"  layer {args.layer}: no state")
