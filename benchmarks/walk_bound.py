@@ -63,6 +63,8 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from uavplan.tolerances import ENERGY_TOL_WH
+
 ROOT = Path(__file__).resolve().parent
 sys.path.insert(0, str(ROOT))  # the instances and the layer loop of exact_layers.py
 from exact_labels import instances, size_list  # noqa: E402
@@ -282,10 +284,13 @@ def at_layer(
 ) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
     """Over the states of a finished layer (the kernel's ``Prev``) with completions skipping
     as many waypoints as the best plan ``best`` (misses, skips, Wh): the larger bound over
-    the kernel's, and per state -1 where the kernel's bound is already above the energy the
-    state's lightest label may still spend (the best plan's less the label's: the state is
-    kept only as it may miss fewer than the best plan), else 1 where the walk bound is above
-    it (the walks would cut it unless it can miss fewer), else 0."""
+    the kernel's, and per state: where the kernel's bound is already above the energy the
+    state's lightest label may still spend (the best plan's less the label's, so that only
+    a completion with fewer misses, or as many and fewer skips, could win) -2 if the
+    battery pays for more further stops than the best plan makes (by the kernel's bounds,
+    as ``cannot_win`` counts them) and -1 if not (the miss bound alone keeps it); else 1
+    where the walk bound is above that energy (the walks would cut it unless it can miss or
+    skip fewer), else 0."""
     pool_e, last, start, cnt, g_set, g_first = (layer[i] for i in (1, 4, 5, 6, 7, 8))
     skips = int(best[1])
     out, over = [], []
@@ -298,8 +303,13 @@ def at_layer(
             if k >= 1 and cum[k] > 0:
                 walk = walk_bounds(walks, s, node, nu)[k]
                 out.append(max(cum[k], walk) / cum[k])
-                need = float(best[2]) - float(pool_e[start[x] : start[x] + cnt[x]].min())
-                over.append(-1 if cum[k] > need else int(walk > need))
+                e = float(pool_e[start[x] : start[x] + cnt[x]].min())
+                need = float(best[2]) - e
+                if cum[k] > need:
+                    visits = int((e + cum[1:] <= float(a[9]) + ENERGY_TOL_WH).sum())
+                    over.append(-2 if nu - visits < skips else -1)
+                else:
+                    over.append(int(walk > need))
     return np.array(out), np.array(over, dtype=np.int64)
 
 
@@ -330,8 +340,9 @@ def per_state(
     label must beat, the best plan's less the label's, or above the kernel's bound if
     larger) over the kernel's, for completions skipping as many as the best plan; per state
     -1 where the kernel's bound is already above the energy the label may still spend (the
-    label is kept only as it may miss fewer than the best plan), else 1 where the own bound
-    is above it (the walks would cut the label unless it can miss fewer), else 0; and the
+    label is kept only as it may miss or skip fewer than the best plan), else 1 where the
+    own bound is above it (the walks would cut the label unless it can miss or skip fewer),
+    else 0; and the
     mean time (s) of one table."""
     g_set, g_first, last, start = layer[7], layer[8], layer[4], layer[5]
     states = [(int(g_set[g]), int(last[x]) + 1, int(start[x]))
@@ -400,8 +411,10 @@ def study(path: Path, args: argparse.Namespace) -> str:
         lines.append(
             f"  layer {args.layer}: {r.size} states, larger bound / kernel's, quantiles 0.1-0.9:"
             f" {' '.join(f'{x:.3f}' for x in q)}; raised 5 % or more:"
-            f" {100 * (r >= 1.05).mean():.0f} %; kept on their miss bound alone (the kernel's"
-            f" energy bound above what they may spend): {100 * (over < 0).mean():.0f} %; of"
+            f" {100 * (r >= 1.05).mean():.0f} %; kept as they may skip fewer (the kernel's"
+            f" energy bound above what they may spend, the battery paying for more stops):"
+            f" {100 * (over == -2).mean():.0f} %, on the miss bound alone:"
+            f" {100 * (over == -1).mean():.0f} %; of"
             f" the others {100 * (over == 1).sum() / max(int((over >= 0).sum()), 1):.0f} %"
             " above it by the walks"
         )

@@ -123,9 +123,11 @@ def test_both_measurements_run_on_a_paper_instance(capsys: pytest.CaptureFixture
     kernel, walks = (float(x) for x in head.split(", with the walks "))
     assert 0 < kernel <= walks <= 1.0 + 1e-9  # the larger of two bounds, below the real
     assert out[1].startswith("  layer 3: ") and "states" in out[1]
-    alone = out[1].split("alone (the kernel's energy bound above what they may spend): ")[1]
-    kept, lifted = int(alone.split(" %")[0]), int(alone.split("of the others ")[1].split()[0])
-    assert 0 <= kept <= 100 and 0 <= lifted <= 100
+    kept = out[1].split("the battery paying for more stops): ")[1]
+    skips = int(kept.split(" %")[0])
+    misses = int(kept.split("on the miss bound alone: ")[1].split(" %")[0])
+    lifted = int(kept.split("of the others ")[1].split()[0])
+    assert 0 <= skips + misses <= 100 and 0 <= lifted <= 100
     own = out[2].split("quantiles 0.1-0.9: ")[1].split(";")[0].split()
     assert out[2].startswith("  layer 3, each state's own table (2 states)")
     assert len(own) == 5 and all(float(x) >= 1.0 for x in own)  # never below the kernel's
