@@ -370,6 +370,15 @@ def per_state(
     return np.array(out), np.array(cut, dtype=np.int64), spent / max(len(out), 1)
 
 
+def spread(ratios: NDArray[np.float64]) -> str:
+    """The deciles and quartiles of bound ratios, and the share raised by 5 % or more."""
+    q = np.quantile(ratios, [0.1, 0.25, 0.5, 0.75, 0.9])
+    return (
+        f"quantiles 0.1-0.9: {' '.join(f'{x:.3f}' for x in q)}; raised 5 % or more:"
+        f" {100 * (ratios >= 1.05).mean():.0f} %"
+    )
+
+
 def study(path: Path, args: argparse.Namespace) -> str:
     """Both measurements on one instance, as text."""
     from uavplan.problem import problem_from_dict
@@ -407,11 +416,9 @@ def study(path: Path, args: argparse.Namespace) -> str:
     r = seen.get("ratios", np.zeros(0))
     over = seen.get("over", np.zeros(0, dtype=np.int64))
     if r.size:
-        q = np.quantile(r, [0.1, 0.25, 0.5, 0.75, 0.9])
         lines.append(
-            f"  layer {args.layer}: {r.size} states, larger bound / kernel's, quantiles 0.1-0.9:"
-            f" {' '.join(f'{x:.3f}' for x in q)}; raised 5 % or more:"
-            f" {100 * (r >= 1.05).mean():.0f} %; kept as they may skip fewer (the kernel's"
+            f"  layer {args.layer}: {r.size} states, larger bound / kernel's, {spread(r)};"
+            " kept as they may skip fewer (the kernel's"
             f" energy bound above what they may spend, the battery paying for more stops):"
             f" {100 * (over == -2).mean():.0f} %, on the miss bound alone:"
             f" {100 * (over == -1).mean():.0f} %; of"
@@ -423,11 +430,9 @@ def study(path: Path, args: argparse.Namespace) -> str:
     own = seen.get("own", np.zeros(0))
     cut = seen.get("cut", np.zeros(0, dtype=np.int64))
     if own.size:
-        q = np.quantile(own, [0.1, 0.25, 0.5, 0.75, 0.9])
         lines.append(
-            f"  layer {args.layer}, each state's own table ({own.size} states): quantiles"
-            f" 0.1-0.9: {' '.join(f'{x:.3f}' for x in q)}; raised 5 % or more:"
-            f" {100 * (own >= 1.05).mean():.0f} %; of the {int((cut >= 0).sum())} within the"
+            f"  layer {args.layer}, each state's own table ({own.size} states): {spread(own)};"
+            f" of the {int((cut >= 0).sum())} within the"
             f" energy the label may still spend by the kernel's bound, {int((cut == 1).sum())}"
             f" above it by their own; {1000 * seen['table_s']:.0f} ms a table"
         )
