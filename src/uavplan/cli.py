@@ -122,7 +122,7 @@ def plan_cmd(
         },
     )
     prob = with_timing(_load(problem), timing, firmware, min_hold)
-    _warn_if_compiling(method, prob.n)
+    _warn_if_compiling(method, prob.n, prob.timing)
     plan = solve_judged(prob, method, time_limit_s=time_limit, seed=seed, **options)
     doc = plan.to_dict()
     if html is not None or png is not None:
@@ -183,11 +183,11 @@ app.command("export")(export_cmd)
 app.command("import-plan")(import_plan_cmd)
 
 
-def _warn_if_compiling(method: str, n: int) -> None:
+def _warn_if_compiling(method: str, n: int, timing: str) -> None:
     """Say so on standard error when the solver kernels are about to be compiled."""
     from uavplan.solvers import kernels_compiled
 
-    if not kernels_compiled(method, n):
+    if not kernels_compiled(method, n, timing):
         typer.echo(
             "compiling the solver kernels (first run after an install, about a minute; later"
             " runs start in about a second)...",

@@ -155,26 +155,35 @@ def solve(
     return fn(problem, time_limit_s=time_limit_s, seed=seed, **options)
 
 
-def kernels_compiled(method: str = "auto", n: int = 0) -> bool:
-    """Whether the kernels that ``method`` runs on ``n`` waypoints are already compiled and
-    cached on disk (always true without numba), so that a first run can say it is about to
-    compile them."""
-    from uavplan._jit import cache_is_cold
-    from uavplan.solvers import _kernels
+def kernels_of(method: str = "auto", n: int = 0, timing: str = "cruise") -> tuple[Any, ...]:
+    """The compiled kernels that ``method`` runs on ``n`` waypoints under ``timing``
+    (``cruise`` or ``flight``), as called from Python (their callees compile with them)."""
+    from uavplan.solvers._kernels import anneal, brute, exact_bounded, greedy, ils, speeds
+    from uavplan.solvers._kernels import exact as layered
 
-    names = {
-        "greedy": ("greedy_kernel",),
-        "anneal": ("greedy_kernel", "anneal_kernel", "speeds_kernel"),
-        "brute": ("brute_kernel",),
-        "exact": ("greedy_kernel", "anneal_kernel", "speeds_kernel", "exact_kernel"),
-        "ils": ("greedy_kernel", "ils_kernel", "speeds_kernel"),
+    search = (greedy.greedy_kernel, ils.ils_kernel)  # ils's speeds kernel compiles into it
+    dp = layered.exact_kernel if timing == "flight" else exact_bounded.exact_bounded_kernel
+    kernels = {
+        "greedy": (greedy.greedy_kernel,),
+        "anneal": (greedy.greedy_kernel, anneal.anneal_kernel, speeds.speeds_kernel),
+        "brute": (brute.brute_kernel,),
+        "exact": (*search, dp),  # greedy's plan, ils's search from it, the DP
+        "ils": search,
     }
     if method == "auto":
-        chosen = ("anneal", "exact") if n <= exact.MAX_N else ("ils",)
-    else:
-        chosen = (method,)
-    funcs = [getattr(_kernels, k) for m in chosen for k in names.get(m, ())]
-    return not cache_is_cold(*funcs)
+        method = "exact" if n <= exact.MAX_N else "ils"
+    if method == "exact" and 0 < n and exact.incumbent_evaluations(n) == 0:
+        return (greedy.greedy_kernel, dp)  # greedy's plan alone is the incumbent
+    return kernels.get(method, ())
+
+
+def kernels_compiled(method: str = "auto", n: int = 0, timing: str = "cruise") -> bool:
+    """Whether the kernels that ``method`` runs on ``n`` waypoints under ``timing``
+    (:func:`kernels_of`) are already compiled and cached on disk from these sources (always
+    true without numba), so that a first run can say it is about to compile them."""
+    from uavplan._jit import cache_is_cold
+
+    return not cache_is_cold(*kernels_of(method, n, timing))
 
 
 __all__ = [
@@ -188,5 +197,6 @@ __all__ = [
     "best_speeds",
     "check_arguments",
     "kernels_compiled",
+    "kernels_of",
     "solve",
 ]

@@ -10,7 +10,7 @@ from typing import Any, NamedTuple, TypeVar
 import numpy as np
 from numpy.typing import NDArray
 
-from uavplan._jit import HAVE_NUMBA, jit
+from uavplan._jit import HAVE_NUMBA, compiled, jit
 from uavplan.power.kernel import PHYSICS, max_speed_at, power_at
 from uavplan.power.physics import physics_power_row
 from uavplan.tolerances import ENERGY_TIE_WH, MASS_TOL_KG, SPEED_TOL_MS
@@ -74,11 +74,7 @@ def jit_inline(func: F) -> F:
     array it is passed."""
     if not HAVE_NUMBA:
         return func
-    import numba
-
-    njit: Callable[..., Any] = numba.njit
-    compiled: F = njit(cache=True, inline="always", error_model="numpy")(func)
-    return compiled
+    return compiled(func, inline="always")
 
 
 INF = np.inf

@@ -38,7 +38,7 @@ from uavplan.solvers._kernels.common import (
     now,
     power_row,
 )
-from uavplan.solvers._kernels.exact_bounded_layers import Trail, grow_layer, regroup
+from uavplan.solvers._kernels.exact_bounded_layers import Trail, grow_layer, regroup, sum_counts
 from uavplan.solvers._kernels.exact_bounded_mass import epm_grid
 from uavplan.solvers._kernels.exact_bounded_tables import (
     Fixed,
@@ -46,8 +46,18 @@ from uavplan.solvers._kernels.exact_bounded_tables import (
     stop_bounds,
     triple_times,
 )
-from uavplan.solvers._kernels.exact_bounded_tree import penalized_order, tree_penalties
+from uavplan.solvers._kernels.exact_bounded_tree import (
+    edge_weights,
+    penalized_order,
+    tree_penalties,
+)
 from uavplan.solvers._kernels.exact_sets import trail_back
+
+TRAIL_START = 1 << 16
+"""Entries of the label trail at the start (it doubles, or grows to what a layer may store,
+as the layers need, up to the cap): a trail allocated at the cap at once (8.4 million
+entries, 50 MB of address space) costs about 30 us to map and unmap, a tenth of the kernel
+on a small problem."""
 
 
 @jit
@@ -74,11 +84,12 @@ def exact_bounded_kernel(
     t0 = now()
     n = dist.shape[0] - 1
     fixed = problem_bounds(kind, p, dist, pay, dl, sv, levels, mtom, m0)
-    cap = max(max_labels, 1) + 1  # memory pages are only taken up as entries are written
+    cap = max(max_labels, 1) + 1
+    first = min(cap, TRAIL_START)  # grown as the layers need it, up to the cap
     trail = (
-        np.empty(cap, dtype=np.int32),
-        np.empty(cap, dtype=np.int8),
-        np.empty(cap, dtype=np.int8),
+        np.empty(first, dtype=np.int32),
+        np.empty(first, dtype=np.int8),
+        np.empty(first, dtype=np.int8),
     )
     trail[0][0] = -1
     trail[1][0] = 0
@@ -98,6 +109,11 @@ def exact_bounded_kernel(
     for k in range(1, n + 1):
         if prev[7].size == 0:
             break
+        # room for every label the layer may store (as grow_layer sizes its pool)
+        most = sum_counts(prev[6], 0, prev[6].size) * (n - k + 1) * levels.size
+        need = used + min(max_labels + 1 - used, most)
+        if need > trail[0].size:
+            trail = grown_trail(trail, used, min(cap, max(2 * trail[0].size, need)))
         status, used, made, best, layer = grow_layer(
             kind, p, dist, pay, dl, sv, levels, mtom, m0, budget, k, fixed, prev, trail,
             used, max_labels, best, t0, time_limit,
@@ -110,6 +126,20 @@ def exact_bounded_kernel(
         prev = (pool_t, pool_e, pool_m, base, last[order], start[order], cnt[order],
                 g_set, g_first, g_mass, g_row, power)  # fmt: skip
     return finish(kind, p, pay, levels, mtom, m0, trail, best, status, used, created)
+
+
+@jit
+def grown_trail(trail: Trail, used: int, size: int) -> Trail:
+    """A trail of ``size`` entries holding the first ``used`` of ``trail``."""
+    out = (
+        np.empty(size, dtype=np.int32),
+        np.empty(size, dtype=np.int8),
+        np.empty(size, dtype=np.int8),
+    )
+    out[0][:used] = trail[0][:used]
+    out[1][:used] = trail[1][:used]
+    out[2][:used] = trail[2][:used]
+    return out
 
 
 @jit
@@ -162,6 +192,7 @@ def problem_bounds(
         pair_times(dist, dl, sv, vtop),
         triple_times(dist, dl, sv, vtop, by_deadline),
         np.argsort(by_deadline, kind="mergesort"),
+        edge_weights(dist),
     )
 
 

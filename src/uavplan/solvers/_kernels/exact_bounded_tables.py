@@ -19,7 +19,7 @@ from uavplan.solvers._kernels.common import (
     power_row,
 )
 from uavplan.solvers._kernels.exact_bounded_mass import GridAt, carried_profile, profile_j
-from uavplan.solvers._kernels.exact_bounded_tree import edge_m, penalized_tree
+from uavplan.solvers._kernels.exact_bounded_tree import edge_weights, penalized_tree
 from uavplan.solvers._kernels.labels import (
     NODE,
     E,
@@ -59,6 +59,7 @@ Fixed = tuple[
     NDArray[np.float64],
     NDArray[np.float64],
     NDArray[np.int64],
+    NDArray[np.float64],
 ]
 """Per problem: the waypoint indices by increasing deadline, the top speed (m/s), the
 bitmask of the deliveries, whether there are pickups, the least energy per metre with every
@@ -72,7 +73,8 @@ penalties (m) of the spanning-tree bound on a completion visiting every waypoint
 increasing penalized edge weight (:func:`~.exact_bounded_tree.penalized_order`); per node
 and pair of waypoints the latest departure (s) from the node from which both can still be
 reached by their deadlines (:func:`pair_times`), the same for triples of waypoints close in
-the order by deadline (:func:`triple_times`), and each waypoint's place in that order."""
+the order by deadline (:func:`triple_times`), each waypoint's place in that order, and the
+trees' edge weights (m, :func:`~.exact_bounded_tree.edge_weights`)."""
 
 SKIP_BOUNDS = 2
 """Completions skipping 1 to this many of the waypoints left get the penalized tree's bound
@@ -142,7 +144,7 @@ def group_bounds(
     of that tree's graph: the figures do not depend on j (from j, the time is that of the
     direct leg, which the caller takes as well)."""
     group_legs(sp, dist, sv, vtop, rows)
-    group_trees(sp, dist, pi, order, rows)
+    group_trees(sp, edge_weights(dist), pi, order, rows)
 
 
 @jit
@@ -176,7 +178,7 @@ def group_legs(
 @jit
 def group_trees(
     sp: int,
-    dist: NDArray[np.float64],
+    em: NDArray[np.float64],
     pi: NDArray[np.float64],
     order: NDArray[np.int64],
     rows: NDArray[np.float64],
@@ -184,25 +186,27 @@ def group_trees(
     """The second part of :func:`group_bounds`: the spanning trees' prefix sums (m; with
     the depot in ``rows[7]``, without it in ``rows[17]``), the penalized tree's bound
     (m, ``rows[13, 0]``) and the edges of the bounds with skips (:func:`skip_bounds`);
-    marks ``rows[13, 1]`` = 1, done. Only the energy bounds (:func:`state_energy`) use them,
-    so a group none of whose candidates gets that far never pays for them."""
+    marks ``rows[13, 1]`` = 1, done (``em``: the edge weights,
+    :func:`~.exact_bounded_tree.edge_weights`). Only the energy bounds
+    (:func:`state_energy`) use them, so a group none of whose candidates gets that far
+    never pays for them."""
     tree = rows[7]
     rows[13, 1] = 1.0
-    n = dist.shape[0] - 1
-    spanning_tree(sp, dist, rows[8], tree, True)
-    spanning_tree(sp, dist, rows[8], rows[17], False)
-    pen = penalized_tree(sp, dist, pi, rows[8], rows[14], rows[15], rows[16])
+    n = em.shape[0] - 1
+    spanning_tree(sp, em, rows[8], tree, True)
+    spanning_tree(sp, em, rows[8], rows[17], False)
+    pen = penalized_tree(sp, em, pi, rows[8], rows[14], rows[15], rows[16])
     for q in range(n + 1):
         if q == 0 or not (sp >> (q - 1)) & 1:
             pen -= 2.0 * pi[q] if q > 0 else pi[0]
     rows[13, 0] = pen
-    skip_bounds(sp, dist, pi, order, rows)
+    skip_bounds(sp, em, pi, order, rows)
 
 
 @jit
 def skip_bounds(
     sp: int,
-    dist: NDArray[np.float64],
+    em: NDArray[np.float64],
     pi: NDArray[np.float64],
     order: NDArray[np.int64],
     rows: NDArray[np.float64],
@@ -215,8 +219,9 @@ def skip_bounds(
     decreasing in entries 0 .. k and their nodes in entries k + 1 .. 2 k + 1 (a state
     leaves out at most one of them, its own waypoint). ``order`` is
     :func:`~.exact_bounded_tree.penalized_order`: q's cheapest edges are those to the first
-    nodes of its row not in ``sp``."""
-    n = dist.shape[0] - 1
+    nodes of its row not in ``sp``; ``em`` the edge weights
+    (:func:`~.exact_bounded_tree.edge_weights`)."""
+    n = em.shape[0] - 1
     least = rows[SKIP_ROW + SKIP_BOUNDS]  # scratch: q's cheapest edges, increasing
     for k in range(1, SKIP_BOUNDS + 1):
         for b in range(k + 1):
@@ -232,7 +237,7 @@ def skip_bounds(
                 break
             if r > 0 and (sp >> (r - 1)) & 1:
                 continue
-            least[taken] = edge_m(dist, q, r) + pi[q] + pi[r]
+            least[taken] = em[q, r] + pi[q] + pi[r]
             taken += 1
         for b in range(taken, SKIP_BOUNDS):
             least[b] = INF
@@ -288,7 +293,7 @@ def skip_lengths(node: int, nu: int, pi: NDArray[np.float64], rows: NDArray[np.f
 @jit
 def spanning_tree(
     sp: int,
-    dist: NDArray[np.float64],
+    em: NDArray[np.float64],
     key: NDArray[np.float64],
     tree: NDArray[np.float64],
     with_depot: bool,
@@ -296,14 +301,15 @@ def spanning_tree(
     """Prim's minimum spanning tree over the waypoints not in ``sp`` and, ``with_depot``,
     the depot, an edge weighing the shorter of its two legs (to the depot: the leg into
     it): ``tree[K]`` is the sum (m) of its K shortest edges, K = 0 .. their number.
-    ``key`` is scratch."""
-    n = dist.shape[0] - 1
+    ``key`` is scratch; ``em`` the edge weights (:func:`~.exact_bounded_tree.edge_weights`:
+    the leg into the depot, the shorter of two legs between waypoints)."""
+    n = em.shape[0] - 1
     count = 0
     root = -1
     for q in range(n):
         key[q + 1] = -1.0  # not in the graph (or already in the tree)
         if not (sp >> q) & 1:
-            key[q + 1] = dist[q + 1, 0]
+            key[q + 1] = em[q + 1, 0]
             count += 1
             if root < 0:
                 root = q + 1
@@ -312,7 +318,7 @@ def spanning_tree(
         count -= 1
         for q in range(1, n + 1):
             if key[q] >= 0.0:
-                key[q] = min(dist[root, q], dist[q, root])
+                key[q] = em[root, q]
     for e in range(count):  # add the nearest node outside the tree
         v = -1
         for q in range(1, n + 1):
@@ -322,7 +328,7 @@ def spanning_tree(
         key[v] = -1.0
         for q in range(1, n + 1):
             if key[q] >= 0.0:
-                key[q] = min(key[q], dist[v, q], dist[q, v])
+                key[q] = min(key[q], em[v, q])
     sort_prefix_sums(tree, count)
 
 
@@ -475,7 +481,7 @@ def state_energy(
     """The second part of :func:`state_bounds`: ``cum_wh`` (row 3) for the ``nu``
     unvisited waypoints, from the group's rows 5, 7, 13 and 17 (:func:`group_legs`,
     :func:`group_trees`)."""
-    by_deadline, _, _, _, _, epm_q, stop_j, grid, grid_at, pi, _, _, _, _ = fixed
+    by_deadline, _, _, _, _, epm_q, stop_j, grid, grid_at, pi, _, _, _, _, _ = fixed
     lb_epm, lb_hover, light_kg = light
     cum_wh, extra = scratch[3], scratch[4]
     in_m, tree, hovers, inner = scratch[5], scratch[7], scratch[9], scratch[17]
@@ -659,24 +665,25 @@ def triple_times(
     n = dist.shape[0] - 1
     w = TRIPLE_WINDOW
     tau3 = np.full((n + 1, max(n, 1), w + 1, w + 1), INF)
+    fly = dist / vtop  # the direct flight times (s), each the same division as in the loop
     tri = np.empty(3, dtype=np.int64)
-    for j in range(n + 1):
-        for r in range(n):
-            for d1 in range(1, w + 1):
-                for d2 in range(d1 + 1, w + 1):
-                    if r + d2 >= n:
-                        continue
-                    tri[0] = by_deadline[r] + 1
-                    tri[1] = by_deadline[r + d1] + 1
-                    tri[2] = by_deadline[r + d2] + 1
+    for r in range(n):
+        for d1 in range(1, w + 1):
+            for d2 in range(d1 + 1, w + 1):
+                if r + d2 >= n:
+                    continue
+                tri[0] = by_deadline[r] + 1
+                tri[1] = by_deadline[r + d1] + 1
+                tri[2] = by_deadline[r + d2] + 1
+                for j in range(n + 1):
                     latest = -INF
                     for o in range(6):  # first tri[o // 2], then the other two either way
                         x = tri[o // 2]
                         y = tri[(o // 2 + 1 + o % 2) % 3]
                         z = tri[(o // 2 + 2 - o % 2) % 3]
-                        tx = dist[j, x] / vtop
-                        ty = tx + sv[x] + dist[x, y] / vtop
-                        tz = ty + sv[y] + dist[y, z] / vtop
+                        tx = fly[j, x]
+                        ty = tx + sv[x] + fly[x, y]
+                        tz = ty + sv[y] + fly[y, z]
                         latest = max(latest, min(dl[x] - tx, dl[y] - ty, dl[z] - tz))
                     tau3[j, r, d1, d2] = latest
                     tau3[j, r, 0, 0] = min(tau3[j, r, 0, 0], latest)
@@ -925,7 +932,7 @@ def bounded_candidates(
     if w == 0:
         return 0
     if scratch[13, 1] == 0.0:
-        group_trees(s & ~(1 << (node - 1)), dist, fixed[9], fixed[10], scratch)
+        group_trees(s & ~(1 << (node - 1)), fixed[14], fixed[9], fixed[10], scratch)
     state_energy(s, node, dist, pay, sv, fixed, light, scratch, nu)
     return keep_promising(cand, w, nu, lbhome, budget, scratch, best_m, best_s, best_e)
 
@@ -965,7 +972,7 @@ def cached_light(
     every ``s`` with the same waypoints outside ``drops``); ``seen`` maps the key
     ``-1 - (s & ~drops)`` (negative: apart from the sets' own keys) to its row of ``tab``,
     columns 3 to 5."""
-    _, _, drops, have_pickups, lb_epm_all, _, _, _, grid_at, _, _, _, _, _ = fixed
+    _, _, drops, have_pickups, lb_epm_all, _, _, _, grid_at, _, _, _, _, _, _ = fixed
     if not have_pickups:
         return lb_epm_all, 0.0, grid_at[0]
     key = -1 - (s & ~drops)

@@ -29,9 +29,23 @@ def edge_m(dist: NDArray[np.float64], u: int, v: int) -> float:
 
 
 @jit
+def edge_weights(dist: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The symmetric matrix of :func:`edge_m` (m) over every pair of nodes (0 on the
+    diagonal), read by the trees instead of two legs and a branch per edge."""
+    n = dist.shape[0] - 1
+    em = np.zeros((n + 1, n + 1))
+    for u in range(n + 1):
+        for v in range(u + 1, n + 1):
+            w = edge_m(dist, u, v)
+            em[u, v] = w
+            em[v, u] = w
+    return em
+
+
+@jit
 def penalized_tree(
     sp: int,
-    dist: NDArray[np.float64],
+    em: NDArray[np.float64],
     pi: NDArray[np.float64],
     key: NDArray[np.float64],
     link: NDArray[np.float64],
@@ -39,16 +53,17 @@ def penalized_tree(
     edges: NDArray[np.float64],
 ) -> float:
     """Prim's minimum spanning tree over the depot and the waypoints not in ``sp``, an edge
-    (u, v) weighing :func:`edge_m` plus ``pi[u] + pi[v]`` (m). Fills ``deg`` with each
+    (u, v) weighing :func:`edge_m` (``em``: :func:`edge_weights`) plus ``pi[u] + pi[v]``
+    (m). Fills ``deg`` with each
     node's degree in the tree and ``edges[1 ..]`` with its edges' plain weights (m), in
     the order added (``edges[0]``: how many); returns the tree's penalized weight (m).
     ``key`` and ``link`` are scratch (node-indexed; ``link`` -1 marks a node outside the
     graph or already in the tree)."""
-    n = dist.shape[0] - 1
+    n = em.shape[0] - 1
     for q in range(1, n + 1):
         deg[q] = 0.0
         if not (sp >> (q - 1)) & 1:
-            key[q] = edge_m(dist, 0, q) + pi[0] + pi[q]
+            key[q] = em[0, q] + pi[0] + pi[q]
             link[q] = 0.0
         else:
             link[q] = -1.0
@@ -65,13 +80,13 @@ def penalized_tree(
         u = int(link[v])
         total += key[v]
         e += 1
-        edges[e] = edge_m(dist, u, v)
+        edges[e] = em[u, v]
         deg[u] += 1.0
         deg[v] += 1.0
         link[v] = -1.0
         for q in range(1, n + 1):
             if link[q] >= 0.0:
-                w = edge_m(dist, v, q) + pi[v] + pi[q]
+                w = em[v, q] + pi[v] + pi[q]
                 if w < key[q]:
                     key[q] = w
                     link[q] = float(v)
@@ -85,17 +100,18 @@ def tree_penalties(dist: NDArray[np.float64]) -> NDArray[np.float64]:
     toward a tree in which every node has degree 2 (a round trip through all of them). Any
     penalties give a valid bound; these make it tight for the sets that matter most."""
     n = dist.shape[0] - 1
+    em = edge_weights(dist)
     pi = np.zeros(n + 1)
     best_pi = np.zeros(n + 1)
     key = np.empty(n + 1)
     link = np.empty(n + 1)
     deg = np.empty(n + 1)
     edges = np.empty(n + 2)
-    plain = penalized_tree(0, dist, pi, key, link, deg, edges)
+    plain = penalized_tree(0, em, pi, key, link, deg, edges)
     best = plain
     step = 0.02 * plain / max(n, 1)
     for _ in range(PENALTY_ROUNDS):
-        value = penalized_tree(0, dist, pi, key, link, deg, edges) - 2.0 * pi.sum()
+        value = penalized_tree(0, em, pi, key, link, deg, edges) - 2.0 * pi.sum()
         if value > best:
             best = value
             best_pi[:] = pi

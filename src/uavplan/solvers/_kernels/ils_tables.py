@@ -43,8 +43,11 @@ from uavplan.solvers._kernels.common import (
 )
 from uavplan.solvers._kernels.legs import leg_wh
 
-GRID = 513
-"""Masses (grid points) in the power tables."""
+GRID = 129
+"""Masses (grid points) in the power tables. 129 (was 513) gives the same plans on every
+shipped instance (paper suite, scaling suite to n = 100, and under flight timing; the
+tables only steer the search) and builds the tables in a quarter of the time (0.07 ms
+against 0.23 ms at n = 10, docs/performance.md)."""
 NEAR = 16
 """Nearest neighbours per waypoint that the order moves join it to (granular moves)."""
 RESTART_AFTER = 40
