@@ -103,7 +103,7 @@ def _stamped_cache() -> Any:  # pragma: no cover - depends on the environment
     if not all(hasattr(caching, n) for n in (*names, "FunctionCache", "CompileResultCacheImpl")):
         return None
 
-    def stamped(base: type) -> type:
+    def stamped(base: Any) -> Any:
         def get_source_stamp(self: Any) -> Any:
             return (base.get_source_stamp(self), _digest())
 
