@@ -182,3 +182,29 @@ def test_auto_starts_from_exacts_incumbent_unless_told_to_anneal() -> None:
     told = solve(problem, "auto", time_limit_s=120.0, iterations=800)
     assert told.stats["incumbent"] == "anneal" and told.optimal
     assert fingerprint(told) == fingerprint(plain)
+
+
+def test_a_trail_grown_many_times_gives_the_layered_plan_and_a_cap_stops_it() -> None:
+    # from an incumbent that prunes nothing (all skipped, no energy bound) the bounded kernel
+    # stores far more labels than its trail starts with, so the trail is grown several
+    # times; the plan is still the layered kernel's, bit for bit; and a cap between the
+    # start and what it stores stops it by the label limit with no more labels than the cap
+    from uavplan.solvers._kernels.exact import STOPPED_BY_LABELS, exact_kernel
+    from uavplan.solvers._kernels.exact_bounded import TRAIL_START, exact_bounded_kernel
+    from uavplan.solvers.base import arrays
+
+    root = Path(__file__).resolve().parents[1] / "benchmarks" / "scaling" / "n015"
+    problem = problem_from_dict(json.loads((root / "base_M_A1.json").read_text()))
+    a = arrays(problem)
+    weak = (problem.n, problem.n, 1e9, 120.0)
+    got = exact_bounded_kernel(*a[:10], *weak, exact.MAX_LABELS)
+    want = exact_kernel(a, *weak, exact.MAX_LABELS)
+    assert got[7] > 2 * TRAIL_START  # labels stored
+    assert int(got[0]) == int(want[0]) == 0  # improved on the incumbent, proven
+    nv = int(got[2])
+    assert nv == int(want[2]) and list(got[1][:nv]) == list(want[1][:nv])
+    assert list(got[3][: nv + 1]) == list(want[3][: nv + 1])
+    assert got[4:7] == want[4:7]
+    cap = TRAIL_START + 1000
+    stopped = exact_bounded_kernel(*a[:10], *weak, cap)
+    assert int(stopped[0]) == STOPPED_BY_LABELS and 0 < stopped[7] <= cap
