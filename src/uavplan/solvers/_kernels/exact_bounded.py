@@ -38,7 +38,12 @@ from uavplan.solvers._kernels.common import (
     now,
     power_row,
 )
-from uavplan.solvers._kernels.exact_bounded_layers import Trail, grow_layer, regroup, sum_counts
+from uavplan.solvers._kernels.exact_bounded_layers import (
+    Trail,
+    grow_layer,
+    layer_room,
+    regroup,
+)
 from uavplan.solvers._kernels.exact_bounded_mass import epm_grid
 from uavplan.solvers._kernels.exact_bounded_tables import (
     Fixed,
@@ -109,9 +114,7 @@ def exact_bounded_kernel(
     for k in range(1, n + 1):
         if prev[7].size == 0:
             break
-        # room for every label the layer may store (as grow_layer sizes its pool)
-        most = sum_counts(prev[6], 0, prev[6].size) * (n - k + 1) * levels.size
-        need = used + min(max_labels + 1 - used, most)
+        need = used + layer_room(prev[6], n, k, levels.size, max_labels, used)  # its pool's
         if need > trail[0].size:
             trail = grown_trail(trail, used, min(cap, max(2 * trail[0].size, need)))
         status, used, made, best, layer = grow_layer(
@@ -176,7 +179,8 @@ def problem_bounds(
     for j in range(1, n + 1):
         m_heavy -= min(pay[j], 0.0)
     grid, grid_at = epm_grid(kind, p, levels, mtom, m_light, m_heavy)
-    pi = tree_penalties(dist)
+    em = edge_weights(dist)
+    pi = tree_penalties(em)
     return (
         by_deadline,
         vtop,
@@ -188,11 +192,11 @@ def problem_bounds(
         grid,
         grid_at,
         pi,
-        penalized_order(dist, pi),
+        penalized_order(em, pi),
         pair_times(dist, dl, sv, vtop),
         triple_times(dist, dl, sv, vtop, by_deadline),
         np.argsort(by_deadline, kind="mergesort"),
-        edge_weights(dist),
+        em,
     )
 
 

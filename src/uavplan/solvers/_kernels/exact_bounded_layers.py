@@ -402,9 +402,7 @@ def grow_layer(
     g_set, g_first, st_cnt = prev[7], prev[8], prev[6]
     n = dist.shape[0] - 1
     ng = g_set.size
-    # room for every label the layer may store: at most one per candidate, and the cap
-    most = sum_counts(st_cnt, 0, st_cnt.size) * (n - k + 1) * levels.size
-    room = min(max_labels + 1 - used, most)
+    room = layer_room(st_cnt, n, k, levels.size, max_labels, used)
     pool = (np.empty(room), np.empty(room), np.empty(room, dtype=np.int8), used)
     cap = ng * (n - k + 1)
     new = (np.empty(cap, dtype=np.int64), np.empty(cap, dtype=np.int64),
@@ -530,6 +528,17 @@ def grow_group(
         )  # fmt: skip
     counts = (status, created, work, nst, nrow)
     return cand, used, counts, (best_m, best_s, best_e, best_label)
+
+
+@jit
+def layer_room(
+    st_cnt: NDArray[np.int64], n: int, k: int, nlev: int, max_labels: int, used: int
+) -> int:
+    """Room for every label layer ``k`` may store, grown from states with ``st_cnt`` labels
+    each (``nlev`` speed levels, the trail holding ``used`` of at most ``max_labels + 1``):
+    at most one per candidate, and no more than the cap leaves."""
+    most = sum_counts(st_cnt, 0, st_cnt.size) * (n - k + 1) * nlev
+    return min(max_labels + 1 - used, most)
 
 
 @jit

@@ -54,9 +54,9 @@ def penalized_tree(
 ) -> float:
     """Prim's minimum spanning tree over the depot and the waypoints not in ``sp``, an edge
     (u, v) weighing :func:`edge_m` (``em``: :func:`edge_weights`) plus ``pi[u] + pi[v]``
-    (m). Fills ``deg`` with each
-    node's degree in the tree and ``edges[1 ..]`` with its edges' plain weights (m), in
-    the order added (``edges[0]``: how many); returns the tree's penalized weight (m).
+    (m). Fills ``deg`` with each node's degree in the tree and ``edges[1 ..]`` with its
+    edges' plain weights (m), in the order added (``edges[0]``: how many); returns the
+    tree's penalized weight (m).
     ``key`` and ``link`` are scratch (node-indexed; ``link`` -1 marks a node outside the
     graph or already in the tree)."""
     n = em.shape[0] - 1
@@ -95,12 +95,12 @@ def penalized_tree(
 
 
 @jit
-def tree_penalties(dist: NDArray[np.float64]) -> NDArray[np.float64]:
+def tree_penalties(em: NDArray[np.float64]) -> NDArray[np.float64]:
     """Node penalties (m) for :func:`penalized_tree` over every node, by subgradient steps
     toward a tree in which every node has degree 2 (a round trip through all of them). Any
-    penalties give a valid bound; these make it tight for the sets that matter most."""
-    n = dist.shape[0] - 1
-    em = edge_weights(dist)
+    penalties give a valid bound; these make it tight for the sets that matter most.
+    ``em``: the edge weights (m, :func:`edge_weights`)."""
+    n = em.shape[0] - 1
     pi = np.zeros(n + 1)
     best_pi = np.zeros(n + 1)
     key = np.empty(n + 1)
@@ -127,11 +127,12 @@ def tree_penalties(dist: NDArray[np.float64]) -> NDArray[np.float64]:
 
 
 @jit
-def penalized_order(dist: NDArray[np.float64], pi: NDArray[np.float64]) -> NDArray[np.int64]:
+def penalized_order(em: NDArray[np.float64], pi: NDArray[np.float64]) -> NDArray[np.int64]:
     """Per waypoint node q (row q; row 0 unused), the other nodes (the depot 0 and the other
     waypoints) by increasing penalized edge weight :func:`edge_m` ``+ pi_q + pi_r`` (m), so
-    that a set's cheapest edges of q are the first entries not in the set."""
-    n = dist.shape[0] - 1
+    that a set's cheapest edges of q are the first entries not in the set (``em``: the edge
+    weights, :func:`edge_weights`)."""
+    n = em.shape[0] - 1
     order = np.zeros((n + 1, max(n, 1)), dtype=np.int64)
     w = np.empty(n)
     nodes = np.empty(n, dtype=np.int64)
@@ -139,7 +140,7 @@ def penalized_order(dist: NDArray[np.float64], pi: NDArray[np.float64]) -> NDArr
         c = 0
         for r in range(n + 1):
             if r != q:
-                w[c] = edge_m(dist, q, r) + pi[q] + pi[r]
+                w[c] = em[q, r] + pi[q] + pi[r]
                 nodes[c] = r
                 c += 1
         by = np.argsort(w[:c], kind="mergesort")
