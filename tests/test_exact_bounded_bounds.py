@@ -312,7 +312,7 @@ def test_conflict_bound_is_tighter_than_moore_hodgson_somewhere() -> None:
         a = arrays(problem_from_dict(instance(8, seed, seed % 3)))
         kind, p, dist, pay, dl, sv, levels, mtom, m0, _ = a[:10]
         fixed = problem_bounds(kind, p, dist, pay, dl, sv, levels, mtom, m0)
-        pairs_only = (*fixed[:12], np.full_like(fixed[12], np.inf), fixed[13])
+        pairs_only = (*fixed[:12], np.full_like(fixed[12], np.inf), *fixed[13:])
         scratch = np.zeros((SCRATCH_ROWS, 2 * 8 + 4))
         for node in range(1, 9):
             s = 1 << (node - 1)
@@ -358,3 +358,33 @@ def test_energy_per_metre_table_fills_each_entry_as_read(seed: int, fractions: l
         assert got == (row[k] / levels[k] if k >= 0 else 0.0)
     # each read fills its entry and, where no level is allowed, those it walked down
     assert int((grid >= 0.0).sum()) <= len(fractions) * (1 + walked)
+
+
+@given(seed=st.integers(0, 10_000), n=st.integers(2, 14), bits=st.integers(0, 2**14 - 1))
+@settings(max_examples=40, deadline=None)
+def test_presorted_orders_give_the_sorted_unvisited_values(seed: int, n: int, bits: int) -> None:
+    # the per-node orders of the bounds list a state's unvisited waypoints' distances and
+    # detours in increasing order, as sorting them would, and the payload order gives the
+    # sorted payloads (pickups as 0): the bounds read them instead of sorting
+    from uavplan.solvers._kernels.exact_bounded_tables import unvisited_in
+
+    a = arrays(problem_from_dict(instance(n, seed, 2)))
+    kind, p, dist, pay, dl, sv, levels, mtom, m0 = a[:9]
+    fixed = problem_bounds(kind, p, dist, pay, dl, sv, levels, mtom, m0)
+    near, by_detour, by_pay = fixed[15], fixed[16], fixed[17]
+    for node in range(n + 1):
+        s = bits & ((1 << n) - 1)
+        if node > 0:
+            s |= 1 << (node - 1)
+        left = [q for q in range(n) if not (s >> q) & 1]
+        direct, detour = np.full(n, -1.0), np.full(n, -1.0)
+        unvisited_in(near, node, s, dist, 0, detour, direct)
+        unvisited_in(by_detour, node, s, dist, 1, detour, direct)
+        want = sorted(float(dist[node, q + 1]) for q in left)
+        assert direct[: len(left)].tolist() == want
+        want = sorted(float(dist[node, q + 1] + dist[q + 1, 0]) for q in left)
+        assert detour[: len(left)].tolist() == want
+        assert (detour[len(left) :] == -1.0).all()
+    assert sorted(by_pay.tolist()) == list(range(n))
+    payloads = np.maximum(pay[1:], 0.0)[by_pay]
+    assert (np.diff(payloads) >= 0).all()

@@ -197,7 +197,33 @@ def problem_bounds(
         triple_times(dist, dl, sv, vtop, by_deadline),
         np.argsort(by_deadline, kind="mergesort"),
         em,
+        node_orders(dist),
+        detour_orders(dist),
+        np.argsort(np.maximum(pay[1:], 0.0), kind="mergesort"),
+        dist / vtop,
     )
+
+
+@jit
+def node_orders(dist: NDArray[np.float64]) -> NDArray[np.int64]:
+    """Per node (row), the waypoints (0-based) by increasing distance from it (m), ties by
+    index: a state's unvisited waypoints by distance are this row less the visited ones."""
+    n = dist.shape[0] - 1
+    out = np.empty((n + 1, n), dtype=np.int64)
+    for j in range(n + 1):
+        out[j] = np.argsort(dist[j, 1:], kind="mergesort")
+    return out
+
+
+@jit
+def detour_orders(dist: NDArray[np.float64]) -> NDArray[np.int64]:
+    """Per node j (row), the waypoints q (0-based) by increasing length (m) of the detour
+    j -> q -> depot, ``dist[j, q + 1] + dist[q + 1, 0]``."""
+    n = dist.shape[0] - 1
+    out = np.empty((n + 1, n), dtype=np.int64)
+    for j in range(n + 1):
+        out[j] = np.argsort(dist[j, 1:] + dist[1:, 0], kind="mergesort")
+    return out
 
 
 @jit

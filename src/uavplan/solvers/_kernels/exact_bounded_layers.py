@@ -217,7 +217,7 @@ def order_groups(
     return g_set[:ng], g_first[: ng + 1], g_mass[:ng], g_row[:ng]
 
 
-@jit
+@jit_inline
 def extend_group(
     prev_t: NDArray[np.float64],
     prev_e: NDArray[np.float64],
@@ -477,7 +477,7 @@ def grow_group(
     row = prev_power[g_row[g]]  # power_row at the set's mass, dominated levels pruned
     ph = power_at(kind, p, g_mass[g], 0.0)
     cand = grow(cand, 0, sum_counts(st_cnt, x0, x1) * levels.size)
-    group_legs(sp, dist, sv, fixed[1], scratch)  # the trees: when first needed
+    group_legs(sp, dist, fixed[18], sv, scratch)  # the trees: when first needed
     for j in range(n):
         if (sp >> j) & 1:
             continue

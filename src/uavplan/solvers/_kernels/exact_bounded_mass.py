@@ -98,7 +98,7 @@ def grid_epm(grid: NDArray[np.float64], at: GridAt, mass: float) -> float:
     return grid_entry(grid, at, t)
 
 
-@jit
+@jit_inline
 def carried_profile(
     s: int,
     node: int,
@@ -110,6 +110,7 @@ def carried_profile(
     reach: tuple[int, NDArray[np.float64], NDArray[np.float64]],
     work: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]],
     spare: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]],
+    near: NDArray[np.int64],
 ) -> int:
     """The step function of the least energy per metre along any completion of state
     (``s``, ``node``), into ``work`` = (pos, rate, area): ``pos[0] = 0 <= pos[1] <= ...``
@@ -123,8 +124,9 @@ def carried_profile(
     the lightest plus the payloads of the deliveries farther than x from ``node`` (each is
     carried at least to its stop) and at least the lightest plus the ``lp`` of the stops
     that cannot have been reached by x (fewer than ``far`` allows), less those already
-    counted as far. ``spare`` is scratch (three rows of ``2 n + 2``). Returns the number of
-    steps."""
+    counted as far. ``spare`` is scratch (three rows of ``2 n + 2``); ``near[node]`` lists
+    the waypoints by distance from ``node``, ties by index
+    (:func:`~.exact_bounded.node_orders`). Returns the number of steps."""
     lb_epm, light_kg = light
     nu, far, lp = reach
     pos, rate, area = work
@@ -133,19 +135,13 @@ def carried_profile(
     dpos = area  # the deliveries by distance (m) and payload (kg), for now
     dpay = rate
     nd = 0
-    for q in range(n):
+    for a in range(n):  # by distance from node, ties by index
+        q = near[node, a]
         if (s >> q) & 1 or pay[q + 1] <= 0:
             continue
-        d = dist[node, q + 1]
-        w = pay[q + 1]
-        b = nd
-        while b >= 1 and dpos[b] > d:
-            dpos[b + 1] = dpos[b]
-            dpay[b + 1] = dpay[b]
-            b -= 1
-        dpos[b + 1] = d
-        dpay[b + 1] = w
         nd += 1
+        dpos[nd] = dist[node, q + 1]
+        dpay[nd] = pay[q + 1]
     suffix, cuts, masses = spare  # suffix[i]: payloads of the deliveries i + 1 .. nd
     suffix[nd] = 0.0
     for i in range(nd, 0, -1):

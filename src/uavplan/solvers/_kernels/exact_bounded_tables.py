@@ -60,6 +60,10 @@ Fixed = tuple[
     NDArray[np.float64],
     NDArray[np.int64],
     NDArray[np.float64],
+    NDArray[np.int64],
+    NDArray[np.int64],
+    NDArray[np.int64],
+    NDArray[np.float64],
 ]
 """Per problem: the waypoint indices by increasing deadline, the top speed (m/s), the
 bitmask of the deliveries, whether there are pickups, the least energy per metre with every
@@ -74,7 +78,13 @@ increasing penalized edge weight (:func:`~.exact_bounded_tree.penalized_order`);
 and pair of waypoints the latest departure (s) from the node from which both can still be
 reached by their deadlines (:func:`pair_times`), the same for triples of waypoints close in
 the order by deadline (:func:`triple_times`), each waypoint's place in that order, and the
-trees' edge weights (m, :func:`~.exact_bounded_tree.edge_weights`)."""
+trees' edge weights (m, :func:`~.exact_bounded_tree.edge_weights`); per node the
+waypoints by distance from it and by the length of the detour through them home
+(:func:`~.exact_bounded.node_orders`, :func:`~.exact_bounded.detour_orders`), and the
+waypoints by payload (pickups as 0): the per-state bounds read the unvisited waypoints in
+these orders instead of sorting them (the same values in the same order, so the same
+sums); and the direct flight times at the top speed (s, ``dist / vtop``, the same divisions
+the bounds would make)."""
 
 SKIP_BOUNDS = 2
 """Completions skipping 1 to this many of the waypoints left get the penalized tree's bound
@@ -85,7 +95,10 @@ SKIP_ROW = 25
 """First scratch row of :func:`skip_bounds` (one per skip count, then one of lengths)."""
 IDS_ROW = SKIP_ROW + SKIP_BOUNDS + 1
 """Scratch row of the unvisited waypoints' nodes by deadline (:func:`state_deadlines`)."""
-SCRATCH_ROWS = IDS_ROW + 1
+STOPS_ROW = IDS_ROW + 1
+"""First of the seven scratch rows of the stop costs (:func:`group_stops`: a group's three
+sorted rows and their nodes; the seventh the nodes of a state's own, :func:`stop_costs`)."""
+SCRATCH_ROWS = STOPS_ROW + 7
 """Rows of the per-group scratch of the bounds (:func:`group_bounds`, :func:`state_bounds`)."""
 
 BOUND_SLACK = 1e-9
@@ -143,7 +156,7 @@ def group_bounds(
     through waypoints unvisited in ``sp`` to the depot, so each of its legs joins two nodes
     of that tree's graph: the figures do not depend on j (from j, the time is that of the
     direct leg, which the caller takes as well)."""
-    group_legs(sp, dist, sv, vtop, rows)
+    group_legs(sp, dist, dist / vtop, sv, rows)
     group_trees(sp, edge_weights(dist), pi, order, rows)
 
 
@@ -151,15 +164,18 @@ def group_bounds(
 def group_legs(
     sp: int,
     dist: NDArray[np.float64],
+    fly: NDArray[np.float64],
     sv: NDArray[np.float64],
-    vtop: float,
     rows: NDArray[np.float64],
 ) -> None:
     """The first part of :func:`group_bounds`: per unvisited waypoint node q, the shortest
-    leg into q (m, ``rows[5]``) and the least time to it (s, ``rows[6]``); and
-    ``rows[13, 1]`` = 0, the mark that :func:`group_trees` is still to be run."""
+    leg into q (m, ``rows[5]``) and the least time to it (s, ``rows[6]``; ``fly`` the
+    direct flight times at the top speed, s, as :data:`Fixed` holds them); and
+    ``rows[13, 1]`` = 0 and ``rows[13, 2]`` = 0, the marks that :func:`group_trees` and
+    :func:`group_stops` are still to be run."""
     in_m, in_s = rows[5], rows[6]
     rows[13, 1] = 0.0
+    rows[13, 2] = 0.0  # the group's sorted stop costs: not yet (group_stops)
     n = dist.shape[0] - 1
     for q in range(n):
         if (sp >> q) & 1:
@@ -170,7 +186,7 @@ def group_legs(
             if r == q or (sp >> r) & 1:
                 continue
             bm = min(bm, dist[r + 1, q + 1])
-            bs = min(bs, sv[r + 1] + dist[r + 1, q + 1] / vtop)
+            bs = min(bs, sv[r + 1] + fly[r + 1, q + 1])
         in_m[q + 1] = bm
         in_s[q + 1] = bs
 
@@ -431,7 +447,9 @@ def state_bounds(
     home; the K + 1 shortest edges of the group's spanning tree at the lightest mass's
     energy per metre, plus the K least mass and hover surcharges over it; and those edges
     along the carried-mass profile (:func:`~.exact_bounded_mass.carried_profile`) plus
-    the K least hovers. Rows 4 and 9 to 12 are scratch. Returns how many unvisited."""
+    the K least hovers. Rows 4, 9 to 12 and from :data:`STOPS_ROW` on are scratch (the
+    group's rows, :func:`group_legs`, must be of the set ``s`` less ``node``). Returns how
+    many unvisited."""
     nu = state_deadlines(s, node, dist, dl, fixed, scratch)
     state_energy(s, node, dist, pay, sv, fixed, light, scratch, nu)
     return nu
@@ -449,7 +467,7 @@ def state_deadlines(
     """The first part of :func:`state_bounds`, all that the bound on misses needs: rows 0
     to 2 (deadline s, direct flight time s, least time s, for the unvisited waypoints by
     deadline). Returns how many unvisited."""
-    by_deadline, vtop = fixed[0], fixed[1]
+    by_deadline, fly = fixed[0], fixed[18]
     u_dl, u_direct, u_step, in_s = scratch[0], scratch[1], scratch[2], scratch[6]
     ids = scratch[IDS_ROW]
     n = dist.shape[0] - 1
@@ -460,7 +478,7 @@ def state_deadlines(
             continue
         ids[nu] = q + 1
         u_dl[nu] = dl[q + 1]
-        u_direct[nu] = dist[node, q + 1] / vtop
+        u_direct[nu] = fly[node, q + 1]
         u_step[nu] = min(in_s[q + 1], u_direct[nu])
         nu += 1
     return nu
@@ -480,44 +498,48 @@ def state_energy(
 ) -> None:
     """The second part of :func:`state_bounds`: ``cum_wh`` (row 3) for the ``nu``
     unvisited waypoints, from the group's rows 5, 7, 13 and 17 (:func:`group_legs`,
-    :func:`group_trees`)."""
-    by_deadline, _, _, _, _, epm_q, stop_j, grid, grid_at, pi, _, _, _, _, _ = fixed
-    lb_epm, lb_hover, light_kg = light
+    :func:`group_trees`) and its sorted stop costs (:func:`group_stops`, computed here when
+    first needed)."""
+    grid, grid_at, pi = fixed[7], fixed[8], fixed[9]
+    near, by_detour, by_pay = fixed[15], fixed[16], fixed[17]
+    lb_epm, _, light_kg = light
     cum_wh, extra = scratch[3], scratch[4]
-    in_m, tree, hovers, inner = scratch[5], scratch[7], scratch[9], scratch[17]
+    tree, hovers, inner = scratch[7], scratch[9], scratch[17]
     detour, far, lp, direct_m = scratch[18], scratch[19], scratch[20], scratch[21]
     n = dist.shape[0] - 1
     keep = 1.0 - BOUND_SLACK
     home_m = INF
     first_m = INF
+    for q in range(n):
+        if not (s >> q) & 1:
+            home_m = min(home_m, dist[q + 1, 0])
+            first_m = min(first_m, dist[node, q + 1])
+    if not fixed[3] or pay[node] > 0:  # the light figures are the group's (cached_light)
+        if scratch[13, 2] == 0.0:
+            group_stops(s & ~(1 << (node - 1)), sv, fixed, light, scratch)
+        for r in range(3):  # the group's sorted costs less node's, as prefix sums
+            prefix_without(scratch[STOPS_ROW + r], scratch[STOPS_ROW + 3 + r], nu + 1, node,
+                           scratch[3 if r == 0 else (4 if r == 1 else 9)])  # fmt: skip
+    else:  # a pickup or an empty stop: the light figures are this set's own
+        stop_costs(s, sv, fixed, light, scratch, cum_wh, extra, hovers, scratch[STOPS_ROW + 6])
+        sort_prefix_sums(cum_wh, nu)
+        sort_prefix_sums(extra, nu)
+        sort_prefix_sums(hovers, nu)
+    unvisited_in(near, node, s, dist, 0, detour, direct_m)  # by distance from node, m
+    unvisited_in(by_detour, node, s, dist, 1, detour, direct_m)  # by detour home, m
+    lp[0] = 0.0  # prefix sums of the payloads (kg, pickups 0), least first
     x = 0
     for a in range(n):
-        q = by_deadline[a]
-        if (s >> q) & 1:
-            continue
-        epm = max(lb_epm, epm_q[q + 1])
-        stop = max(stop_j[q + 1], lb_hover * sv[q + 1])
-        cum_wh[x + 1] = (in_m[q + 1] * epm + stop) / 3600.0 * keep
-        extra[x + 1] = (in_m[q + 1] * (epm - lb_epm) + stop) / 3600.0 * keep
-        hovers[x + 1] = stop / 3600.0 * keep
-        home_m = min(home_m, dist[q + 1, 0])
-        first_m = min(first_m, dist[node, q + 1])
-        detour[x] = dist[node, q + 1] + dist[q + 1, 0]
-        direct_m[x] = dist[node, q + 1]
-        lp[x + 1] = max(pay[q + 1], 0.0)
-        x += 1
-    sort_prefix_sums(cum_wh, nu)
-    sort_prefix_sums(extra, nu)
-    sort_prefix_sums(hovers, nu)
-    sort_span(detour, 0, nu)
-    sort_span(direct_m, 0, nu)
-    sort_prefix_sums(lp, nu)
+        q = by_pay[a]
+        if not (s >> q) & 1:
+            lp[x + 1] = lp[x] + max(pay[q + 1], 0.0)
+            x += 1
     for a in range(1, nu + 1):  # the a-th further stop is at least this far along (m)
         far[a] = max(inner[a], first_m + inner[a - 1], direct_m[a - 1])
     pos, rate, area = scratch[10], scratch[11], scratch[12]
     nd = carried_profile(
         s, node, dist, pay, (lb_epm, light_kg), grid, grid_at, (nu, far, lp), (pos, rate, area),
-        (scratch[22], scratch[23], scratch[24]),
+        (scratch[22], scratch[23], scratch[24]), near,
     )  # fmt: skip
     home_wh = home_m * lb_epm / 3600.0 * keep
     skip_lengths(node, nu, pi, scratch)
@@ -535,6 +557,126 @@ def state_energy(
             length * lb_epm / 3600.0 * keep + extra[a],
             legs_j / 3600.0 * keep + hovers[a],
         )
+
+
+@jit_inline
+def stop_costs(
+    s: int,
+    sv: NDArray[np.float64],
+    fixed: Fixed,
+    light: tuple[float, float, float],
+    scratch: NDArray[np.float64],
+    cum_wh: NDArray[np.float64],
+    extra: NDArray[np.float64],
+    hovers: NDArray[np.float64],
+    ids: NDArray[np.float64],
+) -> int:
+    """Per waypoint q unvisited in ``s`` (by deadline), from index 1: the least energy (Wh)
+    of a stop at q (its leg in, from the group's row 5, and its service hover) into
+    ``cum_wh``, its surcharge over the lightest mass's energy per metre into ``extra`` and
+    its hover alone into ``hovers`` (:func:`state_energy`; ``light`` the lightest
+    reachable mass's energy per metre J/m, hover power W and mass kg), and q's node into
+    ``ids``. Returns how many."""
+    by_deadline, epm_q, stop_j = fixed[0], fixed[5], fixed[6]
+    lb_epm, lb_hover, _ = light
+    in_m = scratch[5]
+    keep = 1.0 - BOUND_SLACK
+    x = 0
+    for a in range(by_deadline.size):
+        q = by_deadline[a]
+        if (s >> q) & 1:
+            continue
+        epm = max(lb_epm, epm_q[q + 1])
+        stop = max(stop_j[q + 1], lb_hover * sv[q + 1])
+        cum_wh[x + 1] = (in_m[q + 1] * epm + stop) / 3600.0 * keep
+        extra[x + 1] = (in_m[q + 1] * (epm - lb_epm) + stop) / 3600.0 * keep
+        hovers[x + 1] = stop / 3600.0 * keep
+        ids[x + 1] = q + 1
+        x += 1
+    return x
+
+
+@jit
+def group_stops(
+    sp: int,
+    sv: NDArray[np.float64],
+    fixed: Fixed,
+    light: tuple[float, float, float],
+    scratch: NDArray[np.float64],
+) -> None:
+    """The stop costs of :func:`stop_costs` for every waypoint unvisited in the group's set
+    ``sp``, each of the three sorted increasing (from index 1) with its nodes beside it
+    (rows :data:`STOPS_ROW` to + 5), and ``scratch[13, 2]`` = 1. A state (``sp`` + j, j)
+    whose light figures are the group's (no pickups in the problem, or j a delivery:
+    :func:`cached_light`) reads its own as these less j's entry
+    (:func:`prefix_without`): the same values in the same order as sorting its own."""
+    r0 = STOPS_ROW
+    count = stop_costs(sp, sv, fixed, light, scratch, scratch[r0], scratch[r0 + 1],
+                       scratch[r0 + 2], scratch[r0 + 3])  # fmt: skip
+    for a in range(1, count + 1):
+        scratch[r0 + 4, a] = scratch[r0 + 3, a]
+        scratch[r0 + 5, a] = scratch[r0 + 3, a]
+    for r in range(3):
+        sort_with_ids(scratch[r0 + r], scratch[r0 + 3 + r], count)
+    scratch[13, 2] = 1.0
+
+
+@jit_inline
+def sort_with_ids(x: NDArray[np.float64], ids: NDArray[np.float64], count: int) -> None:
+    """Sort ``x[1 : count + 1]`` increasing (insertion sort, in place), ``ids`` alongside."""
+    for a in range(2, count + 1):
+        v = x[a]
+        w = ids[a]
+        b = a - 1
+        while b >= 1 and x[b] > v:
+            x[b + 1] = x[b]
+            ids[b + 1] = ids[b]
+            b -= 1
+        x[b + 1] = v
+        ids[b + 1] = w
+
+
+@jit_inline
+def prefix_without(
+    x: NDArray[np.float64], ids: NDArray[np.float64], count: int, node: int,
+    out: NDArray[np.float64],
+) -> None:  # fmt: skip
+    """The prefix sums of ``x[1 : count + 1]`` (sorted, :func:`group_stops`) less the entry
+    whose id is ``node``, into ``out`` from index 0 (``out[0]`` = 0)."""
+    out[0] = 0.0
+    y = 0
+    for a in range(1, count + 1):
+        if ids[a] == node:
+            continue
+        out[y + 1] = out[y] + x[a]
+        y += 1
+
+
+@jit_inline
+def unvisited_in(
+    orders: NDArray[np.int64],
+    node: int,
+    s: int,
+    dist: NDArray[np.float64],
+    detours: int,
+    detour: NDArray[np.float64],
+    direct_m: NDArray[np.float64],
+) -> None:
+    """The waypoints unvisited in ``s`` in the order of row ``node`` of ``orders``: their
+    distances from ``node`` (m) into ``direct_m`` (``detours`` 0, ``orders`` by that
+    distance), else the lengths of the detours ``node -> q -> depot`` (m) into ``detour``
+    (``orders`` by that length), from index 0, increasing."""
+    n = dist.shape[0] - 1
+    x = 0
+    for a in range(n):
+        q = orders[node, a]
+        if (s >> q) & 1:
+            continue
+        if detours:
+            detour[x] = dist[node, q + 1] + dist[q + 1, 0]
+        else:
+            direct_m[x] = dist[node, q + 1]
+        x += 1
 
 
 @jit_inline
@@ -740,7 +882,7 @@ def triple_reach(
     a set of disjoint triples of the other waypoints still directly on time, at most
     :data:`TRIPLE_WINDOW` places apart by deadline, no order of which meets all three
     (:func:`triple_times`), chosen greedily by deadline (each holds a miss)."""
-    by_deadline, vtop, tau3, place = fixed[0], fixed[1], fixed[12], fixed[13]
+    by_deadline, tau3, place, fly = fixed[0], fixed[12], fixed[13], fixed[18]
     u_dl, u_direct, ids = scratch[0], scratch[1], scratch[IDS_ROW]
     n = dist.shape[0] - 1
     for x in range(nu):
@@ -754,11 +896,11 @@ def triple_reach(
         found = False
         for d1 in range(1, top + 1):
             b = by_deadline[r + d1] + 1
-            if (s >> (b - 1)) & 1 or (taken >> b) & 1 or t + dist[node, b] / vtop > dl[b]:
+            if (s >> (b - 1)) & 1 or (taken >> b) & 1 or t + fly[node, b] > dl[b]:
                 continue
             for d2 in range(d1 + 1, top + 1):
                 c = by_deadline[r + d2] + 1
-                if (s >> (c - 1)) & 1 or (taken >> c) & 1 or t + dist[node, c] / vtop > dl[c]:
+                if (s >> (c - 1)) & 1 or (taken >> c) & 1 or t + fly[node, c] > dl[c]:
                     continue
                 if t > tau3[node, r, d1, d2] + PAIR_SLACK_S:
                     taken |= (1 << a) | (1 << b) | (1 << c)
@@ -972,7 +1114,7 @@ def cached_light(
     every ``s`` with the same waypoints outside ``drops``); ``seen`` maps the key
     ``-1 - (s & ~drops)`` (negative: apart from the sets' own keys) to its row of ``tab``,
     columns 3 to 5."""
-    _, _, drops, have_pickups, lb_epm_all, _, _, _, grid_at, _, _, _, _, _, _ = fixed
+    drops, have_pickups, lb_epm_all, grid_at = fixed[2], fixed[3], fixed[4], fixed[8]
     if not have_pickups:
         return lb_epm_all, 0.0, grid_at[0]
     key = -1 - (s & ~drops)
