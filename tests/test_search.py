@@ -193,3 +193,19 @@ def test_the_command_line_takes_an_evaluation_budget() -> None:
     res = run_cli("plan", f, "--method", "ils", "--evaluations", "-3")
     assert res.code == 2
     assert res.error_line.startswith("error: --evaluations")
+
+
+def test_the_search_reads_the_clock_once_every_clock_every_evaluations() -> None:
+    # the time limit's clock is read at the first check and then only once CLOCK_EVERY
+    # more evaluations have been made, whatever the steps between the checks
+    import numpy as np
+
+    from uavplan.solvers._kernels.ils import CLOCK_EVERY, clock_due
+
+    next_read = np.zeros(1, dtype=np.int64)
+    checks = list(range(0, 20 * CLOCK_EVERY, 37))
+    due = [e for e in checks if clock_due(next_read, e)]
+    assert due[0] == 0
+    gaps = np.diff(due)
+    assert (gaps >= CLOCK_EVERY).all() and (gaps < CLOCK_EVERY + 37).all()
+    assert len(due) >= 19

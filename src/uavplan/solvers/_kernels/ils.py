@@ -20,7 +20,8 @@ the problem's timing); the tables only steer.
 
 Randomness is a Park-Miller stream seeded by ``seed``, and the search stops after a given
 number of candidate evaluations, so the same seed gives the same plan on any machine,
-compiled or not; a wall-clock limit only guards against a slow machine.
+compiled or not; a wall-clock limit only guards against a slow machine (the clock is read
+once every :data:`CLOCK_EVERY` evaluations, :func:`clock_due`).
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from uavplan._jit import jit
-from uavplan.solvers._kernels.common import INF, KernelProblem, better, now
+from uavplan.solvers._kernels.common import INF, KernelProblem, better, jit_inline, now
 from uavplan.solvers._kernels.ils_judge import exact_eval, full_score, table_prefix
 from uavplan.solvers._kernels.ils_moves import (
     mv_remove,
@@ -50,6 +51,23 @@ from uavplan.solvers._kernels.ils_tables import (
 )
 from uavplan.solvers._kernels.speeds import speeds_kernel
 from uavplan.tolerances import ENERGY_TOL_WH
+
+CLOCK_EVERY = 256
+"""Candidate evaluations between two readings of the wall clock for the time limit: a
+reading leaves compiled code for the interpreter (about 0.65 us), and the descent would
+otherwise read it before each of its seven neighbourhoods, some 60 times in the 2 000
+evaluations of exact's incumbent search at n = 10. 256 evaluations take well under 10 ms
+even at n = 100, so the limit still stops the search within that of its time."""
+
+
+@jit_inline
+def clock_due(next_read: NDArray[np.int64], evals: int) -> bool:
+    """Whether the time limit's clock is to be read at ``evals`` evaluations (then the next
+    reading is due :data:`CLOCK_EVERY` later; ``next_read[0]`` holds when)."""
+    if evals < next_read[0]:
+        return False
+    next_read[0] = evals + CLOCK_EVERY
+    return True
 
 
 @jit
@@ -147,19 +165,19 @@ def descend(
     nlv: NDArray[np.int64],
     cur: tuple[int, int, float],
     evals: int,
-    budget: tuple[int, float, float],
+    budget: tuple[int, float, float, NDArray[np.int64]],
     takeoff_kg: float,
 ) -> tuple[int, int, float, int, bool]:
     """Take the first move of the neighbourhoods 0-6, in order, that improves the current
     solution (``perm``, ``nlv`` and ``cur``: visited count, misses, energy Wh; take-off
     mass ``takeoff_kg``), until none does or the budget (evaluations, start of the clock,
-    time limit s) runs out; ``work``
+    time limit s, when the clock is next read: :func:`clock_due`) runs out; ``work``
     holds the waypoints' positions, two candidate buffers and the random state. Returns the
     new (visited count, misses, energy Wh), the evaluations made so far and whether the time
     limit stopped it."""
     posof, cand, out, state = work
     nv, cur_m, cur_e = cur
-    evaluations, clock, time_limit = budget
+    evaluations, clock, time_limit, next_read = budget
     stopped = False
     improved = True
     while improved and not stopped:
@@ -168,7 +186,9 @@ def descend(
         for q in range(perm.size):
             posof[perm[q]] = q
         for step in range(7):
-            if evals >= evaluations or (time_limit > 0 and now() - clock > time_limit):
+            if evals >= evaluations or (
+                time_limit > 0 and clock_due(next_read, evals) and now() - clock > time_limit
+            ):
                 stopped = evals < evaluations
                 break
             ev, got, cm, ce = neighbourhood(
@@ -309,10 +329,11 @@ def ils_kernel(
     walk_perm, walk_nlv, walk_nv, walk_m = perm.copy(), nlv.copy(), nv, cur_m
     evals = kicks = bests = stale = 0
     clock = now()
+    next_read = np.zeros(1, dtype=np.int64)  # the first check reads the clock
     while True:
         nv, cur_m, cur_e, evals, stopped = descend(
             sc, near, pre, work, perm, nlv, (nv, cur_m, cur_e), evals,
-            (evaluations, clock, time_limit), problem.takeoff_kg,
+            (evaluations, clock, time_limit, next_read), problem.takeoff_kg,
         )  # fmt: skip
         if better(cur_m, n - nv, cur_e, best[0], best[1], best[2] + 1e-9 * best[2]):
             time_left = max(time_limit - (now() - clock), 1e-6) if time_limit > 0 else 0.0
@@ -329,7 +350,7 @@ def ils_kernel(
             cur_m, cur_e = full_score(sc, perm, nv, nlv, problem.takeoff_kg)
         if stopped or evals >= evaluations:
             break
-        if time_limit > 0 and now() - clock > time_limit:
+        if time_limit > 0 and clock_due(next_read, evals) and now() - clock > time_limit:
             stopped = True
             break
         stale += 1  # acceptance, and a restart from the best when the walk goes stale
