@@ -378,8 +378,8 @@ def test_presorted_orders_give_the_sorted_unvisited_values(seed: int, n: int, bi
             s |= 1 << (node - 1)
         left = [q for q in range(n) if not (s >> q) & 1]
         direct, detour = np.full(n, -1.0), np.full(n, -1.0)
-        unvisited_in(near, node, s, dist, 0, detour, direct)
-        unvisited_in(by_detour, node, s, dist, 1, detour, direct)
+        unvisited_in(near, node, s, dist, False, direct)
+        unvisited_in(by_detour, node, s, dist, True, detour)
         want = sorted(float(dist[node, q + 1]) for q in left)
         assert direct[: len(left)].tolist() == want
         want = sorted(float(dist[node, q + 1] + dist[q + 1, 0]) for q in left)

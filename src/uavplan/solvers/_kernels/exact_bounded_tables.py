@@ -517,16 +517,17 @@ def state_energy(
     if not fixed[3] or pay[node] > 0:  # the light figures are the group's (cached_light)
         if scratch[13, 2] == 0.0:
             group_stops(s & ~(1 << (node - 1)), sv, fixed, light, scratch)
-        for r in range(3):  # the group's sorted costs less node's, as prefix sums
-            prefix_without(scratch[STOPS_ROW + r], scratch[STOPS_ROW + 3 + r], nu + 1, node,
-                           scratch[3 if r == 0 else (4 if r == 1 else 9)])  # fmt: skip
+        r0 = STOPS_ROW  # the group's sorted costs less node's, as prefix sums
+        prefix_without(scratch[r0], scratch[r0 + 3], nu + 1, node, cum_wh)
+        prefix_without(scratch[r0 + 1], scratch[r0 + 4], nu + 1, node, extra)
+        prefix_without(scratch[r0 + 2], scratch[r0 + 5], nu + 1, node, hovers)
     else:  # a pickup or an empty stop: the light figures are this set's own
         stop_costs(s, sv, fixed, light, scratch, cum_wh, extra, hovers, scratch[STOPS_ROW + 6])
         sort_prefix_sums(cum_wh, nu)
         sort_prefix_sums(extra, nu)
         sort_prefix_sums(hovers, nu)
-    unvisited_in(near, node, s, dist, 0, detour, direct_m)  # by distance from node, m
-    unvisited_in(by_detour, node, s, dist, 1, detour, direct_m)  # by detour home, m
+    unvisited_in(near, node, s, dist, False, direct_m)  # by distance from node, m
+    unvisited_in(by_detour, node, s, dist, True, detour)  # by detour home, m
     lp[0] = 0.0  # prefix sums of the payloads (kg, pickups 0), least first
     x = 0
     for a in range(n):
@@ -658,25 +659,20 @@ def unvisited_in(
     node: int,
     s: int,
     dist: NDArray[np.float64],
-    detours: int,
-    detour: NDArray[np.float64],
-    direct_m: NDArray[np.float64],
+    via_home: bool,
+    out: NDArray[np.float64],
 ) -> None:
-    """The waypoints unvisited in ``s`` in the order of row ``node`` of ``orders``: their
-    distances from ``node`` (m) into ``direct_m`` (``detours`` 0, ``orders`` by that
-    distance), else the lengths of the detours ``node -> q -> depot`` (m) into ``detour``
-    (``orders`` by that length), from index 0, increasing."""
+    """Into ``out`` from index 0, for the waypoints q unvisited in ``s`` in the order of
+    row ``node`` of ``orders``: the distance from ``node`` (m), or with ``via_home`` the
+    length of the detour ``node -> q -> depot`` (m); increasing when ``orders`` sorts by
+    that figure (:func:`~.exact_bounded.node_orders`, :func:`~.exact_bounded.detour_orders`)."""
     n = dist.shape[0] - 1
     x = 0
     for a in range(n):
         q = orders[node, a]
-        if (s >> q) & 1:
-            continue
-        if detours:
-            detour[x] = dist[node, q + 1] + dist[q + 1, 0]
-        else:
-            direct_m[x] = dist[node, q + 1]
-        x += 1
+        if not (s >> q) & 1:
+            out[x] = dist[node, q + 1] + dist[q + 1, 0] if via_home else dist[node, q + 1]
+            x += 1
 
 
 @jit_inline
