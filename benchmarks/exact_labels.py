@@ -9,7 +9,10 @@ created, the wall time (s) and the objective (misses, skips, energy Wh). With ``
 FILE`` the rows, with each plan's order and speeds, are also written as JSON lines; with
 ``--against FILE`` (such a file from an earlier run, of another commit or another build of
 the kernel) each row also gives the ratios of labels stored and time to that run's, and
-whether the plan is the same (same order, speeds and objective).
+whether the plan is the same (same order, speeds and objective). ``--threads N`` gives
+exact N threads for the layers it grows in parts (from n = 16; by default the processors
+the process may use): ``--threads 1 --save one.jsonl``, then ``--threads 2 --against
+one.jsonl`` measures what the threads give, with the same labels and plans.
 
 Run: ``python3 benchmarks/exact_labels.py --sizes 25 --save before.jsonl``, then, with
 the kernel changed, ``python3 benchmarks/exact_labels.py --sizes 25 --against
@@ -50,14 +53,15 @@ def instances(suite: str, sizes: list[int], only: set[str]) -> list[Path]:
     return files
 
 
-def solve_row(path: Path, limit: float) -> dict[str, Any]:
-    """One instance's row: its name, exact's status, labels, wall time (s) and plan."""
+def solve_row(path: Path, limit: float, threads: int | None = None) -> dict[str, Any]:
+    """One instance's row: its name, exact's status, labels, wall time (s) and plan
+    (``threads`` for exact's layers in parts, by default exact's own)."""
     from uavplan.problem import problem_from_dict
     from uavplan.solvers import exact
 
     problem = problem_from_dict(json.loads(path.read_text()))
     t0 = time.perf_counter()
-    plan = exact.solve(problem, time_limit_s=limit)
+    plan = exact.solve(problem, time_limit_s=limit, threads=threads)
     wall = time.perf_counter() - t0
     return {
         "instance": f"{path.parent.name}/{path.stem}",
@@ -97,9 +101,14 @@ def main() -> None:
     ap.add_argument("--time-limit", type=float, default=60.0, help="Seconds per solve.")
     ap.add_argument("--save", type=Path, help="Write the rows here as JSON lines.")
     ap.add_argument("--against", type=Path, help="Rows of an earlier run to compare with.")
+    ap.add_argument(
+        "--threads", type=int, help="Threads for exact's layers (default: exact's own)."
+    )
     args = ap.parse_args()
     if args.time_limit <= 0:
         raise SystemExit("--time-limit: must be > 0")
+    if args.threads is not None and not 1 <= args.threads <= 64:
+        raise SystemExit("--threads: must be in [1, 64]")
     files = instances(args.suite, size_list(args.sizes), {s for s in args.only.split(",") if s})
     earlier: dict[str, dict[str, Any]] = {}
     if args.against is not None:
@@ -115,9 +124,11 @@ def main() -> None:
     warm = problem_from_dict(json.loads((ROOT / "paper" / "n05" / "M_A1.json").read_text()))
     exact.solve(warm)  # compiles the kernels, greedy and ils before any timed solve
     exact.solve(problem_from_dict(json.loads((ROOT / "paper" / "n10" / "M_A1.json").read_text())))
+    big = problem_from_dict(json.loads((ROOT / "scaling" / "n020" / "base_M_A1.json").read_text()))
+    exact.solve(big, threads=args.threads)  # and the layers in parts
     rows = []
     for f in files:
-        row = solve_row(f, args.time_limit)
+        row = solve_row(f, args.time_limit, args.threads)
         rows.append(row)
         print(
             f"{row['instance']:<22} {row['status']:<10} {row['labels_stored']:>10} stored"

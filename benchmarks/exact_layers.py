@@ -100,7 +100,7 @@ def census(
         w0 = time.perf_counter()
         status, now_used, made, best, layer = grow_layer(
             kind, pp, dist, pay, dl, sv, levels, mtom, m0, budget, k, fixed, prev, trail,
-            used, cap, best, t0, limit,
+            used, cap, best, t0, limit, 0, prev[7].size,
         )  # fmt: skip
         pool_t, pool_e, pool_m, base, last, start, cnt, sets, mass, nst, rows_p, power = layer
         order, g_set, g_first, g_mass, g_row = regroup(sets, last, mass, rows_p, nst)

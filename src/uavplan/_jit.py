@@ -46,15 +46,16 @@ _IMPORT = re.compile(
     rb"^\s*(?:from\s+([\w.]+)\s+import\s+(\([^)]*\)|[^\n]*)|import\s+([\w.]+))", re.MULTILINE
 )
 _NAME = re.compile(rb"[A-Za-z_]\w*")
-_DEFINES = re.compile(rb"^@(?:jit|jit_inline)\b", re.MULTILINE)
+_DEFINES = re.compile(rb"^@(?:jit|jit_inline|jit_nogil)\b", re.MULTILINE)
 
 
 def sources_digest(root: Path = PACKAGE_DIR) -> str:
     """A digest (hex) of the kernel sources of the package at ``root``: every module that
-    compiles a kernel (a function decorated ``@jit`` or ``@jit_inline``) and, transitively,
-    every module of the package that one of those imports (absolute imports, as the package
-    writes them). Other modules (the solvers' Python side, the command line, the reports)
-    do not enter it, so editing them keeps the compiled kernels."""
+    compiles a kernel (a function decorated ``@jit``, ``@jit_inline`` or ``@jit_nogil``)
+    and, transitively, every module of the package that one of those imports (absolute
+    imports, as the package writes them). Other modules (the solvers' Python side, the
+    command line, the reports) do not enter it, so editing them keeps the compiled
+    kernels."""
     package = root.name
     texts: dict[str, bytes] = {}
     for path in sorted(root.rglob("*.py")):
@@ -138,6 +139,13 @@ def compiled(func: F, **options: Any) -> F:
 def jit(func: F) -> F:
     """Compile ``func`` with numba (cached on disk) if available, else return it as is."""
     return compiled(func)
+
+
+def jit_nogil(func: F) -> F:
+    """:func:`jit`, and releasing the interpreter's lock while it runs, so that calls from
+    several Python threads run at once (the kernels that the threaded drivers call; any
+    object-mode block inside, such as the clock, takes the lock back for its duration)."""
+    return compiled(func, nogil=True)
 
 
 def cache_is_cold(*funcs: Any) -> bool:

@@ -158,22 +158,27 @@ def solve(
 def kernels_of(method: str = "auto", n: int = 0, timing: str = "cruise") -> tuple[Any, ...]:
     """The compiled kernels that ``method`` runs on ``n`` waypoints under ``timing``
     (``cruise`` or ``flight``), as called from Python (their callees compile with them)."""
+    from uavplan.solvers import exact_chunks
     from uavplan.solvers._kernels import anneal, brute, exact_bounded, greedy, ils, speeds
     from uavplan.solvers._kernels import exact as layered
 
     search = (greedy.greedy_kernel, ils.ils_kernel)  # ils's speeds kernel compiles into it
-    dp = layered.exact_kernel if timing == "flight" else exact_bounded.exact_bounded_kernel
+    dp: tuple[Any, ...] = (
+        (layered.exact_kernel,) if timing == "flight" else (exact_bounded.exact_bounded_kernel,)
+    )
+    if timing != "flight" and n >= exact_chunks.MIN_N:  # its layers called from Python
+        dp = (*exact_chunks.CALLED,)
     kernels = {
         "greedy": (greedy.greedy_kernel,),
         "anneal": (greedy.greedy_kernel, anneal.anneal_kernel, speeds.speeds_kernel),
         "brute": (brute.brute_kernel,),
-        "exact": (*search, dp),  # greedy's plan, ils's search from it, the DP
+        "exact": (*search, *dp),  # greedy's plan, ils's search from it, the DP
         "ils": search,
     }
     if method == "auto":
         method = "exact" if n <= exact.MAX_N else "ils"
     if method == "exact" and 0 < n and exact.incumbent_evaluations(n) == 0:
-        return (greedy.greedy_kernel, dp)  # greedy's plan alone is the incumbent
+        return (greedy.greedy_kernel, *dp)  # greedy's plan alone is the incumbent
     return kernels.get(method, ())
 
 

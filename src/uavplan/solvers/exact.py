@@ -75,7 +75,11 @@ n <= 20.
 Which kernel runs: ``layered`` under flight timing, ``bounded`` under cruise timing
 (:func:`default_kernel`), up to n = 40 (:func:`supports`; ``auto``
 gives exact n <= 20 and runs ils past it). Both return the same plan bit for bit, so the
-choice changes only the time and the memory.
+choice changes only the time and the memory. From n = 16 (:data:`CHUNKED_MIN_N`) the
+bounded kernel's layers are run from Python and every large one is grown in parts of
+consecutive visited sets on threads (:mod:`uavplan.solvers.exact_chunks`, which argues why
+the plan stays the same); the parts are the same for any number of threads, so the plan,
+the labels and every figure but the time are too.
 
 The ``bounded`` kernel (:mod:`uavplan.solvers._kernels.exact_bounded`) runs the same recurrence in
 the same order (visited sets by size, then by bitmask; within a set, last waypoints in
@@ -227,6 +231,8 @@ from uavplan.solvers.base import (
     labelled,
     plan_from_levels,
 )
+from uavplan.solvers.exact_chunks import MIN_N as CHUNKED_MIN_N
+from uavplan.solvers.exact_chunks import default_threads, solve_in_chunks
 
 name = "exact"
 guarantee: Guarantee = "optimal"
@@ -305,6 +311,7 @@ class ExactStats(TypedDict):
     incumbent: str
     incumbent_missed: int
     kernel: str
+    threads: int
     wall_ms: float
 
 
@@ -355,6 +362,7 @@ def solve(
     incumbent: Plan | None = None,
     max_labels: int = MAX_LABELS,
     kernel: str | None = None,
+    threads: int | None = None,
 ) -> Plan:
     """Proven optimum over the speed levels, or the best found when a limit stops it.
 
@@ -362,7 +370,11 @@ def solve(
     (greedy's plan, then ils's search from it past :data:`GREEDY_INCUMBENT_MAX_N`
     waypoints); when the DP finds nothing strictly better the incumbent is returned.
     ``kernel`` picks the DP's kernel (:data:`KERNELS`; both return the same plan; by
-    default :func:`default_kernel`).
+    default :func:`default_kernel`). From :data:`CHUNKED_MIN_N` waypoints the bounded
+    kernel grows its large layers in parts on ``threads`` threads (by default the
+    processors this process may use, at most 8;
+    :func:`~uavplan.solvers.exact_chunks.solve_in_chunks`): the plan and the labels are
+    the same for any number of threads.
     """
     if kernel is None:
         kernel = default_kernel(problem)
@@ -380,6 +392,11 @@ def solve(
         )
     if not 1 <= max_labels < 2**31 - 1:
         raise ValueError(f"max_labels: must be in [1, 2^31 - 1), got {max_labels}")
+    if threads is None:
+        threads = default_threads()
+    elif isinstance(threads, bool) or not isinstance(threads, int) or not 1 <= threads <= 64:
+        raise OptionError(f"threads: must be an integer in [1, 64], got {threads!r}")
+    chunked = kernel == "bounded" and problem.n >= CHUNKED_MIN_N
     t0 = time.perf_counter()
     a = arrays(problem)
     if incumbent is not None:
@@ -390,6 +407,10 @@ def solve(
     bound = (inc.missed, len(inc.skipped), inc.energy_wh, remaining, max_labels)
     if kernel == "layered":
         status, order, nv, lvl, m, s, e, stored, created = exact_kernel(a, *bound)
+    elif chunked:
+        status, order, nv, lvl, m, s, e, stored, created = solve_in_chunks(
+            a[:10], bound, threads=threads
+        )
     else:
         status, order, nv, lvl, m, s, e, stored, created = exact_bounded_kernel(*a[:10], *bound)
     status = int(status)
@@ -401,6 +422,7 @@ def solve(
         "incumbent": inc.method,
         "incumbent_missed": inc.missed,
         "kernel": kernel,
+        "threads": threads if chunked else 1,
         "wall_ms": 0.0,
     }
     proven = status in (IMPROVED, INCUMBENT_OPTIMAL)

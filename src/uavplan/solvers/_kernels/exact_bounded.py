@@ -39,6 +39,7 @@ from uavplan.solvers._kernels.common import (
     power_row,
 )
 from uavplan.solvers._kernels.exact_bounded_layers import (
+    Prev,
     Trail,
     grow_layer,
     layer_room,
@@ -90,36 +91,20 @@ def exact_bounded_kernel(
     n = dist.shape[0] - 1
     fixed = problem_bounds(kind, p, dist, pay, dl, sv, levels, mtom, m0)
     cap = max(max_labels, 1) + 1
-    first = min(cap, TRAIL_START)  # grown as the layers need it, up to the cap
-    trail = (
-        np.empty(first, dtype=np.int32),
-        np.empty(first, dtype=np.int8),
-        np.empty(first, dtype=np.int8),
-    )
-    trail[0][0] = -1
-    trail[1][0] = 0
-    trail[2][0] = -1
-    best = (ub_m, ub_s, ub_e, -2)  # trail entry -2: the incumbent; -1: fly nowhere
-    if better(n, n, 0.0, ub_m, ub_s, ub_e):
-        best = (n, n, 0.0, -1)
-    one = np.zeros(1, dtype=np.int64)
-    power = np.empty((1, levels.size))  # the depot's power row
-    power_row(kind, p, m0, levels, mtom, power[0], True)
-    prev = (np.zeros(1), np.zeros(1), np.zeros(1, dtype=np.int8), 0, one - 1, one.copy(),
-            one + 1, one.copy(), np.array([0, 1], dtype=np.int64), np.full(1, m0), one.copy(),
-            power)  # fmt: skip
+    trail, best, prev = layer_zero(kind, p, n, levels, mtom, m0, ub_m, ub_s, ub_e, cap)
     used = 1
     created = 0
     status = 0
     for k in range(1, n + 1):
         if prev[7].size == 0:
             break
-        need = used + layer_room(prev[6], n, k, levels.size, max_labels, used)  # its pool's
+        room = layer_room(prev[6], 0, prev[6].size, n, k, levels.size, max_labels, used)
+        need = used + room  # its pool's
         if need > trail[0].size:
             trail = grown_trail(trail, used, min(cap, max(2 * trail[0].size, need)))
         status, used, made, best, layer = grow_layer(
             kind, p, dist, pay, dl, sv, levels, mtom, m0, budget, k, fixed, prev, trail,
-            used, max_labels, best, t0, time_limit,
+            used, max_labels, best, t0, time_limit, 0, prev[7].size,
         )  # fmt: skip
         created += made
         if status != 0:
@@ -129,6 +114,44 @@ def exact_bounded_kernel(
         prev = (pool_t, pool_e, pool_m, base, last[order], start[order], cnt[order],
                 g_set, g_first, g_mass, g_row, power)  # fmt: skip
     return finish(kind, p, pay, levels, mtom, m0, trail, best, status, used, created)
+
+
+@jit
+def layer_zero(
+    kind: int,
+    p: NDArray[np.float64],
+    n: int,
+    levels: NDArray[np.float64],
+    mtom: float,
+    m0: float,
+    ub_m: int,
+    ub_s: int,
+    ub_e: float,
+    cap: int,
+) -> tuple[Trail, tuple[int, int, float, int], Prev]:
+    """What the layers start from (kernel arguments as in :func:`exact_bounded_kernel`;
+    ``cap`` the trail's most entries): the trail, holding its root (grown as the layers
+    need it, up to the cap), the best plan (trail entry -2: the incumbent; -1: fly
+    nowhere) and layer 0, the depot's state with its one label."""
+    first = min(cap, TRAIL_START)
+    trail = (
+        np.empty(first, dtype=np.int32),
+        np.empty(first, dtype=np.int8),
+        np.empty(first, dtype=np.int8),
+    )
+    trail[0][0] = -1
+    trail[1][0] = 0
+    trail[2][0] = -1
+    best = (ub_m, ub_s, ub_e, -2)
+    if better(n, n, 0.0, ub_m, ub_s, ub_e):
+        best = (n, n, 0.0, -1)
+    one = np.zeros(1, dtype=np.int64)
+    power = np.empty((1, levels.size))  # the depot's power row
+    power_row(kind, p, m0, levels, mtom, power[0], True)
+    prev = (np.zeros(1), np.zeros(1), np.zeros(1, dtype=np.int8), 0, one - 1, one.copy(),
+            one + 1, one.copy(), np.array([0, 1], dtype=np.int64), np.full(1, m0), one.copy(),
+            power)  # fmt: skip
+    return trail, best, prev
 
 
 @jit

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from uavplan._jit import jit
+from uavplan._jit import jit, jit_nogil
 from uavplan.carried_mass import TERMS
 from uavplan.power.kernel import power_at
 from uavplan.solvers._kernels.common import (
@@ -362,7 +362,7 @@ def survivors(
     return pareto_keep(cand, w, n)
 
 
-@jit
+@jit_nogil
 def grow_layer(
     kind: int,
     p: NDArray[np.float64],
@@ -383,6 +383,8 @@ def grow_layer(
     best: tuple[int, int, float, int],
     t0: float,
     time_limit: float,
+    g0: int,
+    g1: int,
 ) -> tuple[
     int,
     int,
@@ -391,20 +393,22 @@ def grow_layer(
     Layer,
 ]:
     """Build layer ``k`` (visited sets of size ``k``) from the states of layer ``k - 1``
-    (``prev``): every set extends its labels to every waypoint it has not visited, the
-    candidates that cannot win are dropped, the Pareto-optimal rest stored and flown home.
+    (``prev``) of its visited sets ``g0`` to ``g1`` (all of them: 0 and their count; a part,
+    for :mod:`uavplan.solvers.exact_chunks`, which runs parts on threads: compiled without
+    the interpreter's lock): every set extends its labels to every waypoint it has not
+    visited, the candidates that cannot win are dropped, the Pareto-optimal rest stored and
+    flown home.
 
     Returns (status: 0 done, 2 time limit, 3 label limit; trail length; labels created;
     best (misses, skipped, energy, trail entry); the new layer: pool columns, trail entry of
     its first row, and per state (in creation order) last waypoint, first pool row, label
     count, visited set and carried mass, the number of states, per state its set's row of
     the power table, and that table, :data:`Layer`)."""
-    g_set, g_first, st_cnt = prev[7], prev[8], prev[6]
+    g_first, st_cnt = prev[8], prev[6]
     n = dist.shape[0] - 1
-    ng = g_set.size
-    room = layer_room(st_cnt, n, k, levels.size, max_labels, used)
+    room = layer_room(st_cnt, g_first[g0], g_first[g1], n, k, levels.size, max_labels, used)
     pool = (np.empty(room), np.empty(room), np.empty(room, dtype=np.int8), used)
-    cap = ng * (n - k + 1)
+    cap = (g1 - g0) * (n - k + 1)
     new = (np.empty(cap, dtype=np.int64), np.empty(cap, dtype=np.int64),
            np.empty(cap, dtype=np.int64), np.empty(cap, dtype=np.int64), np.empty(cap),
            np.empty(cap, dtype=np.int64))  # fmt: skip
@@ -418,7 +422,7 @@ def grow_layer(
     problem = (kind, p, dist, pay, dl, sv, levels, mtom, m0, budget)
     counts = (0, 0, 0, 0, 0)  # status, labels created, work, states, power rows
     next_check = CHECK_EVERY
-    for g in range(ng):
+    for g in range(g0, g1):
         work = counts[2]
         for x in range(g_first[g], g_first[g + 1]):
             work += st_cnt[x]
@@ -532,12 +536,19 @@ def grow_group(
 
 @jit
 def layer_room(
-    st_cnt: NDArray[np.int64], n: int, k: int, nlev: int, max_labels: int, used: int
+    st_cnt: NDArray[np.int64],
+    x0: int,
+    x1: int,
+    n: int,
+    k: int,
+    nlev: int,
+    max_labels: int,
+    used: int,
 ) -> int:
-    """Room for every label layer ``k`` may store, grown from states with ``st_cnt`` labels
-    each (``nlev`` speed levels, the trail holding ``used`` of at most ``max_labels + 1``):
-    at most one per candidate, and no more than the cap leaves."""
-    most = sum_counts(st_cnt, 0, st_cnt.size) * (n - k + 1) * nlev
+    """Room for every label layer ``k`` may store, grown from states ``x0`` to ``x1`` with
+    ``st_cnt`` labels each (``nlev`` speed levels, the trail holding ``used`` of at most
+    ``max_labels + 1``): at most one per candidate, and no more than the cap leaves."""
+    most = sum_counts(st_cnt, x0, x1) * (n - k + 1) * nlev
     return min(max_labels + 1 - used, most)
 
 
