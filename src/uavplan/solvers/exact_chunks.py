@@ -15,14 +15,16 @@ each replacing the best when strictly better (:func:`~uavplan.solvers._kernels.c
 
 Why the plan is the kernel's: each run bounds its candidates against the best plan as the
 layer began, improved only by its own plans, which is never better than the kernel's best
-at the same point; a weaker best drops fewer labels and never one the kernel keeps (the
-bounds' argument in :mod:`uavplan.solvers.exact`), so every label of the kernel's optimum
-is stored. A run's plans replace its best in the kernel's order, and the runs' bests are
-taken in the runs' order, so the first strictly best plan of the layer is the one kept:
-the returned plan is the kernel's, but when two optima's energies lie within the tie slack
-(as with another incumbent). More labels may be stored than by the kernel when a layer
-improves the best plan; with the ils incumbent the best is rarely improved within a layer,
-and on the scaling suite at n = 25-30 the labels stored are the same.
+at the same point. A weaker best drops fewer labels by the bounds and never one the kernel
+keeps (the bounds' argument in :mod:`uavplan.solvers.exact`); a label the kernel keeps can
+only give way, in the Pareto filter, to one kept in excess that dominates it, whose
+completions are then no worse. A run's plans replace its best in the kernel's order, and
+the runs' bests are taken in the runs' order, so the first strictly best plan of the layer
+is the one kept: the returned plan is the kernel's, except when two optima's energies lie
+within the tie slack (as with another incumbent). More labels may be stored than by the
+kernel when a layer improves the best plan; with the ils incumbent the best is rarely
+improved within a layer, and on the scaling suite at n = 20-30 the labels stored are the
+same.
 
 The cut depends on the layer alone, never on the number of threads, so the labels, the
 plan and the figures are the same with one thread as with eight; the threads only change
