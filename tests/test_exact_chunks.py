@@ -107,6 +107,12 @@ def test_cuts_split_by_labels() -> None:
     assert len(cuts(st_cnt, g_first, CHUNKS)) - 1 <= CHUNKS
 
 
+def test_numpy_integer_thread_count_is_accepted() -> None:
+    problem = problem_from_dict(json.loads((SCALING / "n020" / "base_M_A1.json").read_text()))
+    plan = exact.solve(problem, threads=np.int64(2))  # type: ignore[arg-type]
+    assert plan.optimal and plan.stats["threads"] == 2 and type(plan.stats["threads"]) is int
+
+
 @pytest.mark.parametrize("bad", [0, -1, 65, True, 2.0, "2"])
 def test_bad_thread_count_is_an_option_error(bad: object) -> None:
     problem = problem_from_dict(json.loads((SCALING / "n012" / "base_M_A1.json").read_text()))

@@ -204,6 +204,7 @@ start mass and budget are the start's. Each pruning argument still holds:
 from __future__ import annotations
 
 import time
+from numbers import Integral
 from typing import TypedDict
 
 import numpy as np
@@ -394,8 +395,9 @@ def solve(
         raise ValueError(f"max_labels: must be in [1, 2^31 - 1), got {max_labels}")
     if threads is None:
         threads = default_threads()
-    elif isinstance(threads, bool) or not isinstance(threads, int) or not 1 <= threads <= 64:
+    elif isinstance(threads, bool) or not isinstance(threads, Integral) or not 1 <= threads <= 64:
         raise OptionError(f"threads: must be an integer in [1, 64], got {threads!r}")
+    threads = int(threads)
     chunked = kernel == "bounded" and problem.n >= CHUNKED_MIN_N
     t0 = time.perf_counter()
     a = arrays(problem)
